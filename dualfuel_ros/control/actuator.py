@@ -1,0 +1,47 @@
+"""Injector actuator: SOI limits and the 0.1-CAD command resolution of the paper's simulations."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class SoiActuator:
+    """Saturation to [soi_min, soi_max] CAD aTDC, then quantisation to ``resolution`` CAD.
+
+    The defaults bracket the SOI that reaches CA50 = 8 CAD aTDC at every Table A point
+    (-25 ... +5 CAD aTDC) and use the paper's 0.1-CAD precision.
+    """
+
+    soi_min: float = -25.0
+    soi_max: float = 5.0
+    resolution: float = 0.1
+
+    def __post_init__(self):
+        for name in ("soi_min", "soi_max", "resolution"):
+            v = getattr(self, name)
+            if not math.isfinite(v):
+                raise ValueError(f"{name}={v!r} must be finite")
+        if not self.soi_min < self.soi_max:
+            raise ValueError(f"soi_min={self.soi_min} must be below soi_max={self.soi_max}")
+        if self.resolution < 0.0:
+            raise ValueError(f"resolution={self.resolution} CAD must be >= 0 (0 = no quantisation)")
+
+    def saturate(self, soi: float) -> float:
+        return min(max(soi, self.soi_min), self.soi_max)
+
+    def quantise(self, soi: float) -> float:
+        if self.resolution == 0.0:
+            return soi
+        steps = round(soi / self.resolution)
+        return round(steps * self.resolution, 10)
+
+    def apply(self, soi: float) -> tuple[float, bool]:
+        """Return (command, saturated): the quantised SOI inside the limits and whether the request
+        was outside them. NaN is refused with ValueError."""
+        if not math.isfinite(soi):
+            raise ValueError(f"requested soi={soi!r} is not finite")
+        sat = self.saturate(soi)
+        cmd = self.saturate(self.quantise(sat))
+        return cmd, sat != soi
