@@ -1,0 +1,79 @@
+"""Air path dynamics: EGR loop transport delay, intake-manifold mixing lag, O2 fractions.
+
+The EGR valve's gas reaches the intake manifold after a transport delay through the EGR loop
+(cooler and pipes) and mixes into the manifold volume, which the cylinder draws from: a first-order
+lag. The recirculated gas carries the exhaust O2 of the cycles that produced it, so after an EGR
+change the intake O2 lags the exhaust O2 — the reason the feedforward controller errs during EGR
+transients (paper, Case 4).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from dualfuel_ros.engine.thermo import X_O2_AIR
+
+EGR_TRANSPORT_DELAY = 0.10
+"""EGR loop transport delay, s: a few metres of cooler and pipe at 20-40 m/s."""
+
+MANIFOLD_TIME_CONSTANT = 0.15
+"""Intake-manifold mixing (filling) time constant, s: a manifold of a few litres exchanged by a
+12.4 L engine at 1200-1500 rpm is flushed in roughly 0.1-0.2 s."""
+
+
+class DelayLine:
+    """Value of a signal ``delay`` seconds ago, from samples pushed at increasing times
+    (zero-order hold between samples; the initial value before the first sample)."""
+
+    def __init__(self, delay: float, initial: float):
+        self.delay = float(delay)
+        self._samples: deque[tuple[float, float]] = deque()
+        self._initial = float(initial)
+
+    def push(self, t: float, value: float) -> None:
+        self._samples.append((t, float(value)))
+
+    def value_at(self, t: float) -> float:
+        target = t - self.delay
+        value = self._initial
+        while self._samples and self._samples[0][0] <= target:
+            value = self._initial = self._samples.popleft()[1]
+        return value
+
+
+class EgrPath:
+    """EGR command -> transport delay -> manifold lag; tracks EGR fraction and manifold O2.
+
+    State: ``egr`` (mass fraction of EGR in the manifold's air + EGR) and ``x_o2_intake`` (its O2
+    mass fraction). ``x_o2_egr`` is the O2 of the recirculated gas entering now (the exhaust O2 of
+    one transport delay ago).
+    """
+
+    def __init__(self, egr_cmd: float, x_o2_exhaust: float, delay: float = EGR_TRANSPORT_DELAY,
+                 time_constant: float = MANIFOLD_TIME_CONSTANT):
+        self.time_constant = float(time_constant)
+        self._cmd = DelayLine(delay, egr_cmd)
+        self._exh = DelayLine(delay, x_o2_exhaust)
+        self.egr = float(egr_cmd)
+        self.x_o2_egr = float(x_o2_exhaust)
+        self.x_o2_intake = (1.0 - self.egr) * X_O2_AIR + self.egr * self.x_o2_egr
+
+    def advance(self, t: float, dt: float, egr_cmd: float, x_o2_exhaust: float) -> None:
+        """Move the manifold state from time t - dt to t. ``egr_cmd`` is the valve's command and
+        ``x_o2_exhaust`` the O2 of the exhaust leaving the cylinder, both as of t - dt."""
+        self._cmd.push(t - dt, egr_cmd)
+        self._exh.push(t - dt, x_o2_exhaust)
+        egr_in = self._cmd.value_at(t)
+        self.x_o2_egr = self._exh.value_at(t)
+        x_in = (1.0 - egr_in) * X_O2_AIR + egr_in * self.x_o2_egr
+        a = 1.0 - math.exp(-dt / self.time_constant) if self.time_constant > 0 else 1.0
+        self.egr += a * (egr_in - self.egr)
+        self.x_o2_intake += a * (x_in - self.x_o2_intake)
+
+    @property
+    def x_o2_of_egr_in_manifold(self) -> float:
+        """O2 mass fraction of the recirculated part of the manifold gas (what the cylinder gets)."""
+        if self.egr <= 1e-9:
+            return self.x_o2_egr
+        return (self.x_o2_intake - (1.0 - self.egr) * X_O2_AIR) / self.egr

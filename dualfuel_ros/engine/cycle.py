@@ -1,0 +1,170 @@
+"""Crank-angle-resolved closed cycle, IVC to EVO, of one cylinder; vectorised over M cycles.
+
+Single-zone first law with a fixed trapped mass, wall heat loss (Woschni) and heat release
+(double Wiebe):
+
+    m c_v(T) dT = dQ_comb - dQ_wall - p dV,    p V = m R T.
+
+With gamma = 1 + R/c_v frozen on each step, this is linear in T and is solved exactly on the grid
+by an integrating factor, F = exp(integral (gamma - 1) d ln V):
+
+    T_i = [T_IVC + sum_{k<i} F_{k+1/2} (dQ_comb,k - dQ_wall,k) / (m c_v,k)] / F_i.
+
+The wall heat flux and gamma depend on T, so the solution is repeated (Picard iteration) with
+dQ_wall and gamma taken from the previous pass; three passes change T by well under 1 K.
+
+Sequence for a fired cycle: motored trace (the unfired p, T with heat loss) -> SOC from the
+two-phase Livengood-Wu integral on it -> double-Wiebe burn -> fired trace -> CA50 from the
+burned-fraction curve, IMEP from the pressure trace.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dualfuel_ros.engine import heat_release as hr
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
+from dualfuel_ros.engine.heat_transfer import T_WALL, woschni_coefficient
+from dualfuel_ros.engine.ignition import livengood_wu_soc
+from dualfuel_ros.engine.thermo import gamma_of_temperature
+
+MAX_STEP_CAD = 0.2
+"""Largest crank-angle step of the closed-cycle grid, CAD."""
+
+PICARD_PASSES = 3
+"""Passes of the wall-heat-flux iteration after the adiabatic first pass."""
+
+
+def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD) -> np.ndarray:
+    """The crank grid of every trace: IVC to EVO in equal steps no longer than ``max_step``.
+
+    For Table 1: 1429 points from -148.5 to 137.0 CAD aTDC, step 0.19993 CAD. This is also the
+    grid of the published ``/engine/cylinder_pressure`` trace.
+    """
+    span = geometry.theta_evo - geometry.theta_ivc
+    n = int(np.ceil(span / max_step - 1e-9))
+    return np.linspace(geometry.theta_ivc, geometry.theta_evo, n + 1)
+
+
+@dataclass
+class Charge:
+    """The trapped charge of M cycles at IVC (every field an (M,) array).
+
+    p_ivc bar, t_ivc K, mass kg (everything trapped: air, EGR, residual, gas; the diesel is added
+    at SOI and neglected in the mass), r_gas J/(kg K), speed rpm, phi_di, phi_ng, x_o2 (O2 mass
+    fraction of the trapped charge), q_fuel J (chemical energy that will be released: fuel energy
+    times combustion efficiency; 0 for a motored cycle), diesel_share (diesel's part of the fuel
+    energy).
+    """
+
+    p_ivc: np.ndarray
+    t_ivc: np.ndarray
+    mass: np.ndarray
+    r_gas: np.ndarray
+    speed: np.ndarray
+    phi_di: np.ndarray
+    phi_ng: np.ndarray
+    x_o2: np.ndarray
+    q_fuel: np.ndarray
+    diesel_share: np.ndarray
+
+
+@dataclass
+class CycleResult:
+    """Closed-cycle results of M cycles. Traces are (M, K) on :attr:`theta`; angles CAD aTDC."""
+
+    theta: np.ndarray
+    pressure: np.ndarray          # bar
+    temperature: np.ndarray       # K
+    p_motored: np.ndarray         # bar
+    burned_fraction: np.ndarray   # x_b, 0-1
+    soc: np.ndarray               # NaN: no ignition (motored or misfire)
+    ca50: np.ndarray
+    ignition_delay_ms: np.ndarray
+    ng_integral_at_soi: np.ndarray  # phase-1 Livengood-Wu integral (Eqn 7's neglected term)
+    premixed_fraction: np.ndarray
+    burn_duration_diffusion: np.ndarray
+    imep: np.ndarray              # gross closed-cycle IMEP, IVC-EVO, bar
+    q_released: np.ndarray        # J
+    q_wall: np.ndarray            # J, IVC-EVO
+    p_evo: np.ndarray             # bar
+    t_evo: np.ndarray             # K
+
+    @property
+    def peak_pressure(self):
+        return self.pressure.max(axis=1)
+
+
+def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=None,
+                    geometry: EngineGeometry = TABLE1, passes: int = PICARD_PASSES):
+    """Temperature and pressure traces (M, K) and per-step wall heat (M, K-1) of the closed cycle.
+
+    ``dq_comb`` (M, K-1) is the heat released on each step, J (None: motored). ``p_motored`` and
+    ``soc`` switch Woschni's combustion term on after SOC.
+    """
+    volume = geometry.volume(theta)
+    dlnv = np.diff(np.log(volume))[None, :]
+    mid = 0.5 * (theta[1:] + theta[:-1])
+    area = geometry.wall_area(mid)[None, :]
+    dt = np.diff(theta)[None, :] / (6.0 * charge.speed[:, None])
+    m, r = charge.mass[:, None], charge.r_gas[:, None]
+    v_ivc = volume[0]
+    # Woschni's V_d T_r / (p_r V_r) with the reference state at IVC, K/kPa
+    ref = geometry.displacement * charge.t_ivc[:, None] / (100.0 * charge.p_ivc[:, None] * v_ivc)
+    sp = geometry.mean_piston_speed(charge.speed)[:, None]
+    if p_motored is not None and soc is not None:
+        burning = mid[None, :] > np.nan_to_num(soc, nan=np.inf)[:, None]
+        p_mot_mid = 0.5 * (p_motored[:, 1:] + p_motored[:, :-1])
+    else:
+        burning = np.zeros((1, mid.size), dtype=bool)
+        p_mot_mid = 0.0
+    source = np.zeros((charge.mass.size, mid.size)) if dq_comb is None else np.array(dq_comb, dtype=float)
+    q_wall = np.zeros_like(source)
+    t = charge.t_ivc[:, None] * (v_ivc / volume[None, :]) ** 0.35  # first guess for gamma only
+    for _ in range(passes + 1):
+        t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
+        gm1 = gamma_of_temperature(t_mid) - 1.0
+        dg = gm1 * dlnv
+        g = np.concatenate([np.zeros((dg.shape[0], 1)), np.cumsum(dg, axis=1)], axis=1)
+        f_mid = np.exp(g[:, :-1] + 0.5 * dg)
+        inc = f_mid * (source - q_wall) * gm1 / (m * r)  # dQ / (m c_v), c_v = R / (gamma - 1)
+        t = (charge.t_ivc[:, None] + np.concatenate([np.zeros((inc.shape[0], 1)), np.cumsum(inc, axis=1)],
+                                                   axis=1)) / np.exp(g)
+        p = m * r * t / volume[None, :] * 1e-5
+        t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
+        p_mid = 0.5 * (p[:, 1:] + p[:, :-1])
+        h = woschni_coefficient(p_mid, t_mid, geometry.bore, sp, p_mot_mid, ref, burning)
+        q_wall = h * area * (t_mid - T_WALL) * dt
+    return t, p, q_wall
+
+
+def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=None,
+                 delay_scale=1.0, burn_scale=1.0) -> CycleResult:
+    """Run M closed cycles. ``soi`` (M,) CAD aTDC; ``delay_scale``/``burn_scale`` multiply the
+    pilot ignition delay and the diffusion burn duration (cycle-to-cycle variability, 1 = none).
+    Cycles with ``q_fuel == 0`` are motored: no SOC, no CA50 (NaN)."""
+    theta = crank_grid(geometry) if theta is None else theta
+    soi = np.broadcast_to(np.asarray(soi, dtype=float), charge.mass.shape)
+    t_mot, p_mot, _ = solve_first_law(theta, charge, geometry=geometry)
+    soc, ng_share = livengood_wu_soc(theta, p_mot, t_mot, soi, charge.speed, charge.phi_di,
+                                     charge.phi_ng, charge.x_o2, delay_scale)
+    fired = charge.q_fuel > 0.0
+    soc = np.where(fired, soc, np.nan)
+    delay_ms = (soc - soi) / (6.0 * charge.speed) * 1e3
+    beta_p = hr.premixed_fraction(np.nan_to_num(delay_ms, nan=1.0), charge.phi_di, charge.diesel_share)
+    dth_p, dth_d = hr.burn_durations(charge.speed, charge.x_o2, charge.phi_di, charge.phi_ng)
+    dth_d = dth_d * np.asarray(burn_scale)
+    x_b = hr.double_wiebe(theta, soc, beta_p, dth_p, dth_d)
+    dq = np.diff(x_b, axis=1) * charge.q_fuel[:, None]
+    t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry)
+    volume = geometry.volume(theta)
+    work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * np.diff(volume)[None, :], axis=1)
+    x_end = np.maximum(x_b[:, -1:], 1e-12)
+    ca50 = np.where(fired, hr.crossing_angle(theta, x_b / x_end, 0.5), np.nan)
+    return CycleResult(
+        theta=theta, pressure=p, temperature=t, p_motored=p_mot, burned_fraction=x_b, soc=soc,
+        ca50=ca50, ignition_delay_ms=delay_ms, ng_integral_at_soi=ng_share, premixed_fraction=beta_p,
+        burn_duration_diffusion=dth_d, imep=work / geometry.displacement * 1e-5,
+        q_released=dq.sum(axis=1), q_wall=q_wall.sum(axis=1), p_evo=p[:, -1], t_evo=t[:, -1])

@@ -1,0 +1,94 @@
+"""Heat release of the dual-fuel charge: a double Wiebe function (premixed + diffusion/flame).
+
+x_b(theta) = beta_p W(theta; SOC, dth_p, m_p) + (1 - beta_p) W(theta; SOC, dth_d, m_d),
+W = 1 - exp(-a ((theta - SOC)/dth)^(m+1)), a = 6.908 (99.9 % burned at the end of each phase).
+
+The premixed share beta_p grows with ignition delay (Watson's correlation, scaled by the diesel
+energy share); the diffusion/flame-propagation phase slows with dilution (less O2), with speed
+(in CAD) and with a smaller pilot, and speeds up with a richer natural-gas charge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dualfuel_ros.engine.thermo import X_O2_AIR
+
+WIEBE_A = 6.908
+"""ln(1000): each Wiebe phase is 99.9 % complete at SOC + its duration."""
+
+WATSON_A, WATSON_B, WATSON_C = 0.926, 0.37, 0.26
+"""Watson, Pilley and Marzouk (SAE 800029): premixed fraction beta = 1 - a phi^b / tau_id^c,
+tau_id in ms, phi the (pilot) equivalence ratio."""
+
+PREMIXED_DURATION = 8.0
+"""Duration of the premixed phase at 1200 rpm, CAD (premixed spikes of 5-10 CAD, Heywood Ch. 10)."""
+
+PREMIXED_SHAPE = 2.0
+"""Wiebe exponent m of the premixed phase (fast, peaked)."""
+
+DIFFUSION_DURATION = 24.0
+"""Duration of the diffusion/flame phase at the reference condition (1200 rpm, charge O2 as air,
+phi_DI = 0.35, phi_NG = 0.45), CAD. Chosen so CA50 follows SOC by 5-9 CAD at Table 2's conditions,
+the spacing implied by the paper's Table 3 burn-duration term."""
+
+DIFFUSION_SHAPE = 1.0
+"""Wiebe exponent m of the diffusion/flame phase (Miyamoto et al., SAE 850107: 0.6-1.5)."""
+
+SPEED_EXPONENT = 0.5
+"""Burn duration in CAD grows as N^0.5: turbulence scales with speed, chemistry and mixing time
+do not fully (Heywood Ch. 10; between 0, perfect turbulent scaling, and 1, fixed time)."""
+
+O2_EXPONENT = 1.0
+"""Mixing-controlled burning rate proportional to the O2 concentration of the charge."""
+
+PILOT_EXPONENT = -0.4
+"""A larger pilot gives more ignition sites for the gas: duration ~ phi_DI^-0.4."""
+
+NG_EXPONENT = -0.2
+"""A richer premixed gas charge burns faster (laminar flame speed of lean methane rises with phi):
+duration ~ phi_NG^-0.2 for the gas-flame phase."""
+
+
+def premixed_fraction(ignition_delay_ms, phi_di, diesel_energy_share):
+    """Premixed share beta_p of the heat release: Watson's beta times the diesel energy share,
+    bounded to [0.02, 0.9]."""
+    tau = np.maximum(np.asarray(ignition_delay_ms, dtype=float), 1e-3)
+    beta = 1.0 - WATSON_A * np.asarray(phi_di, dtype=float) ** WATSON_B / tau ** WATSON_C
+    return np.clip(np.clip(beta, 0.0, 1.0) * np.asarray(diesel_energy_share, dtype=float), 0.02, 0.9)
+
+
+def burn_durations(speed_rpm, x_o2, phi_di, phi_ng):
+    """(premixed, diffusion) phase durations in CAD."""
+    speed = (np.asarray(speed_rpm, dtype=float) / 1200.0) ** SPEED_EXPONENT
+    dth_p = PREMIXED_DURATION * speed
+    dth_d = (DIFFUSION_DURATION * speed * (np.asarray(x_o2, dtype=float) / X_O2_AIR) ** -O2_EXPONENT
+             * (np.asarray(phi_di, dtype=float) / 0.35) ** PILOT_EXPONENT
+             * (np.asarray(phi_ng, dtype=float) / 0.45) ** NG_EXPONENT)
+    return dth_p, dth_d
+
+
+def double_wiebe(theta, soc, beta_p, dth_p, dth_d):
+    """Burned mass fraction x_b on the grid ``theta`` (K,) for M cycles: (M, K), 0 before SOC.
+
+    ``soc``, ``beta_p``, ``dth_p``, ``dth_d``: (M,). A NaN SOC (no ignition) gives x_b = 0.
+    """
+    soc = np.asarray(soc, dtype=float)[:, None]
+    z = np.where(np.isfinite(soc), np.clip(theta[None, :] - np.nan_to_num(soc, nan=1e9), 0.0, None), 0.0)
+    wp = 1.0 - np.exp(-WIEBE_A * (z / np.asarray(dth_p)[:, None]) ** (PREMIXED_SHAPE + 1.0))
+    wd = 1.0 - np.exp(-WIEBE_A * (z / np.asarray(dth_d)[:, None]) ** (DIFFUSION_SHAPE + 1.0))
+    beta = np.asarray(beta_p)[:, None]
+    return beta * wp + (1.0 - beta) * wd
+
+
+def crossing_angle(theta, curve, level):
+    """First crank angle where each row of ``curve`` (M, K), non-decreasing, reaches ``level``;
+    linear interpolation inside a step; NaN where it never does."""
+    above = curve >= level
+    reached = above[:, -1]
+    idx = np.clip(np.argmax(above, axis=1), 1, len(theta) - 1)
+    rows = np.arange(curve.shape[0])
+    c0, c1 = curve[rows, idx - 1], curve[rows, idx]
+    frac = np.clip((level - c0) / np.maximum(c1 - c0, 1e-300), 0.0, 1.0)
+    out = theta[idx - 1] + frac * (theta[idx] - theta[idx - 1])
+    return np.where(reached & (curve[:, 0] < level), out, np.nan)

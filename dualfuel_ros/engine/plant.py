@@ -1,0 +1,281 @@
+"""The virtual engine, cycle by cycle, and its steady-state map.
+
+:class:`Engine` is the plant of the closed loop: each cycle it takes the operating-point demand
+(the test bench's speed, manifold state, fuelling and EGR command), forms the trapped charge at
+IVC through the air path, reports what an ECU can measure before injection
+(:meth:`Engine.start_cycle`), then runs the closed cycle with the commanded SOI
+(:meth:`Engine.finish_cycle`). The first cycles are motored (no fuel, no CA50). Sensor noise and
+cycle-to-cycle variability come from one seeded generator, so the same seed gives the same cycles.
+
+:func:`steady_state` runs the same physics at fixed IVC states, vectorised over operating points,
+with the residual gas converged: the data set of the paper's calibration (Table 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from dualfuel_ros.engine import gas_exchange as gx
+from dualfuel_ros.engine.airpath import EGR_TRANSPORT_DELAY, MANIFOLD_TIME_CONSTANT, EgrPath
+from dualfuel_ros.engine.cycle import CycleResult, closed_cycle, crank_grid
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry, cycle_period
+from dualfuel_ros.engine.sensors import Sensor, SensorSpec
+from dualfuel_ros.engine.thermo import X_O2_AIR
+from dualfuel_ros.validation import check_range
+
+ATMOSPHERE = 1.01325
+"""bar. Table A's intake-manifold pressures are read as gauge (boost) pressures: 2 bar gauge is
+3.01 bar absolute, inside Table 2's P_IVC range; 2 bar absolute would lie 30 % below it."""
+
+SOI_WINDOW = (-45.0, 25.0)
+"""Injection window of the plant's injector, CAD aTDC: commands outside it are clamped."""
+
+SOI_RESOLUTION = 0.1
+"""Injector timing resolution, CAD (the paper's SOI precision)."""
+
+DEMAND_LIMITS = {
+    "speed": (600.0, 2400.0, "rpm"),
+    "p_im": (1.0, 6.0, "bar abs"),
+    "t_im": (250.0, 400.0, "K"),
+    "phi_di": (0.05, 0.8, ""),
+    "phi_ng": (0.0, 0.9, ""),
+    "egr": (0.0, 0.6, ""),
+}
+"""Validity limits of the plant's operating-point inputs (wider than Table 2, inside the range
+where the correlations used stay meaningful)."""
+
+
+@dataclass(frozen=True)
+class Demand:
+    """Operating-point demand of one cycle: speed rpm, intake-manifold pressure (bar absolute) and
+    temperature (K), equivalence ratios (Eqns 5-6) and the EGR valve command (mass fraction)."""
+
+    speed: float = 1200.0
+    p_im: float = 2.0 + ATMOSPHERE
+    t_im: float = 300.0
+    phi_di: float = 0.4
+    phi_ng: float = 0.4
+    egr: float = 0.25
+
+    def __post_init__(self):
+        for name, (lo, hi, unit) in DEMAND_LIMITS.items():
+            check_range(name, getattr(self, name), lo, hi, unit=unit)
+
+
+SENSOR_NAMES = ("p_ivc", "t_ivc", "o2_ambient", "o2_intake", "o2_exhaust", "ca50")
+
+
+@dataclass(frozen=True)
+class EngineConfig:
+    """Everything about the plant that is not the operating point.
+
+    ``ignition_variability`` / ``burn_variability``: standard deviation of the log of a per-cycle
+    multiplier on the pilot ignition delay / diffusion burn duration (0 = deterministic, as the
+    paper's GT-ISE plant). ``sensors`` maps names of :data:`SENSOR_NAMES` to :class:`SensorSpec`.
+    """
+
+    geometry: EngineGeometry = TABLE1
+    motored_cycles: int = 2
+    seed: int = 0
+    ignition_variability: float = 0.0
+    burn_variability: float = 0.0
+    egr_delay: float = EGR_TRANSPORT_DELAY
+    manifold_time_constant: float = MANIFOLD_TIME_CONSTANT
+    sensors: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        unknown = set(self.sensors) - set(SENSOR_NAMES)
+        if unknown:
+            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; known: {', '.join(SENSOR_NAMES)}")
+        if self.motored_cycles < 0:
+            raise ValueError(f"motored_cycles={self.motored_cycles} must be >= 0")
+        for name in ("ignition_variability", "burn_variability", "egr_delay", "manifold_time_constant"):
+            check_range(name, getattr(self, name), 0.0, 10.0)
+
+
+@dataclass
+class CycleInputs:
+    """What the plant reports at IVC of a cycle, before injection. Measured values carry the
+    sensors' lag, bias and noise; ``egr`` and ``x_r`` are ground truth."""
+
+    index: int
+    time: float
+    speed: float
+    phi_di: float
+    phi_ng: float
+    p_ivc: float
+    t_ivc: float
+    o2_ambient: float
+    o2_intake: float
+    o2_exhaust: float
+    egr: float
+    x_r: float
+    fired: bool
+
+
+@dataclass
+class CycleOutputs:
+    """Results of a finished cycle (NaN CA50/SOC for a motored cycle or misfire)."""
+
+    index: int
+    time: float
+    soi: float
+    soi_clamped: bool
+    soc: float
+    ca50: float
+    ca50_measured: float
+    imep: float
+    pressure: np.ndarray
+    p_ivc_true: float
+    t_ivc_true: float
+    x_o2_exhaust: float
+
+
+class Engine:
+    """The virtual engine, cycle by cycle (see module docstring)."""
+
+    def __init__(self, demand: Demand | None = None, config: EngineConfig | None = None):
+        self.config = config or EngineConfig()
+        self.demand = demand or Demand()
+        self.geometry = self.config.geometry
+        self.theta = crank_grid(self.geometry)
+        self.rng = np.random.default_rng(self.config.seed)
+        self.index = 0
+        self.time = 0.0
+        # the engine has been motored before the run: the EGR loop and residual hold air
+        self.airpath = EgrPath(self.demand.egr, X_O2_AIR, self.config.egr_delay,
+                               self.config.manifold_time_constant)
+        self._x_o2_exhaust = X_O2_AIR
+        self._residual_mass, self._residual_t = 0.0, 400.0
+        self._residual_o2 = X_O2_AIR
+        for _ in range(3):
+            comp, t_ivc = self._compose(self.demand, fired=False)
+            res = closed_cycle(comp.charge, np.array([0.0]), self.geometry, self.theta)
+            self._residual_mass, self._residual_t = self._residual(res, self.demand)
+        specs = {name: self.config.sensors.get(name, SensorSpec()) for name in SENSOR_NAMES}
+        initial = {"p_ivc": self.demand.p_im, "t_ivc": t_ivc, "o2_ambient": X_O2_AIR,
+                   "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": X_O2_AIR, "ca50": 0.0}
+        self.sensors = {n: Sensor(specs[n], self.rng, initial[n]) for n in SENSOR_NAMES}
+        self._pending = None
+        self.soi = -10.0
+
+    # -- physics helpers ------------------------------------------------------------------------
+    def _residual(self, res: CycleResult, demand: Demand):
+        m_r, t_r = gx.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * demand.p_im, self.geometry)
+        return float(m_r[0]), float(t_r[0])
+
+    def _compose(self, demand: Demand, fired: bool):
+        """Trapped charge from the manifold state; T_IVC from mixing with the residual."""
+        p_ivc = demand.p_im
+        t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
+        for _ in range(3):
+            comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng,
+                                     self.airpath.egr, self.airpath.x_o2_of_egr_in_manifold,
+                                     self._residual_mass, self._residual_o2, fired, self.geometry)
+            y_r = self._residual_mass / float(comp.charge.mass[0])
+            t_ivc = float(gx.ivc_temperature(demand.t_im, self._residual_t, y_r))
+        comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng,
+                                 self.airpath.egr, self.airpath.x_o2_of_egr_in_manifold,
+                                 self._residual_mass, self._residual_o2, fired, self.geometry)
+        return comp, t_ivc
+
+    # -- the cycle ------------------------------------------------------------------------------
+    def start_cycle(self, demand: Demand | None = None) -> CycleInputs:
+        """Advance to the next cycle's IVC with ``demand`` (default: the previous one)."""
+        if self._pending is not None:
+            raise RuntimeError("start_cycle called twice: finish_cycle(soi) must come first")
+        if demand is not None:
+            self.demand = demand
+        d = self.demand
+        fired = self.index >= self.config.motored_cycles
+        comp, t_ivc = self._compose(d, fired)
+        dt = float(cycle_period(d.speed))
+        s = self.sensors
+        inputs = CycleInputs(
+            index=self.index, time=self.time, speed=d.speed, phi_di=d.phi_di if fired else 0.0,
+            phi_ng=d.phi_ng if fired else 0.0,
+            p_ivc=s["p_ivc"].read(d.p_im, dt), t_ivc=s["t_ivc"].read(t_ivc, dt),
+            o2_ambient=s["o2_ambient"].read(X_O2_AIR, dt),
+            o2_intake=s["o2_intake"].read(self.airpath.x_o2_intake, dt),
+            o2_exhaust=s["o2_exhaust"].read(self._x_o2_exhaust, dt),
+            egr=self.airpath.egr, x_r=float(comp.x_r[0]), fired=fired)
+        self._pending = (comp, t_ivc, dt)
+        return inputs
+
+    def finish_cycle(self, soi: float) -> CycleOutputs:
+        """Run the closed cycle of the started cycle with injection at ``soi`` (CAD aTDC)."""
+        if self._pending is None:
+            raise RuntimeError("finish_cycle called before start_cycle")
+        if not math.isfinite(soi):
+            raise ValueError(f"soi={soi!r} is not finite")
+        comp, t_ivc, dt = self._pending
+        lo, hi = SOI_WINDOW
+        applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
+        applied = round(applied, 6)
+        scale_ign = math.exp(self.config.ignition_variability * self.rng.standard_normal()) \
+            if self.config.ignition_variability > 0 else 1.0
+        scale_burn = math.exp(self.config.burn_variability * self.rng.standard_normal()) \
+            if self.config.burn_variability > 0 else 1.0
+        res = closed_cycle(comp.charge, np.array([applied]), self.geometry, self.theta,
+                           delay_scale=scale_ign, burn_scale=scale_burn)
+        ca50 = float(res.ca50[0])
+        out = CycleOutputs(
+            index=self.index, time=self.time, soi=applied, soi_clamped=not lo <= soi <= hi,
+            soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read(ca50, dt),
+            imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
+            t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]))
+        # gas exchange to the next cycle
+        self._residual_mass, self._residual_t = self._residual(res, self.demand)
+        self._residual_o2 = float(comp.x_o2_exhaust[0])
+        self._x_o2_exhaust = self._residual_o2
+        self.time += dt
+        self.airpath.advance(self.time, dt, self.demand.egr, self._x_o2_exhaust)
+        self.index += 1
+        self.soi = applied
+        self._pending = None
+        return out
+
+    def run_cycle(self, soi: float, demand: Demand | None = None) -> tuple[CycleInputs, CycleOutputs]:
+        """start_cycle + finish_cycle with a SOI fixed in advance."""
+        inputs = self.start_cycle(demand)
+        return inputs, self.finish_cycle(soi)
+
+
+STEADY_COLUMNS = ("speed", "p_ivc", "t_ivc", "phi_di", "phi_ng", "egr", "soi")
+
+
+def steady_state(speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi, geometry: EngineGeometry = TABLE1,
+                 iterations: int = 4) -> dict:
+    """Steady-state cycles at fixed IVC states, vectorised over M operating points.
+
+    The recirculated and residual gas are the cycle's own exhaust, iterated to convergence
+    (``iterations`` passes). Inputs: speed rpm, p_ivc bar, t_ivc K, phi_di, phi_ng, egr (mass
+    fraction), soi CAD aTDC; outputs: a dict of (M,) arrays with those inputs and ``soc``,
+    ``ca50``, ``x_r``, ``imep``, ``ignition_delay_ms``, ``ng_integral_at_soi``,
+    ``combustion_efficiency``, ``x_o2_intake``, ``x_o2_exhaust``.
+    """
+    cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
+                                 for v in (speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi)))
+    speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi = cols
+    theta = crank_grid(geometry)
+    p_exh = gx.BACKPRESSURE_RATIO * p_ivc
+    x_o2 = np.full(speed.shape, 0.12)
+    m_r, _ = gx.residual_gas(np.full(speed.shape, 9.0), np.full(speed.shape, 1000.0), p_exh, geometry)
+    for _ in range(iterations):
+        comp = gx.trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2, m_r, x_o2, True, geometry)
+        res = closed_cycle(comp.charge, soi, geometry, theta)
+        m_r, _ = gx.residual_gas(res.p_evo, res.t_evo, p_exh, geometry)
+        x_o2 = comp.x_o2_exhaust
+    out = dict(zip(STEADY_COLUMNS, cols))
+    out.update(soc=res.soc, ca50=res.ca50, x_r=comp.x_r, imep=res.imep,
+               ignition_delay_ms=res.ignition_delay_ms, ng_integral_at_soi=res.ng_integral_at_soi,
+               combustion_efficiency=comp.combustion_efficiency, x_o2_intake=comp.x_o2_intake,
+               x_o2_exhaust=comp.x_o2_exhaust)
+    return out
+
+
+def demand_fields() -> tuple[str, ...]:
+    return tuple(f.name for f in fields(Demand))
