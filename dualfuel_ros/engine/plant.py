@@ -72,13 +72,15 @@ SENSOR_NAMES = ("p_ivc", "t_ivc", "o2_ambient", "o2_intake", "o2_exhaust", "ca50
 class EngineConfig:
     """Everything about the plant that is not the operating point.
 
-    ``ignition_variability`` / ``burn_variability``: standard deviation of the log of a per-cycle
+    ``initial_soi``: the SOI at which the warm engine ran before the run (sets the initial air-path
+    and residual state). ``ignition_variability`` / ``burn_variability``: standard deviation of the log of a per-cycle
     multiplier on the pilot ignition delay / diffusion burn duration (0 = deterministic, as the
     paper's GT-ISE plant). ``sensors`` maps names of :data:`SENSOR_NAMES` to :class:`SensorSpec`.
     """
 
     geometry: EngineGeometry = TABLE1
     motored_cycles: int = 2
+    initial_soi: float = -5.0
     seed: int = 0
     ignition_variability: float = 0.0
     burn_variability: float = 0.0
@@ -145,22 +147,26 @@ class Engine:
         self.rng = np.random.default_rng(self.config.seed)
         self.index = 0
         self.time = 0.0
-        # the engine has been motored before the run: the EGR loop and residual hold air
+        # a warm engine: the air path and residual gas start converged for fired operation at
+        # the first demand and ``initial_soi``; the first cycles of the run are then motored
         self.airpath = EgrPath(self.demand.egr, X_O2_AIR, self.config.egr_delay,
                                self.config.manifold_time_constant)
-        self._x_o2_exhaust = X_O2_AIR
-        self._residual_mass, self._residual_t = 0.0, 400.0
-        self._residual_o2 = X_O2_AIR
-        for _ in range(3):
-            comp, t_ivc = self._compose(self.demand, fired=False)
-            res = closed_cycle(comp.charge, np.array([0.0]), self.geometry, self.theta)
+        self._residual_mass, self._residual_t, self._residual_o2 = 0.0, 800.0, X_O2_AIR
+        x_o2_exhaust = X_O2_AIR
+        for _ in range(6):
+            comp, t_ivc = self._compose(self.demand, fired=True)
+            res = closed_cycle(comp.charge, np.array([self.config.initial_soi]), self.geometry, self.theta)
             self._residual_mass, self._residual_t = self._residual(res, self.demand)
+            x_o2_exhaust = self._residual_o2 = float(comp.x_o2_exhaust[0])
+            self.airpath = EgrPath(self.demand.egr, x_o2_exhaust, self.config.egr_delay,
+                                   self.config.manifold_time_constant)
+        self._x_o2_exhaust = x_o2_exhaust
         specs = {name: self.config.sensors.get(name, SensorSpec()) for name in SENSOR_NAMES}
         initial = {"p_ivc": self.demand.p_im, "t_ivc": t_ivc, "o2_ambient": X_O2_AIR,
-                   "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": X_O2_AIR, "ca50": 0.0}
+                   "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": x_o2_exhaust, "ca50": 0.0}
         self.sensors = {n: Sensor(specs[n], self.rng, initial[n]) for n in SENSOR_NAMES}
         self._pending = None
-        self.soi = -10.0
+        self.soi = self.config.initial_soi
 
     # -- physics helpers ------------------------------------------------------------------------
     def _residual(self, res: CycleResult, demand: Demand):

@@ -1,0 +1,1 @@
+"""Orchestration: calibration, case files, running the node graph, recording, metrics, figures."""

@@ -1,0 +1,204 @@
+"""``dualfuel calibrate``: the paper's calibration workflow against the virtual engine.
+
+1. A seeded data set of steady-state points over Table 2's ranges from the plant (Latin
+   hypercube), saved as CSV, or the user's own CSV with the same columns.
+2. Fits of Eqn 22's coefficients by batch gradient descent on the CA50 RMSE (Fig. 3) and by
+   Levenberg-Marquardt, on the training share; errors on the held-out share.
+3. The calibrated ROS parameter file, the parity plots of Fig. 4, Table 4's measurement-error
+   study and the error of the paper's Table 3 coefficients on our engine.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import qmc
+
+from dualfuel_ros.engine.plant import steady_state
+from dualfuel_ros.model import calibration as cal
+from dualfuel_ros.model.coefficients import PAPER_TABLE3, save_coefficients
+from dualfuel_ros.resources import config_path
+
+TABLE2_RANGES = {
+    "speed_rpm": (1200.0, 1500.0),
+    "t_ivc_k": (372.56, 408.87),
+    "p_ivc_bar": (2.85, 4.37),
+    "phi_di": (0.2, 0.5),
+    "phi_ng": (0.2, 0.7),
+    "egr": (0.0, 0.5),
+    "soi_cad": (-20.0, -10.0),
+}
+"""The paper's Table 2: ranges of the 1054 calibration simulations."""
+
+PAPER_ERRORS = {"soc_sd": 0.2999, "soc_max": 1.4852, "ca50_sd": 0.5317, "ca50_max": 2.1902}
+"""The paper's Fig. 4 prediction errors with Table 3, CAD."""
+
+PAPER_TABLE4 = [
+    ("No error", "-", 0.5317, 2.1902),
+    ("P_IVC", "+0.05 bar", 0.5199, 2.2831), ("P_IVC", "-0.05 bar", 0.5493, 2.2530),
+    ("T_IVC", "+5 K", 0.5140, 2.3048), ("T_IVC", "-5 K", 0.5570, 2.3273),
+    ("EGR", "+5 %", 0.5533, 2.3861), ("EGR", "-5 %", 0.5206, 2.4774),
+    ("phi_DI", "+10 %", 0.5328, 2.7210), ("phi_DI", "-10 %", 0.5700, 2.6293),
+    ("phi_NG", "+10 %", 0.5362, 2.1428), ("phi_NG", "-10 %", 0.5273, 2.2416),
+    ("X_r", "+0.03", 0.5341, 2.0857), ("X_r", "-0.03", 0.5313, 2.2951),
+]
+"""The paper's Table 4 (SD, max of the CA50 prediction error, CAD)."""
+
+
+def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, progress=None) -> dict:
+    """Steady-state plant data at ``n_points`` Latin-hypercube points over Table 2 (seeded)."""
+    names = list(TABLE2_RANGES)
+    lo = np.array([TABLE2_RANGES[k][0] for k in names])
+    hi = np.array([TABLE2_RANGES[k][1] for k in names])
+    u = qmc.LatinHypercube(d=len(names), seed=seed).random(n_points)
+    x = {k: v for k, v in zip(names, (lo + u * (hi - lo)).T)}
+    out = {k: [] for k in cal.DATA_COLUMNS}
+    for start in range(0, n_points, batch):
+        sl = slice(start, start + batch)
+        st = steady_state(x["speed_rpm"][sl], x["p_ivc_bar"][sl], x["t_ivc_k"][sl], x["phi_di"][sl],
+                          x["phi_ng"][sl], x["egr"][sl], x["soi_cad"][sl])
+        for k in names:
+            out[k].append(x[k][sl])
+        out["x_r"].append(st["x_r"])
+        out["soc_cad"].append(st["soc"])
+        out["ca50_cad"].append(st["ca50"])
+        if progress:
+            progress.step("plant data set", min(start + batch, n_points), n_points)
+    data = {k: np.concatenate(v) for k, v in out.items()}
+    ok = np.isfinite(data["soc_cad"]) & np.isfinite(data["ca50_cad"])
+    return {k: v[ok] for k, v in data.items()}
+
+
+def _fmt_table(header, rows) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+FIT_METHODS = {"gradient-descent": cal.fit_gradient_descent,
+               "levenberg-marquardt": cal.fit_levenberg_marquardt}
+
+
+def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=None,
+        method="gradient-descent", objective="soc+ca50", max_iter=20000, progress=None) -> dict:
+    """The whole workflow; returns the summary also written to ``out_dir/calibration.json``.
+
+    Both methods are fitted with both objectives (:data:`cal.OBJECTIVES`) for the comparison
+    table; the parameter file gets the fit of ``method`` with ``objective``.
+    """
+    from dualfuel_ros.bench import plots
+
+    if method not in FIT_METHODS:
+        raise ValueError(f"method={method!r} must be one of {', '.join(FIT_METHODS)}")
+    if objective not in cal.OBJECTIVES:
+        raise ValueError(f"objective={objective!r} must be one of {', '.join(cal.OBJECTIVES)}")
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    timings = {}
+    t0 = time.perf_counter()
+    if data_csv is None:
+        data = generate_dataset(n_points, seed, progress=progress)
+        csv_path = cal.write_dataset(data, out_dir / "calibration_data.csv")
+        source = f"virtual engine, {len(data['soc_cad'])} Latin-hypercube points over Table 2, seed {seed}"
+    else:
+        data = cal.read_dataset(data_csv)
+        csv_path = Path(data_csv)
+        source = f"user data {csv_path} ({len(data['soc_cad'])} points)"
+    timings["data_s"] = time.perf_counter() - t0
+    n = len(data["soc_cad"])
+    train_idx, test_idx = cal.split_holdout(n, holdout, seed)
+    if len(train_idx) < 2 * len(cal.COEFFICIENT_NAMES):
+        raise ValueError(f"{len(train_idx)} training points are too few to fit "
+                         f"{len(cal.COEFFICIENT_NAMES)} coefficients")
+    train, test = cal.subset(data, train_idx), cal.subset(data, test_idx)
+    x_r_mean = float(np.mean(train["x_r"]))
+    if progress:
+        progress.say(f"{n} points: {len(train_idx)} to fit, {len(test_idx)} held out")
+    fits, methods = {}, {}
+    order = [(objective, method)] + [(o, m) for o in cal.OBJECTIVES for m in FIT_METHODS
+                                      if (o, m) != (objective, method)]
+    for obj, name in order:
+        key = f"{name}/{obj}"
+        if progress:
+            progress.say(f"fitting {key}")
+        report = (lambda it, r, k=key: progress.say(f"{k} iteration {it}: RMSE {r:.4f} CAD")) \
+            if progress else None
+        t0 = time.perf_counter()
+        kwargs = {"max_iter": max_iter, "progress": report} if name == "gradient-descent" else {}
+        fit = FIT_METHODS[name](train, PAPER_TABLE3, obj, **kwargs)
+        timings[f"{key}_s"] = time.perf_counter() - t0
+        coeffs = fit.coeffs.__class__(**{**fit.coeffs.as_dict(), "x_r_mean": x_r_mean})
+        fits[key] = coeffs
+        methods[key] = {"method": fit.method, "objective": obj, "iterations": fit.iterations,
+                        "train_rmse": fit.rmse, "train": cal.prediction_errors(train, coeffs),
+                        "holdout": cal.prediction_errors(test, coeffs) if len(test_idx) else None,
+                        "all": cal.prediction_errors(data, coeffs), "coefficients": coeffs.as_dict(),
+                        "seconds": timings[f"{key}_s"]}
+    methods["paper-table3"] = {"method": "paper's Table 3 (no fit)", "objective": "-",
+                               "all": cal.prediction_errors(data, PAPER_TABLE3),
+                               "coefficients": PAPER_TABLE3.as_dict()}
+    chosen_key = f"{method}/{objective}"
+    chosen = fits[chosen_key]
+    params_out = Path(params_out) if params_out else config_path("params", "model_calibrated.yaml")
+    stats = methods[chosen_key]["holdout"] or methods[chosen_key]["all"]
+    save_coefficients(chosen, params_out, comment=(
+        f"CA50 model (Eqn 22) calibrated by `dualfuel calibrate`: {methods[chosen_key]['method']}, "
+        f"objective {objective}.\n"
+        f"Data: {source}; {len(test_idx)} points held out.\n"
+        f"Held-out errors: CA50 SD {stats['ca50_sd']:.4f} CAD, max {stats['ca50_max']:.4f} CAD; "
+        f"SOC SD {stats['soc_sd']:.4f} CAD, max {stats['soc_max']:.4f} CAD.\n"
+        "Units: pressure bar, temperature K, speed rpm, fractions 0-1, angles CAD.\n"
+        "x_r_mean is the mean residual gas fraction of the fitted points."))
+    if progress:
+        progress.say(f"wrote {params_out}; Table 4 study and figures")
+    table4 = cal.measurement_error_study(data, chosen)
+    soc_pred, ca50_pred = cal.predict(data, chosen)
+    label = f"{methods[chosen_key]['method']}, objective {objective}"
+    figs = {"fig4a": plots.parity(data["soc_cad"], soc_pred, "SOC", out_dir / "fig4a_soc_parity.png",
+                                  f"Eqn 21 ({label}) vs virtual engine"),
+            "fig4b": plots.parity(data["ca50_cad"], ca50_pred, "CA50", out_dir / "fig4b_ca50_parity.png",
+                                  f"Eqn 22 ({label}) vs virtual engine")}
+    summary = {"source": source, "csv": str(csv_path), "points": n, "holdout_points": int(len(test_idx)),
+               "params_file": str(params_out), "written": chosen_key, "methods": methods,
+               "paper_errors": PAPER_ERRORS, "table4": table4,
+               "table4_paper": [dict(source=s, error=e, sd=sd, max=mx) for s, e, sd, mx in PAPER_TABLE4],
+               "timings": timings, "figures": {k: str(v) for k, v in figs.items()}}
+    (out_dir / "calibration.json").write_text(json.dumps(summary, indent=2))
+    (out_dir / "calibration.md").write_text(render_markdown(summary))
+    return summary
+
+
+def render_markdown(summary: dict) -> str:
+    """The two tables of the calibration: prediction errors beside the paper's, and Table 4."""
+    p = summary["paper_errors"]
+    rows = []
+    for key, m in summary["methods"].items():
+        for part in ("train", "holdout", "all"):
+            e = m.get(part)
+            if e:
+                rows.append([m["method"], m["objective"], part, f"{e['soc_sd']:.4f}", f"{e['soc_max']:.4f}",
+                             f"{e['ca50_sd']:.4f}", f"{e['ca50_max']:.4f}"])
+    rows.append(["paper (GT-ISE, Table 3)", "CA50", "all 1054", f"{p['soc_sd']:.4f}", f"{p['soc_max']:.4f}",
+                 f"{p['ca50_sd']:.4f}", f"{p['ca50_max']:.4f}"])
+    err = _fmt_table(["coefficients", "objective", "points", "SOC error SD", "SOC error max", "CA50 error SD",
+                      "CA50 error max"], rows)
+    paper4 = {(r["source"], i): r for i, r in enumerate(summary["table4_paper"])}
+    t4 = []
+    for i, r in enumerate(summary["table4"]):
+        pr = paper4.get((r["source"], i))
+        t4.append([r["source"], r["error"], f"{r['sd']:.4f}", f"{r['max']:.4f}",
+                   f"{pr['sd']:.4f}" if pr else "", f"{pr['max']:.4f}" if pr else ""])
+    t4_text = _fmt_table(["error source", "error value", "SD ours", "max ours", "SD paper", "max paper"], t4)
+    return (f"# Calibration of the CA50 model\n\nData: {summary['source']}.\n"
+            f"Parameter file written: `{summary['params_file']}` ({summary['written']}).\n\n"
+            "Objective `soc+ca50` fits SOC (Eqn 21) and CA50 (Eqn 22) errors together; `ca50` is "
+            "the CA50 RMSE alone. CA50 alone cannot separate Eqn 22's ignition-delay term from its "
+            "burn term, which shows as a large SOC error.\n\n"
+            "## Prediction errors (CAD; error = model - engine; max is of |error|)\n\n"
+            f"{err}\n\n## Table 4: CA50 prediction error with one measurement error at a time (CAD)\n\n"
+            "EGR +-5 % is read as +-5 percentage points (0.05 as a fraction); the equivalence-ratio "
+            "errors are relative.\n\n"
+            f"{t4_text}\n")

@@ -1,0 +1,29 @@
+"""One-line progress reports for long jobs (stderr, so stdout stays clean for results)."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+
+class Progress:
+    """``Progress("calibrate").step("data set", 300, 1054)`` prints
+    ``[calibrate   12.3 s] data set 300/1054`` (at most every ``every`` seconds unless final)."""
+
+    def __init__(self, job: str, stream=None, every: float = 0.5):
+        self.job = job
+        self.stream = stream or sys.stderr
+        self.t0 = time.perf_counter()
+        self.every = every
+        self._last = -1e9
+
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.t0
+
+    def say(self, text: str) -> None:
+        print(f"[{self.job} {self.elapsed():6.1f} s] {text}", file=self.stream, flush=True)
+        self._last = self.elapsed()
+
+    def step(self, what: str, done: int, total: int) -> None:
+        if done >= total or self.elapsed() - self._last >= self.every:
+            self.say(f"{what} {done}/{total}")

@@ -1,0 +1,293 @@
+"""Calibration of the CA50 model (Eqn 22) on steady-state data: batch gradient descent on the
+CA50 RMSE (the paper's Fig. 3) and Levenberg-Marquardt (scipy.optimize.least_squares) for
+comparison. numpy/scipy only.
+
+A data set is a mapping of equal-length arrays with the columns of :data:`DATA_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
+from dualfuel_ros.model import combustion as cm
+from dualfuel_ros.model.coefficients import COEFFICIENT_NAMES, ModelCoefficients
+
+DATA_COLUMNS = {
+    "speed_rpm": "engine speed N, rpm",
+    "p_ivc_bar": "cylinder pressure at IVC, bar (absolute)",
+    "t_ivc_k": "charge temperature at IVC, K",
+    "phi_di": "diesel equivalence ratio (Eqn 6)",
+    "phi_ng": "natural-gas equivalence ratio (Eqn 5)",
+    "egr": "EGR mass fraction, 0-1",
+    "x_r": "residual gas mass fraction (Eqn 11), 0-1",
+    "soi_cad": "start of diesel injection, CAD aTDC",
+    "soc_cad": "start of combustion, CAD aTDC",
+    "ca50_cad": "crank angle of 50 % heat release, CAD aTDC",
+}
+"""Columns of a calibration CSV (one row per steady-state operating point) and their meaning."""
+
+
+def read_dataset(path) -> dict[str, np.ndarray]:
+    """Read a calibration CSV with (at least) the :data:`DATA_COLUMNS`; ValueError on bad data."""
+    path = Path(path)
+    try:
+        with path.open(newline="") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in DATA_COLUMNS if c not in (reader.fieldnames or [])]
+            if missing:
+                raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; "
+                                 f"expected {', '.join(DATA_COLUMNS)}")
+            rows = list(reader)
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read: {exc}") from None
+    if not rows:
+        raise ValueError(f"{path}: no data rows")
+    data = {}
+    for col in DATA_COLUMNS:
+        values = []
+        for line, row in enumerate(rows, start=2):
+            try:
+                values.append(float(row[col]))
+            except (TypeError, ValueError):
+                raise ValueError(f"{path}:{line}: column {col}={row[col]!r} is not a number") from None
+        data[col] = np.array(values)
+        if not np.all(np.isfinite(data[col])):
+            line = int(np.argmax(~np.isfinite(data[col]))) + 2
+            raise ValueError(f"{path}:{line}: column {col} is not finite")
+    return data
+
+
+def write_dataset(data: dict, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(list(DATA_COLUMNS))
+        for row in zip(*(np.asarray(data[c]) for c in DATA_COLUMNS)):
+            writer.writerow([f"{v:.6g}" for v in row])
+    return path
+
+
+def predict(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1):
+    """(SOC by Eqn 21, CA50 by Eqn 22) for every row of ``data``."""
+    soc = cm.soc_simplified(data["soi_cad"], data["p_ivc_bar"], data["t_ivc_k"], data["speed_rpm"],
+                            data["egr"], data["phi_ng"], data["phi_di"], coeffs, geometry)
+    ca50 = cm.ca50_from_soc(soc, data["egr"], data["x_r"], data["phi_ng"], data["phi_di"], coeffs)
+    return soc, ca50
+
+
+def model_and_jacobian(vector, data, geometry: EngineGeometry = TABLE1):
+    """SOC (Eqn 21), CA50 (Eqn 22) and their derivatives with respect to the coefficients in
+    :data:`COEFFICIENT_NAMES` order: (M,), (M,), (M, 11), (M, 11). Analytic, so the fits need no
+    differencing."""
+    c1, c2, c3, c4, c5, c6, c8, c9, c10, c11, k_c = vector
+    soi, n, egr = data["soi_cad"], data["speed_rpm"], data["egr"]
+    png, pdi = data["phi_ng"], data["phi_di"]
+    ln_r = np.log(geometry.volume(geometry.theta_ivc) / geometry.volume(soi))
+    ln_p = np.log(data["p_ivc_bar"]) + k_c * ln_r
+    t = data["t_ivc_k"] * np.exp((k_c - 1.0) * ln_r)
+    pw = np.exp(c6 * ln_p)
+    x = c5 * pw / t
+    ex = np.exp(x)
+    lin = c1 * egr + c2
+    s1 = png ** c3 + pdi ** c4
+    a = lin * n * s1 * ex
+    xd1 = 1.0 + egr + data["x_r"]
+    g = xd1 ** c8
+    s2 = png ** c9 + pdi ** c10
+    b = c11 * g * s2
+    zero = np.zeros_like(a)
+    jac_soc = np.column_stack([
+        egr * n * s1 * ex, n * s1 * ex,
+        lin * n * png ** c3 * np.log(png) * ex, lin * n * pdi ** c4 * np.log(pdi) * ex,
+        a * pw / t, a * x * ln_p, zero, zero, zero, zero, a * x * ln_r * (c6 - 1.0)])
+    jac_burn = np.column_stack([
+        zero, zero, zero, zero, zero, zero,
+        b * np.log(xd1), c11 * g * png ** c9 * np.log(png), c11 * g * pdi ** c10 * np.log(pdi),
+        g * s2, zero])
+    return soi + a, soi + a + b, jac_soc, jac_soc + jac_burn
+
+
+OBJECTIVES = ("soc+ca50", "ca50")
+"""Fit objectives. "ca50": the CA50 RMSE alone, as the paper's Fig. 3 states. "soc+ca50": the
+RMSE of SOC and CA50 errors together (both in CAD). CA50 alone cannot tell the ignition-delay
+term of Eqn 22 from the burn term (only their sum is observed), so a CA50-only fit may trade one
+for the other and predict SOC badly; the paper's SOC errors (Fig. 4a) show its coefficients
+predict both, which the joint objective enforces."""
+
+
+def _residuals(vector, data, objective, geometry):
+    soc, ca50, j_soc, j_ca50 = model_and_jacobian(vector, data, geometry)
+    r_ca50 = ca50 - data["ca50_cad"]
+    if objective == "ca50":
+        return r_ca50, j_ca50
+    return np.concatenate([soc - data["soc_cad"], r_ca50]), np.vstack([j_soc, j_ca50])
+
+
+def _check_objective(objective):
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective={objective!r} must be one of {', '.join(OBJECTIVES)}")
+
+
+@dataclass
+class FitResult:
+    method: str
+    objective: str
+    coeffs: ModelCoefficients
+    rmse: float
+    iterations: int
+    history: list
+
+
+def _rmse(residual):
+    return float(np.sqrt(np.mean(residual ** 2)))
+
+
+def _scales(initial, data, objective, geometry):
+    """Diagonal preconditioner: each coefficient scaled so that a unit change of the scaled
+    coordinate moves the residual vector by one unit (Jacobian column norms at the start)."""
+    _, jac = _residuals(np.array(initial.as_vector()), data, objective, geometry)
+    norms = np.sqrt(np.mean(jac ** 2, axis=0))
+    base = np.abs(np.array(initial.as_vector()))
+    return np.where(norms > 0, 1.0 / np.maximum(norms, 1e-300), np.where(base > 0, base, 1.0))
+
+
+def fit_gradient_descent(data, initial: ModelCoefficients, objective: str = "soc+ca50",
+                         geometry: EngineGeometry = TABLE1, max_iter: int = 20000,
+                         tol: float = 1e-9, progress: Callable[[int, float], None] | None = None
+                         ) -> FitResult:
+    """Batch gradient descent on the RMSE (paper, Fig. 3).
+
+    Each iteration evaluates the model and the RMSE gradient over the whole batch and steps
+    against the gradient. The coefficients span eight orders of magnitude, so the descent runs in
+    coordinates preconditioned by the Jacobian's column norms at the initial guess; the step
+    length adapts (x1.2 after an accepted step, halved until the RMSE decreases). It stops when the
+    RMSE can no longer be decreased (relative gain below ``tol`` over 50 iterations) or after
+    ``max_iter`` iterations.
+    """
+    _check_objective(objective)
+    scale = _scales(initial, data, objective, geometry)
+    z = np.array(initial.as_vector()) / scale
+
+    def evaluate(zv):
+        r, jac = _residuals(zv * scale, data, objective, geometry)
+        rmse = _rmse(r)
+        return rmse, (jac * scale).T @ r / (len(r) * max(rmse, 1e-300))
+
+    rmse, grad = evaluate(z)
+    step, history = 1e-2, [rmse]
+    it = 0
+    for it in range(1, max_iter + 1):
+        accepted = False
+        while step > 1e-14:
+            z_new = z - step * grad
+            with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                rmse_new, grad_new = evaluate(z_new)
+            if np.isfinite(rmse_new) and rmse_new < rmse:
+                accepted = True
+                break
+            step *= 0.5
+        if not accepted:
+            break
+        z, rmse, grad = z_new, rmse_new, grad_new
+        step *= 1.2
+        history.append(rmse)
+        if progress and it % 1000 == 0:
+            progress(it, rmse)
+        if it > 50 and (history[-51] - rmse) / rmse < tol:
+            break
+    return FitResult("gradient descent", objective, initial.with_vector(z * scale), rmse, it, history)
+
+
+def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "soc+ca50",
+                            geometry: EngineGeometry = TABLE1) -> FitResult:
+    """Levenberg-Marquardt on the same residuals (scipy.optimize.least_squares, method 'lm'),
+    with the analytic Jacobian, in the same preconditioned coordinates as the gradient descent."""
+    _check_objective(objective)
+    scale = _scales(initial, data, objective, geometry)
+
+    def residual(zv):
+        return _residuals(zv * scale, data, objective, geometry)[0]
+
+    def jacobian(zv):
+        return _residuals(zv * scale, data, objective, geometry)[1] * scale
+
+    z0 = np.array(initial.as_vector()) / scale
+    sol = least_squares(residual, z0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12, max_nfev=5000)
+    coeffs = initial.with_vector(sol.x * scale)
+    return FitResult("Levenberg-Marquardt", objective, coeffs, _rmse(sol.fun), int(sol.nfev), [])
+
+
+def prediction_errors(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1) -> dict:
+    """SD and max |.| of the SOC (Eqn 21) and CA50 (Eqn 22) prediction errors (predicted - data), CAD."""
+    soc, ca50 = predict(data, coeffs, geometry)
+    e_soc, e_ca50 = soc - data["soc_cad"], ca50 - data["ca50_cad"]
+    return {"soc_sd": float(np.std(e_soc)), "soc_max": float(np.max(np.abs(e_soc))),
+            "ca50_sd": float(np.std(e_ca50)), "ca50_max": float(np.max(np.abs(e_ca50))),
+            "ca50_rmse": _rmse(e_ca50), "soc_mean": float(np.mean(e_soc)),
+            "ca50_mean": float(np.mean(e_ca50))}
+
+
+def split_holdout(n: int, share: float, seed: int):
+    """Indices (train, test) with ``share`` of the n points held out, drawn with ``seed``."""
+    if not 0.0 <= share < 1.0:
+        raise ValueError(f"holdout={share} must be in [0, 1)")
+    order = np.random.default_rng(seed).permutation(n)
+    n_test = int(round(share * n))
+    return np.sort(order[n_test:]), np.sort(order[:n_test])
+
+
+def subset(data, idx):
+    return {k: np.asarray(v)[idx] for k, v in data.items()}
+
+
+MEASUREMENT_ERRORS = (
+    # (label, column, kind, value): the rows of the paper's Table 4
+    ("P_IVC", "p_ivc_bar", "add", +0.05), ("P_IVC", "p_ivc_bar", "add", -0.05),
+    ("T_IVC", "t_ivc_k", "add", +5.0), ("T_IVC", "t_ivc_k", "add", -5.0),
+    ("EGR", "egr", "add", +0.05), ("EGR", "egr", "add", -0.05),
+    ("phi_DI", "phi_di", "scale", +0.10), ("phi_DI", "phi_di", "scale", -0.10),
+    ("phi_NG", "phi_ng", "scale", +0.10), ("phi_NG", "phi_ng", "scale", -0.10),
+    ("X_r", "x_r", "add", +0.03), ("X_r", "x_r", "add", -0.03),
+)
+"""Table 4's error sources. EGR +-5 % is read as +-5 percentage points of EGR (0.05 as a fraction):
+Table 2 states EGR in %, and an O2-based EGR estimate errs by an absolute amount (at zero EGR a
+relative error would be no error at all). The equivalence ratios' +-10 % are relative."""
+
+
+def perturb(data, column: str, kind: str, value: float):
+    """A copy of ``data`` with one model input perturbed (clipped to the model's domain)."""
+    out = dict(data)
+    x = np.asarray(data[column], dtype=float)
+    x = x + value if kind == "add" else x * (1.0 + value)
+    if column in ("egr", "x_r"):
+        x = np.clip(x, 0.0, 0.99)
+    out[column] = x
+    return out
+
+
+def measurement_error_study(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1,
+                            errors=MEASUREMENT_ERRORS) -> list[dict]:
+    """Table 4: SD and max |.| of the CA50 prediction error with one input error at a time."""
+    rows = [dict(source="No error", error="-", **_ca50_stats(data, coeffs, geometry))]
+    for label, column, kind, value in errors:
+        text = (f"{value:+g} bar" if column == "p_ivc_bar" else f"{value:+g} K" if column == "t_ivc_k"
+                else f"{value * 100:+g} %" if kind == "scale" else
+                f"{value * 100:+g} % (points)" if column == "egr" else f"{value:+g}")
+        rows.append(dict(source=label, error=text,
+                         **_ca50_stats(perturb(data, column, kind, value), coeffs, geometry, data)))
+    return rows
+
+
+def _ca50_stats(inputs, coeffs, geometry, truth=None):
+    truth = inputs if truth is None else truth
+    _, ca50 = predict(inputs, coeffs, geometry)
+    e = ca50 - truth["ca50_cad"]
+    return {"sd": float(np.std(e)), "max": float(np.max(np.abs(e)))}
