@@ -7,7 +7,11 @@ package_name = "dualfuel_ros"
 
 # Executables: the ROS nodes (ros2 run dualfuel_ros <name>) and the dualfuel command.
 NODES = {
-    # filled as nodes land: "plant": "dualfuel_ros.nodes.plant:main", ...
+    "plant": "dualfuel_ros.nodes.plant:main",
+    "egr_estimator": "dualfuel_ros.nodes.egr_estimator:main",
+    "adaptive_controller": "dualfuel_ros.nodes.adaptive_controller:main",
+    "feedforward_controller": "dualfuel_ros.nodes.feedforward_controller:main",
+    "test_bench": "dualfuel_ros.nodes.test_bench:main",
 }
 CONSOLE_SCRIPTS = [f"{name} = {target}" for name, target in NODES.items()] + [
     "dualfuel = dualfuel_ros.cli:main",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 
 class UserError(Exception):
@@ -26,6 +27,34 @@ def _cmd_calibrate(args) -> int:
           f"{', '.join(summary['figures'].values())} and {args.out}/calibration.md "
           f"in {progress.elapsed():.1f} s")
     return 0
+
+
+def _cmd_run(args) -> int:
+    from dualfuel_ros.bench.cases import CaseError
+    from dualfuel_ros.bench.graph import RunError
+    from dualfuel_ros.bench.progress import Progress
+    from dualfuel_ros.bench.run import run_case, summary_lines
+    progress = Progress("run")
+    out = args.out or f"out/{Path(args.case).stem}"
+    try:
+        results = run_case(args.case, out, processes=args.processes, realtime=args.realtime,
+                           executor=args.executor, progress=lambda text: progress.step_text(text))
+    except (CaseError, RunError) as exc:
+        raise UserError(str(exc)) from None
+    print("\n".join(summary_lines(results)))
+    return 0
+
+
+def _cmd_echo(args) -> int:
+    from dualfuel_ros.bench.echo import echo
+    return echo(args.topic, count=1 if args.once else args.n, wait=args.wait)
+
+
+def _cmd_record(args) -> int:
+    from dualfuel_ros.bench.record import record
+    if not args.all and not args.topics:
+        raise UserError("name the topics to record, or --all")
+    return record(args.output, None if args.all else args.topics, duration=args.duration)
 
 
 def _positive_int(text: str) -> int:
@@ -59,6 +88,32 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fit objective of the written fit (default soc+ca50)")
     p.add_argument("--max-iter", type=_positive_int, default=20000, help="gradient-descent iterations")
     p.set_defaults(func=_cmd_calibrate)
+
+    p = sub.add_parser("run", help="run a case file through the ROS graph, record a bag, compute metrics",
+                       description="Run each controller the case lists (a fresh plant each), record every "
+                       "topic to DIR/bag/<controller>/ (rosbag2, MCAP), write DIR/metrics.json and "
+                       "DIR/fig7_<case>.png.")
+    p.add_argument("case", help="case file (YAML), e.g. config/cases/case1.yaml")
+    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default out/<case name>)")
+    p.add_argument("--processes", action="store_true", help="run every node in its own process")
+    p.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
+    p.add_argument("--executor", choices=["events", "single"], default="events",
+                   help="executor of the in-process graph (default: rclpy's EventsExecutor)")
+    p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
+    p.add_argument("topic")
+    p.add_argument("--once", action="store_true", help="print one message and exit")
+    p.add_argument("-n", type=_positive_int, default=None, help="print N messages and exit")
+    p.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the topic to appear")
+    p.set_defaults(func=_cmd_echo)
+
+    p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")
+    p.add_argument("topics", nargs="*", help="topics to record")
+    p.add_argument("-a", "--all", action="store_true", help="record every topic")
+    p.add_argument("-o", "--output", default=None, help="bag folder (default rosbag2_<date>_<time>)")
+    p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.set_defaults(func=_cmd_record)
     return parser
 
 

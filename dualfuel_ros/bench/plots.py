@@ -36,3 +36,37 @@ def parity(actual, predicted, name: str, path, subtitle: str = "") -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+COLORS = {"adaptive": "tab:green", "feedforward": "tab:blue"}
+
+
+def case_figure(case, traces: dict, path) -> Path:
+    """Fig. 7 style: CA50 of each controller and the reference on top, the SOI below."""
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.0), dpi=120, sharex=True,
+                                   gridspec_kw={"height_ratios": [2, 1]})
+    ref_drawn = False
+    for controller, tr in traces.items():
+        t = tr["time"]
+        if not ref_drawn:
+            ax1.step(t, tr["ca50_ref"], where="post", color="tab:red", lw=1.2, label="reference CA50")
+            ref_drawn = True
+        ax1.plot(t, tr["ca50"], ".-", ms=3, lw=0.8, color=COLORS.get(controller), label=f"CA50, {controller}")
+        ax2.plot(t, tr["soi"], ".-", ms=3, lw=0.8, color=COLORS.get(controller), label=f"SOI, {controller}")
+    for at in case.change_times():
+        for ax in (ax1, ax2):
+            ax.axvline(at, color="0.6", lw=0.6, ls=":")
+    ax1.set_ylabel("CA50 (CAD aTDC)")
+    ax1.set_title(case.description, fontsize=9)
+    ax1.legend(fontsize=8, loc="lower right")
+    ax1.grid(alpha=0.3)
+    ax2.set_ylabel("SOI (CAD aTDC)")
+    ax2.set_xlabel("time (s)")
+    ax2.legend(fontsize=8, loc="lower right")
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -24,6 +24,11 @@ class Progress:
         print(f"[{self.job} {self.elapsed():6.1f} s] {text}", file=self.stream, flush=True)
         self._last = self.elapsed()
 
+    def step_text(self, text: str) -> None:
+        """Report ``text`` unless the last report was under ``every`` seconds ago."""
+        if self.elapsed() - self._last >= self.every or text.endswith(")"):
+            self.say(text)
+
     def step(self, what: str, done: int, total: int) -> None:
         if done >= total or self.elapsed() - self._last >= self.every:
             self.say(f"{what} {done}/{total}")

@@ -108,21 +108,34 @@ class AdaptiveController:
         self._pending = (y_d, x1, x2, u, saturated)
         return u, saturated
 
-    def predicted_output(self) -> float:
-        """y_bar of Eqn 31 for the last command."""
+    def predicted_output(self, u_applied: float | None = None) -> float:
+        """y_bar of Eqn 31 for the last command (with ``u_applied`` in place of the command)."""
         y_d, x1, x2, u, _ = self._pending
-        return u + self.alpha_bar * x1 + self.beta_bar * x2
+        return (u if u_applied is None else u_applied) + self.alpha_bar * x1 + self.beta_bar * x2
 
-    def observe(self, y: float) -> bool:
+    @property
+    def pending(self) -> bool:
+        """Whether a command awaits its cycle's CA50."""
+        return self._pending is not None
+
+    def observe(self, y: float, u_applied: float | None = None) -> bool:
         """Update alpha_bar, beta_bar from the measured CA50 of the last commanded cycle.
 
+        ``u_applied`` is the SOI the injector actually received, when it may differ from this
+        controller's command (shadow mode, another controller driving): the observer then uses
+        the prediction error with that SOI, so it learns the engine and not the other controller.
         Returns False (no adaptation) when there is no pending command or ``y`` is not finite
-        (a misfire or motored cycle has no CA50).
+        (a misfire or motored cycle has no CA50); the pending command is dropped either way.
         """
-        if self._pending is None or not math.isfinite(y):
+        if self._pending is None:
             return False
-        y_d, x1, x2, _, saturated = self._pending
-        if saturated or self.error_signal == "prediction":
+        if not math.isfinite(y):
+            self._pending = None
+            return False
+        y_d, x1, x2, u, saturated = self._pending
+        if u_applied is not None and math.isfinite(u_applied) and abs(u_applied - u) > 1e-9:
+            error = y - self.predicted_output(u_applied)
+        elif saturated or self.error_signal == "prediction":
             error = y - self.predicted_output()
         else:
             error = y - y_d

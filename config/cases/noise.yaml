@@ -1,0 +1,20 @@
+# Fig. 8: the adaptive controller with CA50 measurement noise (sigma = 0.5 CAD), at Case 1's
+# first operating condition for 10 s.
+name: noise
+description: "Fig. 8: adaptive control with CA50 measurement noise, sigma 0.5 CAD, Case 1 first condition"
+duration: 10.0
+seed: 0
+controllers: [adaptive]
+shadow: true
+initial:
+  speed: 1200   # rpm
+  p_im_gauge: 2   # bar gauge (Table A: 2 bar)
+  t_im: 300   # K
+  phi_di: 0.4
+  phi_ng: 0.4
+  egr: 0.25   # mass fraction
+  ca50_ref: 8   # CAD aTDC
+changes: []
+plant:
+  sensors:
+    ca50: {noise: 0.5}   # CAD, standard deviation of the in-cylinder CA50 measurement

@@ -1,0 +1,246 @@
+"""Case files: the operating-point schedule of a run, checked on load.
+
+A case file is YAML::
+
+    name: case1
+    description: Table A case 1, reference CA50 step 8 -> 10 CAD at 5 s
+    duration: 10.0                 # s of simulated time
+    seed: 0                        # plant noise / variability seed
+    controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
+    shadow: true                   # the other controller runs in shadow mode
+    initial:                       # the first operating condition
+      speed: 1200                  # rpm
+      p_im_gauge: 2.0              # intake-manifold pressure, bar gauge (Table A)
+      t_im: 300                    # intake-manifold temperature, K
+      phi_di: 0.4                  # diesel equivalence ratio
+      phi_ng: 0.4                  # natural-gas equivalence ratio
+      egr: 0.25                    # EGR valve command, mass fraction
+      ca50_ref: 8.0                # reference CA50, CAD aTDC
+    changes:                       # zero or more, in time order
+      - at: 5.0                    # s; the change starts after this instant
+        ramp: 0.5                  # s; 0 = step
+        set: {speed: 1500}
+    plant:                         # optional plant settings
+      motored_cycles: 2
+      ignition_variability: 0.0    # SD of ln(ignition-delay multiplier)
+      burn_variability: 0.0
+      sensors:                     # noise / bias / lag per sensor
+        ca50: {noise: 0.5}
+    faults: []                     # reserved for fault injection cases
+
+Errors name the file, the key, the value and what is allowed (:class:`CaseError`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import yaml
+
+from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES
+
+CONTROLLERS = ("adaptive", "feedforward")
+
+SIGNALS = {
+    # name: (lo, hi, unit, meaning)
+    "speed": (*DEMAND_LIMITS["speed"], "engine speed"),
+    "p_im_gauge": (DEMAND_LIMITS["p_im"][0] - ATMOSPHERE, DEMAND_LIMITS["p_im"][1] - ATMOSPHERE,
+                   "bar gauge", "intake-manifold pressure"),
+    "t_im": (*DEMAND_LIMITS["t_im"], "intake-manifold temperature"),
+    "phi_di": (*DEMAND_LIMITS["phi_di"], "diesel equivalence ratio"),
+    "phi_ng": (*DEMAND_LIMITS["phi_ng"], "natural-gas equivalence ratio"),
+    "egr": (*DEMAND_LIMITS["egr"], "EGR valve command"),
+    "ca50_ref": (-10.0, 30.0, "CAD aTDC", "reference CA50"),
+}
+"""Scheduled signals with the plant's validity limits."""
+
+TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial", "changes",
+            "plant", "faults"}
+PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
+SENSOR_KEYS = {"noise", "bias", "lag"}
+CHANGE_KEYS = {"at", "ramp", "set"}
+
+
+class CaseError(ValueError):
+    """A case file that cannot be run; the message names file, key, value and what is allowed."""
+
+
+@dataclass(frozen=True)
+class Change:
+    at: float
+    ramp: float
+    values: dict
+
+
+@dataclass(frozen=True)
+class Case:
+    name: str
+    description: str
+    duration: float
+    seed: int
+    controllers: tuple
+    shadow: bool
+    initial: dict
+    changes: tuple
+    plant: dict = field(default_factory=dict)
+    faults: tuple = ()
+    path: str = ""
+
+    def value(self, signal: str, t: float) -> float:
+        """The scheduled value of ``signal`` at simulated time ``t`` (s).
+
+        A step applies strictly after its ``at`` instant (the paper's "still 8 CAD at 5 s"); a ramp
+        goes linearly from the value before it to the new value over ``ramp`` seconds.
+        """
+        v = self.initial[signal]
+        for ch in self.changes:
+            if signal not in ch.values:
+                continue
+            if t <= ch.at + 1e-9:
+                break
+            new = ch.values[signal]
+            if ch.ramp > 0.0 and t < ch.at + ch.ramp:
+                v = v + (new - v) * (t - ch.at) / ch.ramp
+                break
+            v = new
+        return v
+
+    def change_times(self) -> list[float]:
+        """Instants at which an operating condition ends and the next begins."""
+        return [ch.at for ch in self.changes]
+
+
+def _err(path, key, value, allowed):
+    return CaseError(f"{path}: {key}={value!r}: {allowed}")
+
+
+def _number(path, key, value, lo=-math.inf, hi=math.inf, unit=""):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise _err(path, key, value, "must be a number")
+    value = float(value)
+    if not math.isfinite(value) or not lo <= value <= hi:
+        u = f" {unit}" if unit else ""
+        raise _err(path, key, value, f"must be between {lo:g} and {hi:g}{u}")
+    return value
+
+
+def _unknown(path, where, got: dict, allowed: set):
+    extra = sorted(set(got) - allowed)
+    if extra:
+        raise _err(path, f"{where}{extra[0]}", got[extra[0]], f"unknown key; allowed: {', '.join(sorted(allowed))}")
+
+
+def _signals(path, where, values, require_all):
+    if not isinstance(values, dict):
+        raise _err(path, where.rstrip("."), values, "must be a mapping of signal: value")
+    _unknown(path, where, values, set(SIGNALS))
+    if require_all:
+        missing = [s for s in SIGNALS if s not in values]
+        if missing:
+            raise _err(path, f"{where}{missing[0]}", None, f"missing; {where.rstrip('.')} needs "
+                       f"{', '.join(SIGNALS)}")
+    out = {}
+    for name, v in values.items():
+        lo, hi, unit, _ = SIGNALS[name]
+        out[name] = _number(path, f"{where}{name}", v, lo, hi, unit)
+    return out
+
+
+def parse_case(doc, path: str = "<case>") -> Case:
+    """Validate a loaded YAML document and build a :class:`Case`."""
+    if not isinstance(doc, dict):
+        raise CaseError(f"{path}: a case file must be a YAML mapping, got {type(doc).__name__}")
+    _unknown(path, "", doc, TOP_KEYS)
+    for key in ("name", "duration", "initial", "controllers"):
+        if key not in doc:
+            raise _err(path, key, None, "missing; required keys: name, duration, initial, controllers")
+    name = doc["name"]
+    if not isinstance(name, str) or not name.strip() or "/" in name:
+        raise _err(path, "name", name, "must be a non-empty string without '/'")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise _err(path, "description", description, "must be a string")
+    duration = _number(path, "duration", doc["duration"], 0.05, 3600.0, "s")
+    seed = doc.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise _err(path, "seed", seed, "must be a whole number >= 0")
+    ctrls = doc["controllers"]
+    if isinstance(ctrls, str):
+        ctrls = [ctrls]
+    if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls) \
+            or len(set(ctrls)) != len(ctrls):
+        raise _err(path, "controllers", doc["controllers"], f"must be a list of distinct names from {list(CONTROLLERS)}")
+    shadow = doc.get("shadow", True)
+    if not isinstance(shadow, bool):
+        raise _err(path, "shadow", shadow, "must be true or false")
+    initial = _signals(path, "initial.", doc["initial"], require_all=True)
+    raw_changes = doc.get("changes", []) or []
+    if not isinstance(raw_changes, list):
+        raise _err(path, "changes", raw_changes, "must be a list")
+    changes, last = [], 0.0
+    for i, ch in enumerate(raw_changes):
+        where = f"changes[{i}]."
+        if not isinstance(ch, dict):
+            raise _err(path, f"changes[{i}]", ch, "must be a mapping with at, ramp, set")
+        _unknown(path, where, ch, CHANGE_KEYS)
+        if "at" not in ch or "set" not in ch:
+            raise _err(path, f"{where}{'at' if 'at' not in ch else 'set'}", None, "missing")
+        at = _number(path, f"{where}at", ch["at"], 0.0, duration, "s (within duration)")
+        if at < last:
+            raise _err(path, f"{where}at", at, f"must not be before the previous change at {last:g} s")
+        ramp = _number(path, f"{where}ramp", ch.get("ramp", 0.0), 0.0, duration, "s")
+        values = _signals(path, f"{where}set.", ch["set"], require_all=False)
+        if not values:
+            raise _err(path, f"{where}set", ch["set"], "must set at least one signal")
+        changes.append(Change(at, ramp, values))
+        last = at + ramp
+    plant = doc.get("plant", {}) or {}
+    if not isinstance(plant, dict):
+        raise _err(path, "plant", plant, "must be a mapping")
+    _unknown(path, "plant.", plant, PLANT_KEYS)
+    plant_out = {}
+    if "motored_cycles" in plant:
+        mc = plant["motored_cycles"]
+        if isinstance(mc, bool) or not isinstance(mc, int) or not 0 <= mc <= 100:
+            raise _err(path, "plant.motored_cycles", mc, "must be a whole number 0-100")
+        plant_out["motored_cycles"] = mc
+    for key in ("ignition_variability", "burn_variability"):
+        if key in plant:
+            plant_out[key] = _number(path, f"plant.{key}", plant[key], 0.0, 0.5)
+    sensors = plant.get("sensors", {}) or {}
+    if not isinstance(sensors, dict):
+        raise _err(path, "plant.sensors", sensors, "must be a mapping")
+    _unknown(path, "plant.sensors.", sensors, set(SENSOR_NAMES))
+    sens_out = {}
+    for sname, spec in sensors.items():
+        if not isinstance(spec, dict):
+            raise _err(path, f"plant.sensors.{sname}", spec, "must be a mapping of noise, bias, lag")
+        _unknown(path, f"plant.sensors.{sname}.", spec, SENSOR_KEYS)
+        sens_out[sname] = {k: _number(path, f"plant.sensors.{sname}.{k}", v, 0.0 if k != "bias" else -math.inf)
+                           for k, v in spec.items()}
+    if sens_out:
+        plant_out["sensors"] = sens_out
+    faults = doc.get("faults", []) or []
+    if not isinstance(faults, list):
+        raise _err(path, "faults", faults, "must be a list")
+    return Case(name=name, description=description, duration=duration, seed=seed,
+                controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
+                plant=plant_out, faults=tuple(faults), path=str(path))
+
+
+def load_case(path) -> Case:
+    """Read and validate a case file; :class:`CaseError` names the problem."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise CaseError(f"{path}: cannot read case file: {exc.strerror or exc}") from None
+    try:
+        doc = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
+        raise CaseError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    return parse_case(doc, str(path))

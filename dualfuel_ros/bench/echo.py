@@ -1,0 +1,83 @@
+"""``dualfuel echo TOPIC``: print a topic's messages as YAML, like ``ros2 topic echo``."""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+import yaml
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=ReliabilityPolicy.BEST_AVAILABLE, durability=DurabilityPolicy.VOLATILE)
+"""Matches reliable and best-effort publishers; volatile, so it shows new messages only."""
+
+
+def to_plain(msg):
+    """A ROS message as nested dicts/lists of plain Python values, fields in declaration order."""
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {f: to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
+    if hasattr(msg, "tolist"):
+        return msg.tolist()
+    if isinstance(msg, (list, tuple)):
+        return [to_plain(v) for v in msg]
+    if isinstance(msg, bytes):  # a byte field (e.g. DiagnosticStatus.level) is one number
+        return msg[0] if len(msg) == 1 else list(msg)
+    return msg
+
+
+def to_yaml(msg) -> str:
+    """A message in the block YAML layout of ``ros2 topic echo``."""
+    return yaml.safe_dump(to_plain(msg), default_flow_style=False, sort_keys=False, width=1000).rstrip("\n")
+
+
+def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None) -> int:
+    """Print messages on ``topic`` until ``count`` are shown or Ctrl-C. Waits up to ``wait`` s
+    for the topic to appear. Returns a process exit status."""
+    stream = stream or sys.stdout
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = executor = None
+    try:
+        node = Node("dualfuel_echo", context=ctx, start_parameter_services=False)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(node)
+        deadline = time.monotonic() + wait
+        msgtype = None
+        while msgtype is None:
+            types = dict(node.get_topic_names_and_types()).get(topic)
+            if types:
+                msgtype = types[0]
+                break
+            if time.monotonic() > deadline:
+                print(f"dualfuel echo: topic {topic} not found within {wait:g} s "
+                      f"(is the graph running on ROS_DOMAIN_ID the same as here?)", file=sys.stderr)
+                return 2
+            executor.spin_once(timeout_sec=0.05)
+        pkg, _, cls = msgtype.split("/")
+        pytype = getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
+        shown = [0]
+
+        def on_msg(msg):
+            if count is not None and shown[0] >= count:
+                return
+            print(to_yaml(msg), file=stream)
+            print("---", file=stream, flush=True)
+            shown[0] += 1
+
+        node.create_subscription(pytype, topic, on_msg, ECHO_QOS)
+        while count is None or shown[0] < count:
+            executor.spin_once(timeout_sec=0.1)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if executor is not None:
+            executor.shutdown()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown(context=ctx)

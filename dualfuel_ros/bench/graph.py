@@ -1,0 +1,211 @@
+"""Running one controller's run of a case through the ROS graph, in one process (all nodes on one
+executor) or with every node in its own process (``--processes``), recording a bag.
+
+The graph: plant, egr_estimator, test_bench, the controller that drives the injector and, when
+the case asks for it, the other controller in shadow mode. The orchestrator adds a recorder and
+a monitor that watches /diagnostics for the plant's "finished".
+"""
+
+from __future__ import annotations
+
+import importlib
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+
+from dualfuel_ros.bench.cases import Case
+from dualfuel_ros.bench.recording import BagRecorder
+from dualfuel_ros.engine.plant import ATMOSPHERE
+from dualfuel_ros.nodes import topics as T
+
+NODES = {
+    "plant": ("dualfuel_ros.nodes.plant", "PlantNode"),
+    "egr_estimator": ("dualfuel_ros.nodes.egr_estimator", "EgrEstimatorNode"),
+    "adaptive_controller": ("dualfuel_ros.nodes.adaptive_controller", "AdaptiveNode"),
+    "feedforward_controller": ("dualfuel_ros.nodes.feedforward_controller", "FeedforwardNode"),
+    "test_bench": ("dualfuel_ros.nodes.test_bench", "TestBenchNode"),
+}
+CONTROLLER_NODE = {"adaptive": "adaptive_controller", "feedforward": "feedforward_controller"}
+EXECUTORS = ("events", "single")
+
+
+class RunError(RuntimeError):
+    """The graph could not complete the run (a node died, hung, or refused its parameters)."""
+
+
+@dataclass
+class GraphRun:
+    controller: str
+    bag: Path
+    cycles: int
+    wall_seconds: float
+    plant_status: dict
+
+
+def graph_nodes(case: Case, controller: str) -> list[str]:
+    names = ["plant", "egr_estimator", "test_bench", CONTROLLER_NODE[controller]]
+    if case.shadow:
+        names += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
+    return names
+
+
+def node_parameters(case: Case, controller: str, name: str, realtime: bool = False) -> dict:
+    """ROS parameters of node ``name`` for this run."""
+    params = {"use_sim_time": True}
+    if name == "plant":
+        init = case.initial
+        params.update(mode="realtime" if realtime else "lockstep", duration=case.duration, seed=case.seed,
+                      demand_source="bench", speed=float(init["speed"]),
+                      p_im=float(init["p_im_gauge"] + ATMOSPHERE), t_im=float(init["t_im"]),
+                      phi_di=float(init["phi_di"]), phi_ng=float(init["phi_ng"]), egr=float(init["egr"]))
+        plant = case.plant
+        for key in ("motored_cycles", "ignition_variability", "burn_variability"):
+            if key in plant:
+                params[key] = plant[key]
+        for sensor, spec in plant.get("sensors", {}).items():
+            for k, v in spec.items():
+                params[f"sensors.{sensor}.{k}"] = float(v)
+    elif name in ("adaptive_controller", "feedforward_controller"):
+        params["drive_injector"] = name == CONTROLLER_NODE[controller]
+    elif name == "test_bench":
+        params["case_file"] = str(Path(case.path).resolve())
+    return params
+
+
+def make_executor(kind: str, context: Context):
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    if kind == "single":
+        return SingleThreadedExecutor(context=context)
+    raise ValueError(f"executor={kind!r} must be one of {', '.join(EXECUTORS)}")
+
+
+class Monitor(Node):
+    """Watches /diagnostics for the plant's status."""
+
+    def __init__(self, **kwargs):
+        super().__init__("dualfuel_monitor", **kwargs)
+        self.status: dict[str, dict] = {}
+        self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on, 100)
+
+    def _on(self, msg):
+        for s in msg.status:
+            self.status[s.name] = {"level": s.level[0] if isinstance(s.level, bytes) else s.level,
+                                   "message": s.message, **{kv.key: kv.value for kv in s.values}}
+
+    @property
+    def plant(self) -> dict:
+        return self.status.get("/plant", {})
+
+    def finished(self) -> bool:
+        return self.plant.get("state") == "finished"
+
+
+def _ros_args(params: dict) -> list[str]:
+    args = ["--ros-args"]
+    for k, v in params.items():
+        text = ("true" if v else "false") if isinstance(v, bool) else repr(v) if isinstance(v, float) else str(v)
+        args += ["-p", f"{k}:={text}"]
+    return args
+
+
+def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, realtime: bool = False,
+              executor: str = "events", progress=None, timeout: float | None = None,
+              log_dir: Path | None = None) -> GraphRun:
+    """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``.
+    With ``processes``, each node's output goes to ``log_dir/<controller>_<node>.log``."""
+    names = graph_nodes(case, controller)
+    timeout = timeout if timeout is not None else 120.0 + (case.duration * 2.0 if realtime else 0.0)
+    ctx = Context()
+    rclpy.init(context=ctx)
+    nodes, children, exe, recorder = [], {}, None, None
+    t0 = time.perf_counter()
+    try:
+        recorder = BagRecorder(bag, align_cycles=True, context=ctx)
+        monitor = Monitor(context=ctx)
+        exe = make_executor(executor, ctx)
+        exe.add_node(recorder)
+        exe.add_node(monitor)
+        for name in names:
+            params = node_parameters(case, controller, name, realtime)
+            module, cls = NODES[name]
+            if processes:
+                logs = Path(log_dir) if log_dir else Path(bag).parent
+                logs.mkdir(parents=True, exist_ok=True)
+                log = open(logs / f"{controller}_{name}.log", "w")
+                children[name] = (subprocess.Popen(
+                    [sys.executable, "-m", module, *_ros_args(params)], stdout=log, stderr=subprocess.STDOUT,
+                    text=True, env=dict(os.environ, PYTHONUNBUFFERED="1")), log)
+            else:
+                node_cls = getattr(importlib.import_module(module), cls)
+                node = node_cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+                nodes.append(node)
+                exe.add_node(node)
+        last = 0.0
+        while not monitor.finished():
+            exe.spin_once(timeout_sec=0.05)
+            for name, (proc, log) in children.items():
+                if proc.poll() is not None:
+                    log.flush()
+                    err = Path(log.name).read_text().strip().splitlines()
+                    raise RunError(f"node {name} exited with status {proc.returncode} during the run"
+                                   + (f": {err[-1]}" if err else "") + f" (log: {log.name})")
+            elapsed = time.perf_counter() - t0
+            if progress and elapsed - last >= 0.5:
+                last = elapsed
+                progress(recorder.counts.get(T.CA50, 0), monitor.plant)
+            if elapsed > timeout:
+                stuck = monitor.plant.get("message", "no status from the plant")
+                raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
+        cycles = int(monitor.plant.get("cycles", 0))
+        _drain(exe, recorder, cycles)
+        if progress:
+            progress(cycles, monitor.plant)
+        return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0, dict(monitor.plant))
+    finally:
+        _stop_children(children)
+        if exe is not None:
+            exe.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        if recorder is not None:
+            recorder.close()
+            recorder.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+def _drain(exe, recorder: BagRecorder, cycles: int, wait: float = 5.0):
+    """Spin until the recorder holds ``cycles`` messages of every per-cycle topic it records."""
+    deadline = time.monotonic() + wait
+    while time.monotonic() < deadline:
+        short = [t for t in T.PER_CYCLE if t in recorder.counts and recorder.counts[t] < cycles]
+        if not short:
+            return
+        exe.spin_once(timeout_sec=0.02)
+
+
+def _stop_children(children: dict, grace: float = 5.0):
+    """SIGINT every child, wait ``grace`` s, then kill what is left; close their logs."""
+    for proc, _ in children.values():
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + grace
+    for proc, log in children.values():
+        try:
+            proc.wait(timeout=max(0.1, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+        log.close()

@@ -1,0 +1,128 @@
+"""Recording ROS 2 topics to a rosbag2 (MCAP storage, written by rosbags): the recorder node of
+``dualfuel run`` and ``dualfuel record``.
+
+Messages are written as the serialized CDR they arrive in, so the bag holds exactly what was on
+the wire. Time stamps are simulated time: with ``align_cycles`` (a ``dualfuel run``), the k-th
+message of a per-cycle topic is stamped with the time of the k-th /clock message, i.e. its cycle;
+other messages get the latest /clock time (or the wall clock when nothing publishes /clock).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
+
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.nodes.common import CYCLE_SUB_QOS, steady_clock
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+DISCOVERY_PERIOD = 0.1  # s
+
+
+class BagRecorder(Node):
+    """Subscribes to the selected topics as they appear and writes them to ``bag_path``."""
+
+    def __init__(self, bag_path, topics=None, align_cycles=False, node_name="dualfuel_recorder", **kwargs):
+        super().__init__(node_name, **kwargs)
+        self.bag_path = Path(bag_path)
+        if self.bag_path.exists():
+            raise ValueError(f"bag {self.bag_path} already exists; choose another -o or remove it")
+        self.bag_path.parent.mkdir(parents=True, exist_ok=True)
+        self.writer = Writer(self.bag_path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.selection = None if topics is None else set(topics)
+        self.align = align_cycles
+        self.connections = {}
+        self.subs = {}
+        self.counts: dict[str, int] = {}
+        self.clock_times: list[int] = []
+        self.pending: dict[str, list] = {}
+        self.skipped: set[str] = set()
+        self.closed = False
+        self._discover()
+        self.timer = self.create_timer(DISCOVERY_PERIOD, self._discover, clock=steady_clock())
+
+    def _discover(self):
+        for name, types in self.get_topic_names_and_types():
+            if name in self.subs or name in self.skipped:
+                continue
+            if self.selection is not None and name not in self.selection:
+                continue
+            msgtype = types[0]
+            if msgtype not in TYPESTORE.types:
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name}: no message definition for {msgtype}")
+                continue
+            try:
+                pkg, _, cls = msgtype.split("/")
+                module = __import__(f"{pkg}.msg", fromlist=[cls])
+                pytype = getattr(module, cls)
+            except (ImportError, AttributeError, ValueError):
+                self.skipped.add(name)
+                self.get_logger().warning(f"not recording {name}: cannot import {msgtype}")
+                continue
+            self.connections[name] = self.writer.add_connection(name, msgtype, typestore=TYPESTORE)
+            self.counts[name] = 0
+            self.subs[name] = self.create_subscription(pytype, name, lambda raw, n=name: self._on(n, raw),
+                                                       CYCLE_SUB_QOS, raw=True)
+
+    def missing(self) -> list[str]:
+        """Selected topics not seen yet."""
+        return sorted((self.selection or set()) - set(self.subs))
+
+    def _now_ns(self) -> int:
+        return self.clock_times[-1] if self.clock_times else time.time_ns()
+
+    def _on(self, name: str, raw: bytes):
+        if self.closed:
+            return
+        k = self.counts[name]
+        self.counts[name] = k + 1
+        if name == T.CLOCK:
+            c = deserialize_message(raw, Clock).clock
+            self.clock_times.append(c.sec * 1_000_000_000 + c.nanosec)
+            self.writer.write(self.connections[name], self.clock_times[-1], raw)
+            self._flush_pending()
+            return
+        if self.align and name in T.PER_CYCLE:
+            if k < len(self.clock_times):
+                self.writer.write(self.connections[name], self.clock_times[k], raw)
+            else:
+                self.pending.setdefault(name, []).append((k, raw))
+            return
+        self.writer.write(self.connections[name], self._now_ns(), raw)
+
+    def _flush_pending(self):
+        for name, items in self.pending.items():
+            while items and items[0][0] < len(self.clock_times):
+                k, raw = items.pop(0)
+                self.writer.write(self.connections[name], self.clock_times[k], raw)
+
+    def close(self):
+        """Write what is still pending (stamped with the last known time) and close the bag."""
+        if self.closed:
+            return
+        self.closed = True
+        for name, items in self.pending.items():
+            for k, raw in items:
+                self.writer.write(self.connections[name], self._now_ns(), raw)
+        self.pending.clear()
+        self.writer.close()
+
+
+def read_bag(path, topics=None) -> dict[str, list[tuple[int, object]]]:
+    """Read a bag back: {topic: [(stamp_ns, message), ...]} in stamp order."""
+    from rosbags.rosbag2 import Reader
+
+    out: dict[str, list] = {}
+    with Reader(path) as reader:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, stamp, raw in reader.messages(connections=conns):
+            out.setdefault(conn.topic, []).append((stamp, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+    return out

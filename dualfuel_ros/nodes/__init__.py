@@ -1,0 +1,1 @@
+"""Thin rclpy nodes, one per executable: parameters, topics, timing. No physics here."""

@@ -1,0 +1,48 @@
+"""Assembling engine cycles from per-cycle topics (no ROS needed).
+
+Every per-cycle topic carries exactly one message per cycle, so cycle k is the k-th message of
+each topic, whatever order the topics' messages arrive in (DESIGN.md section 4). A topic may be
+declared with a lag: with lag 1 its k-th message belongs to cycle k + 1 (the adaptive controller
+needs the CA50 of the previous cycle before it commands the next one); for the first ``lag``
+cycles such a topic contributes None.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+
+class CycleAssembler:
+    """Collects values per topic and releases complete cycles in order.
+
+    >>> a = CycleAssembler(["/x", "/y"])
+    >>> a.add("/y", 2.0), a.add("/x", 1.0)
+    ([], [(0, {'/x': 1.0, '/y': 2.0})])
+    """
+
+    def __init__(self, topics, lags: dict | None = None):
+        self.lags = {t: 0 for t in topics}
+        self.lags.update(lags or {})
+        self._queues = {t: deque() for t in self.lags}
+        self.next_cycle = 0
+
+    @property
+    def topics(self):
+        return tuple(self.lags)
+
+    def add(self, topic: str, value) -> list[tuple[int, dict]]:
+        """Queue a value; return the cycles completed by it as (index, {topic: value})."""
+        self._queues[topic].append(value)
+        done = []
+        while True:
+            k = self.next_cycle
+            if any(k >= lag and not q for (t, lag), q in zip(self.lags.items(), self._queues.values())):
+                return done
+            values = {t: (q.popleft() if k >= self.lags[t] else None) for t, q in self._queues.items()}
+            self.next_cycle += 1
+            done.append((k, values))
+
+    def waiting_for(self) -> list[str]:
+        """Topics whose message for the next cycle has not arrived."""
+        k = self.next_cycle
+        return [t for t, q in self._queues.items() if k >= self.lags[t] and not q]

@@ -1,0 +1,48 @@
+"""egr_estimator: EGR fraction from the O2 sensors, Eqn 69, one estimate per engine cycle.
+
+    ros2 run dualfuel_ros egr_estimator --ros-args -p egr_initial:=0.25
+"""
+
+from __future__ import annotations
+
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from dualfuel_ros.control.egr_estimator import EgrEstimator
+from dualfuel_ros.nodes import topics
+from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, float_param, run_node
+from dualfuel_ros.nodes.cycle_sync import CycleAssembler
+
+INPUTS = (topics.O2_AMBIENT, topics.O2_INTAKE, topics.O2_EXHAUST)
+
+
+class EgrEstimatorNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("egr_estimator", **kwargs)
+        self.estimator = EgrEstimator(
+            egr_initial=float_param(self, "egr_initial", 0.0, "estimate held until Eqn 69 is defined "
+                                    "(e.g. while the engine is motored)", 0.0, 0.9),
+            egr_max=float_param(self, "egr_max", 0.9, "estimates are clipped to [0, egr_max]", 0.01, 0.95))
+        self.pub = self.create_publisher(Float64, topics.EGR_ESTIMATE, CYCLE_PUB_QOS)
+        self.cycles = CycleAssembler(INPUTS)
+        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data), CYCLE_SUB_QOS)
+                     for t in INPUTS]
+        self.health = Health(self)
+        self.health.set("ok", "waiting for O2 sensors")
+
+    def _on(self, topic, value):
+        for k, v in self.cycles.add(topic, value):
+            egr, status = self.estimator.update(v[topics.O2_AMBIENT], v[topics.O2_INTAKE], v[topics.O2_EXHAUST])
+            self.pub.publish(Float64(data=egr))
+            if status == "ok":
+                self.health.set("ok", "estimating", cycle=k, egr=f"{egr:.4f}")
+            else:
+                self.health.set("warn", f"cycle {k}: {status}", cycle=k, egr=f"{egr:.4f}")
+
+
+def main(args=None):
+    return run_node(EgrEstimatorNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

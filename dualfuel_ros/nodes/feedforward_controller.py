@@ -1,0 +1,51 @@
+"""feedforward_controller: model-based SOI, Eqn 71, from the measured IVC state, the EGR estimate
+and the reference CA50.
+
+    ros2 run dualfuel_ros feedforward_controller --ros-args --params-file config/params/model_paper.yaml
+"""
+
+from __future__ import annotations
+
+import math
+
+from dualfuel_ros.control.feedforward import FeedforwardController
+from dualfuel_ros.nodes import topics
+from dualfuel_ros.nodes.common import run_node
+from dualfuel_ros.nodes.controller_base import SoiControllerNode
+
+
+class FeedforwardNode(SoiControllerNode):
+    SOI_TOPIC = topics.FEEDFORWARD_SOI
+    INPUTS = {"ca50_ref": topics.CA50_REF, "speed": topics.SPEED, "phi_ng": topics.PHI_NG,
+              "phi_di": topics.PHI_DI, "p_ivc": topics.P_IVC, "t_ivc": topics.T_IVC,
+              "egr": topics.EGR_ESTIMATE}
+
+    def __init__(self, **kwargs):
+        super().__init__("feedforward_controller", **kwargs)
+        self.law = FeedforwardController(self.coeffs, self.actuator, soi_initial=self.soi_initial)
+
+    def compute(self, k, named):
+        if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
+            return self.soi, "ok", f"cycle {k}: motored, holding SOI"
+        x, problems = self.guarded(named)
+        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
+            return self.soi, "warn", f"cycle {k}: no valid input yet ({'; '.join(problems)}): holding SOI"
+        phi_ng = max(x["phi_ng"], 1e-6)
+        try:
+            soi, saturated = self.law.command(x["ca50_ref"], x["speed"], phi_ng, x["phi_di"], x["egr"],
+                                              x["p_ivc"], x["t_ivc"])
+        except ValueError as exc:
+            return self.soi, "warn", f"cycle {k}: {exc}: holding SOI"
+        if problems:
+            return soi, "warn", f"cycle {k}: " + "; ".join(problems)
+        if saturated:
+            return soi, "warn", f"cycle {k}: SOI saturated at {soi:.1f} CAD"
+        return soi, "ok", "controlling"
+
+
+def main(args=None):
+    return run_node(FeedforwardNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

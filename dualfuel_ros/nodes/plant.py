@@ -1,0 +1,247 @@
+"""plant: the virtual engine as a ROS 2 node.
+
+Each cycle: publish /clock, take the test bench's operating-point demand (or the node's own
+parameters), publish what the ECU can measure at IVC, wait for /engine/soi_cmd, run the closed
+cycle and publish its results. Lockstep mode runs as fast as the SOI commands come, with a
+timeout after which the previous SOI is held; real-time mode is paced by the wall clock at the
+engine's cycle period, and a SOI that misses its cycle is held and reported.
+
+    ros2 run dualfuel_ros plant --ros-args -p mode:=realtime -p speed:=1500.0
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, Engine, EngineConfig
+from dualfuel_ros.engine.geometry import cycle_period
+from dualfuel_ros.engine.sensors import SensorSpec
+from dualfuel_ros.nodes import topics
+from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
+                                       int_param, run_node, steady_clock, str_param)
+from dualfuel_ros.nodes.cycle_sync import CycleAssembler
+
+MODES = ("lockstep", "realtime")
+DEMAND_SOURCES = ("auto", "bench", "parameters")
+POLL_PERIOD = 0.01  # s, lockstep supervision timer (start condition, timeouts)
+
+
+class PlantNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("plant", **kwargs)
+        self.mode = str_param(self, "mode", "lockstep", "lockstep: as fast as SOI commands arrive; "
+                              "realtime: paced by the wall clock", MODES)
+        self.soi_timeout = float_param(self, "soi_timeout", 2.0, "lockstep: wall time to wait for the "
+                                       "SOI command before holding the previous one", 0.001, 60.0, "s")
+        self.duration = float_param(self, "duration", 0.0, "simulated time after which the plant stops "
+                                    "(0 = run until shut down)", 0.0, 1e6, "s")
+        self.demand_source = str_param(self, "demand_source", "auto", "where the operating point comes "
+                                       "from: the test bench's /bench/demand/* topics, the parameters "
+                                       "below, or auto (the bench if one is publishing)", DEMAND_SOURCES)
+        params = {}
+        for name, default, desc in (("speed", 1200.0, "engine speed"),
+                                    ("p_im", 2.0 + ATMOSPHERE, "intake-manifold pressure (absolute)"),
+                                    ("t_im", 300.0, "intake-manifold temperature"),
+                                    ("phi_di", 0.4, "diesel equivalence ratio"),
+                                    ("phi_ng", 0.4, "natural-gas equivalence ratio"),
+                                    ("egr", 0.25, "EGR valve command (mass fraction)")):
+            lo, hi, unit = DEMAND_LIMITS[name]
+            params[name] = float_param(self, name, default, f"operating point when not driven by the "
+                                       f"test bench: {desc}", lo, hi, unit)
+        self.param_demand = Demand(**params)
+        sensors = {}
+        for s in SENSOR_NAMES:
+            spec = {k: float_param(self, f"sensors.{s}.{k}", 0.0, f"{s} sensor {k}"
+                                   + (" (standard deviation)" if k == "noise" else
+                                      " (first-order time constant, s)" if k == "lag" else ""),
+                                   0.0 if k != "bias" else -1e3, 1e3) for k in ("noise", "bias", "lag")}
+            if any(spec.values()):
+                sensors[s] = SensorSpec(**spec)
+        config = EngineConfig(
+            seed=int_param(self, "seed", 0, "seed of sensor noise and cycle-to-cycle variability", 0, 2**31 - 1),
+            motored_cycles=int_param(self, "motored_cycles", 2, "cycles without fuel at the start", 0, 100),
+            initial_soi=float_param(self, "initial_soi", -5.0, "SOI of the warm engine before the run "
+                                    "(initial air-path state) and the SOI held until the first command",
+                                    -45.0, 25.0, "CAD aTDC"),
+            ignition_variability=float_param(self, "ignition_variability", 0.0, "cycle-to-cycle "
+                                             "variability: SD of ln(ignition-delay multiplier)", 0.0, 0.5),
+            burn_variability=float_param(self, "burn_variability", 0.0, "cycle-to-cycle variability: "
+                                         "SD of ln(burn-duration multiplier)", 0.0, 0.5),
+            sensors=sensors)
+        self.engine = Engine(self.param_demand, config)
+        self.held_soi = config.initial_soi
+
+        self.pub = {t: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
+                    for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP)}
+        self.pub_pressure = self.create_publisher(Float64MultiArray, topics.CYLINDER_PRESSURE, CYCLE_PUB_QOS)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
+        self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, CYCLE_SUB_QOS)
+        self.demands = CycleAssembler(list(topics.DEMAND.values()))
+        self.demand_ready: dict[int, Demand] = {}
+        self.sub_demand = [self.create_subscription(Float64, t, lambda m, t=t: self._on_demand(t, m.data),
+                                                    CYCLE_SUB_QOS) for t in topics.DEMAND.values()]
+        self.health = Health(self)
+        self.bench = False
+        self.state = "waiting"  # waiting -> need_demand -> need_soi -> ... -> finished
+        self.since = time.monotonic()
+        self.late_soi = 0
+        self.bad_soi = 0
+        self.soi_delays: list[float] = []
+        self._published_at = 0.0
+        self.timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady_clock())
+        self.health.set("ok", "waiting for a SOI publisher on /engine/soi_cmd", state=self.state)
+
+    # -- start ----------------------------------------------------------------------------------
+    def _use_bench(self) -> bool:
+        if self.demand_source == "auto":
+            return self.sub_demand[0].get_publisher_count() > 0
+        return self.demand_source == "bench"
+
+    def _ready(self) -> bool:
+        if self.sub_soi.get_publisher_count() == 0:
+            return False
+        if self.demand_source == "bench":
+            return all(s.get_publisher_count() > 0 for s in self.sub_demand)
+        return True
+
+    def _poll(self) -> None:
+        now = time.monotonic()
+        if self.state == "waiting":
+            if self._ready():
+                self.bench = self._use_bench()
+                self.get_logger().info(f"starting in {self.mode} mode, operating point from "
+                                       f"{'the test bench' if self.bench else 'parameters'}")
+                if self.mode == "realtime":
+                    self.timer.cancel()
+                    self.timer = self.create_timer(float(cycle_period(self.engine.demand.speed)),
+                                                   self._tick, clock=steady_clock())
+                self._publish_clock()
+            return
+        if self.mode != "lockstep":
+            return
+        if self.state == "need_soi" and now - self.since > self.soi_timeout:
+            self.late_soi += 1
+            self.health.set("warn", f"no SOI command within {self.soi_timeout:g} s for cycle "
+                            f"{self.engine.index}: holding SOI {self.held_soi:.1f} CAD", late_soi=self.late_soi)
+            self._finish(self.held_soi)
+        elif self.state == "need_demand" and now - self.since > self.soi_timeout:
+            self.health.set("warn", f"no operating-point demand within {self.soi_timeout:g} s for cycle "
+                            f"{self.engine.index}: holding the previous one")
+            self._start_cycle(self.engine.demand)
+
+    # -- the cycle ------------------------------------------------------------------------------
+    def _publish_clock(self) -> None:
+        ns = int(round(self.engine.time * 1e9))
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        self.pub_clock.publish(msg)
+        self.state, self.since = "need_demand", time.monotonic()
+        if not self.bench:
+            self._start_cycle(self.param_demand)
+        elif self.engine.index in self.demand_ready:
+            self._start_cycle(self.demand_ready.pop(self.engine.index))
+
+    def _on_demand(self, topic: str, value: float) -> None:
+        for k, values in self.demands.add(topic, value):
+            d = {name: values[t] for name, t in topics.DEMAND.items()}
+            try:
+                demand = Demand(**d)
+            except ValueError as exc:
+                self.health.set("warn", f"demand of cycle {k} rejected ({exc}); holding the previous one")
+                demand = self.engine.demand
+            self.demand_ready[k] = demand
+        if self.state == "need_demand" and self.engine.index in self.demand_ready:
+            self._start_cycle(self.demand_ready.pop(self.engine.index))
+
+    def _start_cycle(self, demand: Demand) -> None:
+        i = self.engine.start_cycle(demand)
+        for topic, value in ((topics.SPEED, i.speed), (topics.PHI_NG, i.phi_ng), (topics.PHI_DI, i.phi_di),
+                             (topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc), (topics.O2_AMBIENT, i.o2_ambient),
+                             (topics.O2_INTAKE, i.o2_intake), (topics.O2_EXHAUST, i.o2_exhaust),
+                             (topics.EGR, i.egr), (topics.X_R, i.x_r)):
+            self.pub[topic].publish(Float64(data=float(value)))
+        self.state, self.since = "need_soi", time.monotonic()
+        self._published_at = time.perf_counter()
+        self._soi_this_cycle = None
+
+    def _on_soi(self, msg: Float64) -> None:
+        soi = msg.data
+        if not math.isfinite(soi):
+            self.bad_soi += 1
+            self.health.set("warn", f"SOI command {soi!r} rejected: holding {self.held_soi:.1f} CAD",
+                            bad_soi=self.bad_soi)
+            soi = self.held_soi
+        if self.state != "need_soi":
+            self.held_soi = soi  # arrived between cycles (e.g. a periodic publisher): used next cycle
+            return
+        self.soi_delays.append(time.perf_counter() - self._published_at)
+        if self.mode == "lockstep":
+            self._finish(soi)
+        else:
+            self._soi_this_cycle = soi
+
+    def _finish(self, soi: float) -> None:
+        out = self.engine.finish_cycle(soi)
+        self.held_soi = out.soi
+        for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
+                             (topics.SOC, out.soc), (topics.IMEP, out.imep)):
+            self.pub[topic].publish(Float64(data=float(value)))
+        arr = Float64MultiArray()
+        arr.layout.dim = [MultiArrayDimension(
+            label=f"crank_angle: linspace({self.engine.theta[0]:g}, {self.engine.theta[-1]:g}, "
+                  f"{self.engine.theta.size}) CAD aTDC; bar", size=self.engine.theta.size,
+            stride=self.engine.theta.size)]
+        arr.data = out.pressure.tolist()
+        self.pub_pressure.publish(arr)
+        if out.soi_clamped:
+            self.health.set("warn", f"SOI {soi:.2f} outside the injector window: clamped to {out.soi:.1f}")
+        if self.duration > 0.0 and self.engine.time >= self.duration - 1e-9:
+            self.state = "finished"
+            self.timer.cancel()
+            self.health.set("ok", f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
+                            state="finished", cycles=self.engine.index, late_soi=self.late_soi,
+                            **self._delay_stats())
+            return
+        self.health.values.update(state="running", cycles=str(self.engine.index), late_soi=str(self.late_soi))
+        if self.mode == "lockstep":
+            self._publish_clock()
+
+    def _tick(self) -> None:
+        """Real-time mode: one engine cycle per timer period."""
+        if self.state == "need_demand":  # the bench did not answer in time: hold its last demand
+            self._start_cycle(self.engine.demand)
+        if self.state == "need_soi":
+            soi = self._soi_this_cycle
+            if soi is None:
+                self.late_soi += 1
+                self.health.set("warn", f"SOI for cycle {self.engine.index} late: holding "
+                                f"{self.held_soi:.1f} CAD", late_soi=self.late_soi)
+                soi = self.held_soi
+            self._finish(soi)
+            if self.state == "finished":
+                return
+            period = float(cycle_period(self.engine.demand.speed))
+            if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
+                self.timer.timer_period_ns = int(period * 1e9)
+            self._publish_clock()
+
+    def _delay_stats(self) -> dict:
+        if not self.soi_delays:
+            return {}
+        d = np.array(self.soi_delays) * 1e3
+        return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}", "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
+                "soi_delay_max_ms": f"{d.max():.4f}"}
+
+
+def main(args=None):
+    return run_node(PlantNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

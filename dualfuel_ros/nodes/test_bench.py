@@ -1,0 +1,68 @@
+"""test_bench: plays a case file's schedule, one set of demands per engine cycle.
+
+On every /clock message (one per cycle, from the plant) it publishes the reference CA50 and the
+operating-point demands (speed, intake-manifold state, fuelling, EGR command) for that instant.
+
+    ros2 run dualfuel_ros test_bench --ros-args -p case_file:=config/cases/case1.yaml
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+
+from dualfuel_ros.bench.cases import load_case
+from dualfuel_ros.engine.plant import ATMOSPHERE
+from dualfuel_ros.nodes import topics
+from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, run_node, str_param
+from dualfuel_ros.resources import config_path
+
+
+def resolve_case(path: str) -> Path:
+    """A case file path as given, else relative to the package's config/cases/."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    for candidate in (config_path("cases", path), config_path("cases", f"{path}.yaml")):
+        if candidate.is_file():
+            return candidate
+    raise ValueError(f"case_file {path!r} not found (looked in the current folder and {config_path('cases')})")
+
+
+class TestBenchNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("test_bench", **kwargs)
+        name = str_param(self, "case_file", "case1.yaml", "case file to play (path, or a name in "
+                         "config/cases/)")
+        self.case = load_case(resolve_case(name))
+        self.pub_ref = self.create_publisher(Float64, topics.CA50_REF, CYCLE_PUB_QOS)
+        self.pub = {k: self.create_publisher(Float64, t, CYCLE_PUB_QOS) for k, t in topics.DEMAND.items()}
+        self.sub = self.create_subscription(Clock, topics.CLOCK, self._on_clock, CYCLE_SUB_QOS)
+        self.cycle = 0
+        self.health = Health(self)
+        self.health.set("ok", f"playing {self.case.name}: {self.case.description}", case=self.case.name)
+
+    def demands_at(self, t: float) -> dict:
+        c = self.case
+        return {"speed": c.value("speed", t), "p_im": c.value("p_im_gauge", t) + ATMOSPHERE,
+                "t_im": c.value("t_im", t), "phi_di": c.value("phi_di", t), "phi_ng": c.value("phi_ng", t),
+                "egr": c.value("egr", t)}
+
+    def _on_clock(self, msg: Clock):
+        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        self.pub_ref.publish(Float64(data=self.case.value("ca50_ref", t)))
+        for key, value in self.demands_at(t).items():
+            self.pub[key].publish(Float64(data=value))
+        self.cycle += 1
+        self.health.values.update(cycle=str(self.cycle), time=f"{t:.3f}")
+
+
+def main(args=None):
+    return run_node(TestBenchNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

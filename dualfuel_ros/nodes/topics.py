@@ -1,0 +1,46 @@
+"""Topic names (the contract of DESIGN.md section 4) and the test bench's demand topics."""
+
+CLOCK = "/clock"
+SPEED = "/engine/speed"
+PHI_NG = "/engine/phi_ng"
+PHI_DI = "/engine/phi_di"
+P_IVC = "/engine/p_ivc"
+T_IVC = "/engine/t_ivc"
+O2_AMBIENT = "/engine/o2/ambient"
+O2_INTAKE = "/engine/o2/intake"
+O2_EXHAUST = "/engine/o2/exhaust"
+EGR_ESTIMATE = "/engine/egr_estimate"
+CA50_MEASURED = "/engine/ca50_measured"
+CA50 = "/engine/ca50"
+SOC = "/engine/soc"
+EGR = "/engine/egr"
+X_R = "/engine/x_r"
+IMEP = "/engine/imep"
+CYLINDER_PRESSURE = "/engine/cylinder_pressure"
+CA50_REF = "/control/ca50_ref"
+ADAPTIVE_SOI = "/control/adaptive/soi"
+FEEDFORWARD_SOI = "/control/feedforward/soi"
+SOI_CMD = "/engine/soi_cmd"
+ADAPTIVE_ALPHA = "/control/adaptive/alpha"
+ADAPTIVE_BETA = "/control/adaptive/beta"
+DIAGNOSTICS = "/diagnostics"
+
+# the test bench's operating-point demands to the plant (one message per cycle each)
+DEMAND = {
+    "speed": "/bench/demand/speed",        # rpm
+    "p_im": "/bench/demand/p_im",          # intake-manifold pressure, bar absolute
+    "t_im": "/bench/demand/t_im",          # intake-manifold temperature, K
+    "phi_di": "/bench/demand/phi_di",
+    "phi_ng": "/bench/demand/phi_ng",
+    "egr": "/bench/demand/egr",            # EGR valve command, mass fraction
+}
+
+PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
+"""Published by the plant at IVC of each cycle, before it needs the SOI."""
+
+PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, CYLINDER_PRESSURE)
+"""Published by the plant when the cycle is finished."""
+
+PER_CYCLE = (CLOCK, *DEMAND.values(), CA50_REF, *PLANT_CYCLE_INPUTS, EGR_ESTIMATE, ADAPTIVE_SOI,
+             ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI, SOI_CMD, *PLANT_CYCLE_OUTPUTS)
+"""Every topic that carries exactly one message per engine cycle in a run."""
