@@ -133,7 +133,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
     nodes, children, exe, recorder = [], {}, None, None
     t0 = time.perf_counter()
     try:
-        recorder = BagRecorder(bag, align_cycles=True, context=ctx)
+        recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx)
         monitor = Monitor(context=ctx)
         exe = make_executor(executor, ctx)
         exe.add_node(recorder)
@@ -190,7 +190,7 @@ def _drain(exe, recorder: BagRecorder, cycles: int, wait: float = 5.0):
     """Spin until the recorder holds ``cycles`` messages of every per-cycle topic it records."""
     deadline = time.monotonic() + wait
     while time.monotonic() < deadline:
-        short = [t for t in T.PER_CYCLE if t in recorder.counts and recorder.counts[t] < cycles]
+        short = [t for t in T.PER_CYCLE if 0 < recorder.counts.get(t, 0) < cycles]
         if not short:
             return
         exe.spin_once(timeout_sec=0.02)

@@ -13,6 +13,7 @@ import time
 from pathlib import Path
 
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
@@ -22,13 +23,25 @@ from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CYCLE_SUB_QOS, steady_clock
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def offered_qos(node: Node, topic: str) -> QoSProfile:
+    """A subscription QoS that matches every current publisher of ``topic``, taking their history
+    where all offer transient-local and reliable delivery where all offer it (as ros2 bag does)."""
+    infos = node.get_publishers_info_by_topic(topic)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
 DISCOVERY_PERIOD = 0.1  # s
 
 
 class BagRecorder(Node):
     """Subscribes to the selected topics as they appear and writes them to ``bag_path``."""
 
-    def __init__(self, bag_path, topics=None, align_cycles=False, node_name="dualfuel_recorder", **kwargs):
+    def __init__(self, bag_path, topics=None, align_cycles=False, known_types=None,
+                 node_name="dualfuel_recorder", **kwargs):
         super().__init__(node_name, **kwargs)
         self.bag_path = Path(bag_path)
         if self.bag_path.exists():
@@ -39,12 +52,15 @@ class BagRecorder(Node):
         self.selection = None if topics is None else set(topics)
         self.align = align_cycles
         self.connections = {}
+        self.types: dict[str, str] = {}
         self.subs = {}
         self.counts: dict[str, int] = {}
         self.clock_times: list[int] = []
         self.pending: dict[str, list] = {}
         self.skipped: set[str] = set()
         self.closed = False
+        for name, msgtype in (known_types or {}).items():
+            self._subscribe(name, msgtype, CYCLE_SUB_QOS if name in T.PER_CYCLE else None)
         self._discover()
         self.timer = self.create_timer(DISCOVERY_PERIOD, self._discover, clock=steady_clock())
 
@@ -54,23 +70,32 @@ class BagRecorder(Node):
                 continue
             if self.selection is not None and name not in self.selection:
                 continue
-            msgtype = types[0]
-            if msgtype not in TYPESTORE.types:
-                self.skipped.add(name)
-                self.get_logger().warning(f"not recording {name}: no message definition for {msgtype}")
-                continue
-            try:
-                pkg, _, cls = msgtype.split("/")
-                module = __import__(f"{pkg}.msg", fromlist=[cls])
-                pytype = getattr(module, cls)
-            except (ImportError, AttributeError, ValueError):
-                self.skipped.add(name)
-                self.get_logger().warning(f"not recording {name}: cannot import {msgtype}")
-                continue
-            self.connections[name] = self.writer.add_connection(name, msgtype, typestore=TYPESTORE)
-            self.counts[name] = 0
-            self.subs[name] = self.create_subscription(pytype, name, lambda raw, n=name: self._on(n, raw),
-                                                       CYCLE_SUB_QOS, raw=True)
+            self._subscribe(name, types[0])
+
+    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile | None = None) -> None:
+        if msgtype not in TYPESTORE.types:
+            self.skipped.add(name)
+            self.get_logger().warning(f"not recording {name}: no message definition for {msgtype}")
+            return
+        try:
+            pkg, _, cls = msgtype.split("/")
+            pytype = getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
+        except (ImportError, AttributeError, ValueError):
+            self.skipped.add(name)
+            self.get_logger().warning(f"not recording {name}: cannot import {msgtype}")
+            return
+        self.types[name] = msgtype
+        self.counts[name] = 0
+        qos = qos or offered_qos(self, name)
+        self.subs[name] = self.create_subscription(pytype, name, lambda raw, n=name: self._on(n, raw),
+                                                   qos, raw=True)
+
+    def _write(self, name: str, stamp: int, raw) -> None:
+        """Write one message; a topic's connection is added with its first message, so topics
+        that never carry data do not appear in the bag."""
+        if name not in self.connections:
+            self.connections[name] = self.writer.add_connection(name, self.types[name], typestore=TYPESTORE)
+        self.writer.write(self.connections[name], stamp, raw)
 
     def missing(self) -> list[str]:
         """Selected topics not seen yet."""
@@ -87,22 +112,22 @@ class BagRecorder(Node):
         if name == T.CLOCK:
             c = deserialize_message(raw, Clock).clock
             self.clock_times.append(c.sec * 1_000_000_000 + c.nanosec)
-            self.writer.write(self.connections[name], self.clock_times[-1], raw)
+            self._write(name, self.clock_times[-1], raw)
             self._flush_pending()
             return
         if self.align and name in T.PER_CYCLE:
             if k < len(self.clock_times):
-                self.writer.write(self.connections[name], self.clock_times[k], raw)
+                self._write(name, self.clock_times[k], raw)
             else:
                 self.pending.setdefault(name, []).append((k, raw))
             return
-        self.writer.write(self.connections[name], self._now_ns(), raw)
+        self._write(name, self._now_ns(), raw)
 
     def _flush_pending(self):
         for name, items in self.pending.items():
             while items and items[0][0] < len(self.clock_times):
                 k, raw = items.pop(0)
-                self.writer.write(self.connections[name], self.clock_times[k], raw)
+                self._write(name, self.clock_times[k], raw)
 
     def close(self):
         """Write what is still pending (stamped with the last known time) and close the bag."""
@@ -111,7 +136,7 @@ class BagRecorder(Node):
         self.closed = True
         for name, items in self.pending.items():
             for k, raw in items:
-                self.writer.write(self.connections[name], self._now_ns(), raw)
+                self._write(name, self._now_ns(), raw)
         self.pending.clear()
         self.writer.close()
 

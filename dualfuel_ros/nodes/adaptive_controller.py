@@ -79,7 +79,7 @@ class AdaptiveNode(SoiControllerNode):
 
 
 def main(args=None):
-    return run_node(AdaptiveNode, args)
+    return run_node(AdaptiveNode, "adaptive_controller", args)
 
 
 if __name__ == "__main__":

@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-import math
 import sys
 from typing import Callable
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -27,10 +27,16 @@ CYCLE_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
 (a node in another process still starting) still receives every cycle from the first."""
 
 CYCLE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
-                           reliability=ReliabilityPolicy.BEST_AVAILABLE,
-                           durability=DurabilityPolicy.BEST_AVAILABLE)
-"""Per-cycle subscriptions: take reliable/transient-local where the publisher offers it, and still
-match a user's node publishing with the default (reliable, volatile) QoS."""
+                           reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+"""Per-cycle subscriptions between the package's nodes: reliable and transient-local, so no cycle is
+lost while the graph is still connecting. A node of yours that replaces one of ours publishes
+with :data:`CYCLE_PUB_QOS` (reliable, transient-local); one that only listens may use any QoS."""
+
+COMMAND_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+"""The plant's /engine/soi_cmd input: reliable and volatile, so that any controller, including one
+publishing with rclpy's default QoS, can drive the injector."""
 
 DIAGNOSTICS_PERIOD = 1.0
 """Seconds (wall clock) between routine /diagnostics reports; changes are reported at once."""
@@ -45,26 +51,31 @@ def steady_clock() -> Clock:
 
 def float_param(node: Node, name: str, default: float, description: str, lo: float, hi: float,
                 unit: str = "") -> float:
-    """Declare a double parameter with a range; returns its value (from overrides or default)."""
+    """Declare a double parameter with a range; returns its value (from overrides or default).
+
+    The nodes read their parameters once, at start, so every parameter is declared read-only:
+    a run-time ``set`` is refused by rclpy with "parameter is read-only" instead of being
+    silently ignored."""
     desc = ParameterDescriptor(
-        description=f"{description}{f' [{unit}]' if unit else ''}",
+        description=f"{description}{f' [{unit}]' if unit else ''}", read_only=True,
         floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
     return node.declare_parameter(name, float(default), desc).value
 
 
 def int_param(node: Node, name: str, default: int, description: str, lo: int, hi: int) -> int:
-    desc = ParameterDescriptor(description=description,
+    desc = ParameterDescriptor(description=description, read_only=True,
                                integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi), step=1)])
     return node.declare_parameter(name, int(default), desc).value
 
 
 def bool_param(node: Node, name: str, default: bool, description: str) -> bool:
-    return node.declare_parameter(name, bool(default), ParameterDescriptor(description=description)).value
+    return node.declare_parameter(name, bool(default),
+                                  ParameterDescriptor(description=description, read_only=True)).value
 
 
 def str_param(node: Node, name: str, default: str, description: str, choices=None) -> str:
     text = description + (f" (one of: {', '.join(choices)})" if choices else "")
-    value = node.declare_parameter(name, default, ParameterDescriptor(description=text)).value
+    value = node.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=True)).value
     if choices and value not in choices:
         raise ValueError(f"parameter {name}={value!r} must be one of {', '.join(choices)}")
     return value
@@ -125,20 +136,12 @@ class Health:
         self.pub.publish(msg)
 
 
-def finite(value: float) -> bool:
-    return isinstance(value, float) and math.isfinite(value)
+def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
+    """The demo_nodes_py main() pattern: init, spin, catch Ctrl-C and external shutdown.
 
-
-def refuse_out_of_range_updates(node: Node, validate: Callable[[list], str | None] | None = None):
-    """Refuse run-time parameter changes that fail ``validate`` (ranges are enforced by rclpy)."""
-    def callback(params):
-        reason = validate(params) if validate else None
-        return SetParametersResult(successful=reason is None, reason=reason or "")
-    node.add_on_set_parameters_callback(callback)
-
-
-def run_node(factory: Callable[..., Node], args=None) -> int:
-    """The demo_nodes_py main() pattern: init, spin, catch Ctrl-C and external shutdown."""
+    A parameter outside its declared range or of the wrong type, or any other invalid
+    configuration, ends the node with one line on stderr and exit status 2.
+    """
     rclpy.init(args=args)
     node = None
     try:
@@ -146,8 +149,8 @@ def run_node(factory: Callable[..., Node], args=None) -> int:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as exc:  # bad parameters: one clear line, no traceback
-        print(f"{getattr(factory, '__name__', 'node')}: error: {exc}", file=sys.stderr)
+    except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
     finally:
         if node is not None:

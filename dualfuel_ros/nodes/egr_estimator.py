@@ -41,7 +41,7 @@ class EgrEstimatorNode(Node):
 
 
 def main(args=None):
-    return run_node(EgrEstimatorNode, args)
+    return run_node(EgrEstimatorNode, "egr_estimator", args)
 
 
 if __name__ == "__main__":

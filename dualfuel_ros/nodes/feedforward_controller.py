@@ -44,7 +44,7 @@ class FeedforwardNode(SoiControllerNode):
 
 
 def main(args=None):
-    return run_node(FeedforwardNode, args)
+    return run_node(FeedforwardNode, "feedforward_controller", args)
 
 
 if __name__ == "__main__":

@@ -23,7 +23,7 @@ from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, D
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.sensors import SensorSpec
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
+from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
                                        int_param, run_node, steady_clock, str_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
@@ -81,7 +81,7 @@ class PlantNode(Node):
                     for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP)}
         self.pub_pressure = self.create_publisher(Float64MultiArray, topics.CYLINDER_PRESSURE, CYCLE_PUB_QOS)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
-        self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, CYCLE_SUB_QOS)
+        self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, COMMAND_SUB_QOS)
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
         self.sub_demand = [self.create_subscription(Float64, t, lambda m, t=t: self._on_demand(t, m.data),
@@ -240,7 +240,7 @@ class PlantNode(Node):
 
 
 def main(args=None):
-    return run_node(PlantNode, args)
+    return run_node(PlantNode, "plant", args)
 
 
 if __name__ == "__main__":

@@ -61,7 +61,7 @@ class TestBenchNode(Node):
 
 
 def main(args=None):
-    return run_node(TestBenchNode, args)
+    return run_node(TestBenchNode, "test_bench", args)
 
 
 if __name__ == "__main__":

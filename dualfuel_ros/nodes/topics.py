@@ -44,3 +44,8 @@ PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, CYLINDER_PRESSURE)
 PER_CYCLE = (CLOCK, *DEMAND.values(), CA50_REF, *PLANT_CYCLE_INPUTS, EGR_ESTIMATE, ADAPTIVE_SOI,
              ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI, SOI_CMD, *PLANT_CYCLE_OUTPUTS)
 """Every topic that carries exactly one message per engine cycle in a run."""
+
+TYPES = {t: "std_msgs/msg/Float64" for t in PER_CYCLE}
+TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
+              DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"})
+"""Message type of every topic of the graph."""

@@ -1,0 +1,59 @@
+"""``dualfuel record``: record topics of a running graph to a rosbag2, like ``ros2 bag record``.
+
+Records until Ctrl-C, SIGTERM or ``--duration`` seconds, then closes the bag so that it is
+complete (every message received is in it, the MCAP index and metadata.yaml are written).
+Stamps are simulated time when a /clock is published, else the wall clock.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from dualfuel_ros.bench.recording import BagRecorder
+
+
+def default_bag_name() -> str:
+    return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
+
+
+def record(output=None, topics=None, duration=None, stream=None) -> int:
+    """Record ``topics`` (None: every topic) to ``output``; returns an exit status."""
+    stream = stream or sys.stderr
+    output = Path(output or default_bag_name())
+    if output.exists():
+        print(f"dualfuel record: error: {output} already exists", file=stream)
+        return 2
+    ctx = Context()
+    rclpy.init(context=ctx)
+    recorder = executor = None
+    try:
+        recorder = BagRecorder(output, topics, context=ctx)
+        executor = SingleThreadedExecutor(context=ctx)
+        executor.add_node(recorder)
+        what = "every topic" if topics is None else ", ".join(topics)
+        print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream, flush=True)
+        t0 = time.monotonic()
+        while duration is None or time.monotonic() - t0 < duration:
+            executor.spin_once(timeout_sec=0.05)
+        return 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 0
+    finally:
+        if recorder is not None:
+            recorder.close()
+            n = sum(recorder.counts.values())
+            print(f"dualfuel record: wrote {n} messages on {len(recorder.counts)} topics to {output}",
+                  file=stream, flush=True)
+            if recorder.missing():
+                print(f"dualfuel record: never saw {', '.join(recorder.missing())}", file=stream)
+            recorder.destroy_node()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=ctx)

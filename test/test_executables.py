@@ -1,0 +1,125 @@
+"""The executables as a user starts them: ros2-run style nodes with --ros-args, dualfuel echo and
+dualfuel record in their own processes against a running graph."""
+
+import signal
+import time
+
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from dualfuel_ros.bench.cases import load_case
+from dualfuel_ros.bench.graph import run_graph
+from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.nodes import topics as T
+
+from graph_helpers import start, stop, wait_for, write_case
+
+NODE_ARGS = {
+    "plant": ["-p", "mode:=realtime", "-p", "speed:=1500.0"],
+    "egr_estimator": ["-p", "egr_initial:=0.25"],
+    "adaptive_controller": ["-p", "drive_injector:=false"],
+    "feedforward_controller": ["--params-file", "config/params/model_paper.yaml"],
+    "test_bench": ["-p", "case_file:=case3.yaml"],
+}
+
+
+@pytest.fixture
+def graph_node():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("test_observer", context=ctx)
+    exe = SingleThreadedExecutor(context=ctx)
+    exe.add_node(node)
+    try:
+        yield node, exe
+    finally:
+        exe.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize("name", sorted(NODE_ARGS))
+def test_node_starts_alone_with_ros_args_and_stops_on_ctrl_c(name, graph_node):
+    node, exe = graph_node
+    proc = start([name, "--ros-args", "-p", "use_sim_time:=true", *NODE_ARGS[name]])
+    try:
+        up = wait_for(lambda: name in node.get_node_names() or proc.poll() is not None, timeout=30,
+                      spin=lambda: exe.spin_once(timeout_sec=0.05))
+        assert up and proc.poll() is None, stop(proc)[1]
+    finally:
+        rc, out = stop(proc, signal.SIGINT)
+    assert rc == 0 and "Traceback" not in out, out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["plant", "--ros-args", "-p", "speed:=99999.0"], "plant: error: Invalid parameter value (99999.0)"),
+    (["plant", "--ros-args", "-p", "mode:=fast"], "plant: error: parameter mode='fast' must be one of"),
+    (["adaptive_controller", "--ros-args", "-p", "c5:=fast"], "adaptive_controller: error: Trying to set parameter 'c5'"),
+    (["test_bench", "--ros-args", "-p", "case_file:=nope.yaml"], "test_bench: error: case_file 'nope.yaml' not found"),
+])
+def test_bad_parameters_are_refused_in_one_line(args, message):
+    rc, out = _wait(start(args))
+    assert rc == 2 and message in out and "Traceback" not in out, out
+
+
+def _wait(proc, timeout=60):
+    out, _ = proc.communicate(timeout=timeout)
+    return proc.returncode, out
+
+
+class SoiResponder(Node):
+    def __init__(self, **kwargs):
+        super().__init__("responder", **kwargs)
+        self.pub = self.create_publisher(Float64, T.SOI_CMD, 10)
+        self.create_subscription(Float64, T.P_IVC, lambda _: self.pub.publish(Float64(data=-5.0)), 10)
+
+
+def test_echo_prints_a_plant_topic(graph_node):
+    node, exe = graph_node
+    responder = SoiResponder(context=node.context)
+    exe.add_node(responder)
+    plant = start(["plant", "--ros-args", "-p", "mode:=realtime", "-p", "demand_source:=parameters"])
+    echo = start(["dualfuel", "echo", "/engine/speed", "-n", "2", "--wait", "30"])
+    try:
+        wait_for(lambda: echo.poll() is not None, timeout=60, spin=lambda: exe.spin_once(timeout_sec=0.05))
+        rc, out = _wait(echo)
+    finally:
+        stop(plant)
+        exe.remove_node(responder)
+        responder.destroy_node()
+    assert rc == 0, out
+    assert out.count("data: 1200.0\n---") == 2, out
+
+
+def test_echo_reports_a_missing_topic():
+    rc, out = _wait(start(["dualfuel", "echo", "/no/such/topic", "--wait", "0.5"]))
+    assert rc == 2 and "topic /no/such/topic not found" in out
+
+
+def test_record_from_another_process_until_ctrl_c(tmp_path):
+    bag = tmp_path / "recorded"
+    rec = start(["dualfuel", "record", "-o", str(bag), "--all"])
+    try:
+        time.sleep(1.5)  # let the recorder come up before the graph
+        case = load_case(write_case(tmp_path / "c.yaml", duration=1.0, change_at=0.5,
+                                    controllers=("feedforward",), shadow=False))
+        run = run_graph(case, "feedforward", tmp_path / "run_bag", realtime=True)
+        time.sleep(1.0)
+    finally:
+        rc, out = stop(rec, signal.SIGINT)
+    assert rc == 0 and "wrote" in out, out
+    data = read_bag(bag)
+    assert len(data[T.CA50]) == run.cycles == 10
+    stamps = [s for s, _ in data[T.CA50]]
+    assert stamps == sorted(stamps)
+    assert T.CYLINDER_PRESSURE in data and T.DIAGNOSTICS in data
+
+
+def test_record_refuses_an_existing_bag(tmp_path):
+    (tmp_path / "b").mkdir()
+    rc, out = _wait(start(["dualfuel", "record", "-o", str(tmp_path / "b"), "--all", "--duration", "1"]))
+    assert rc == 2 and "already exists" in out

@@ -1,0 +1,140 @@
+"""Integration tests through rclpy executors: the closed loop as a node graph."""
+
+import math
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64
+
+from dualfuel_ros.bench.cases import load_case
+from dualfuel_ros.bench.graph import run_graph
+from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.bench.run import run_case, traces_from_bag
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.nodes.plant import PlantNode
+
+from graph_helpers import write_case
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    case = write_case(out / "short.yaml", duration=4.0, change_at=2.0)
+    return out, run_case(case, out / "result")
+
+
+def test_each_controller_closes_the_loop_and_settles(short_run):
+    _, results = short_run
+    ad, ff = results["runs"]["adaptive"], results["runs"]["feedforward"]
+    for m in (ad, ff):
+        assert m["late_soi"] == 0 and m["cycles"] == 40 and m["fired_cycles"] == 38
+    for cond in ad["conditions"]:
+        sse = cond["steady_state_error"]
+        assert -0.1 <= sse["min"] <= sse["max"] <= 0.1
+        assert cond["settling_cycles"] is not None and cond["settling_cycles"] <= 8
+    for cond in ff["conditions"]:
+        sse = cond["steady_state_error"]
+        assert -1.5 <= sse["min"] <= sse["max"] <= 1.5
+    assert (short_run[0] / "result" / "fig7_short.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_bag_holds_one_message_per_cycle_with_increasing_stamps(short_run):
+    out, results = short_run
+    for controller in ("adaptive", "feedforward"):
+        data = read_bag(out / "result" / "bag" / controller)
+        cycles = results["runs"][controller]["cycles"]
+        for topic in T.PER_CYCLE:
+            assert topic in data, f"{topic} missing from the {controller} bag"
+            stamps = [s for s, _ in data[topic]]
+            assert len(stamps) == cycles, f"{topic}: {len(stamps)} messages for {cycles} cycles"
+            assert all(b > a for a, b in zip(stamps, stamps[1:])), f"{topic} stamps not increasing"
+        clock = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in data[T.CLOCK]]
+        assert [s for s, _ in data[T.CA50]] == clock  # sim-time stamps: cycle k at its /clock time
+        assert len(data[T.CYLINDER_PRESSURE][5][1].data) == 1429
+        assert T.DIAGNOSTICS in data
+
+
+def test_shadow_controller_publishes_without_driving(short_run):
+    out, _ = short_run
+    tr = traces_from_bag(out / "result" / "bag" / "adaptive")
+    assert np.array_equal(tr["soi"], tr["soi_adaptive"])
+    ff = tr["soi_feedforward"][3:]
+    assert np.all(np.isfinite(ff)) and not np.array_equal(ff, tr["soi"][3:])
+    # the shadow adaptive controller learns from the applied SOI and stays sane
+    tr = traces_from_bag(out / "result" / "bag" / "feedforward")
+    assert np.all(np.abs(tr["soi_adaptive"][3:] - tr["soi"][3:]) < 3.0)
+
+
+def test_in_process_and_multi_process_runs_give_identical_traces(tmp_path):
+    case = load_case(write_case(tmp_path / "same.yaml", duration=1.5, change_at=0.8,
+                                change={"egr": 0.35}, ramp=0.3, controllers=("adaptive",)))
+    single = run_graph(case, "adaptive", tmp_path / "one")
+    multi = run_graph(case, "adaptive", tmp_path / "many", processes=True, log_dir=tmp_path / "logs")
+    a, b = traces_from_bag(single.bag), traces_from_bag(multi.bag)
+    assert single.cycles == multi.cycles == 15
+    np.testing.assert_array_equal(a["ca50"], b["ca50"])
+    np.testing.assert_array_equal(a["soi"], b["soi"])
+    assert (tmp_path / "logs" / "adaptive_plant.log").is_file()
+
+
+def test_single_threaded_executor_gives_the_same_trace(tmp_path):
+    case = load_case(write_case(tmp_path / "st.yaml", duration=1.0, change_at=0.5, controllers=("feedforward",),
+                                shadow=False))
+    events = run_graph(case, "feedforward", tmp_path / "ev")
+    single = run_graph(case, "feedforward", tmp_path / "st", executor="single")
+    np.testing.assert_array_equal(traces_from_bag(events.bag)["ca50"], traces_from_bag(single.bag)["ca50"])
+
+
+def test_realtime_mode_is_paced_by_the_wall_clock(tmp_path):
+    case = load_case(write_case(tmp_path / "rt.yaml", duration=1.0, change_at=0.5, controllers=("feedforward",),
+                                shadow=False))
+    run = run_graph(case, "feedforward", tmp_path / "rt", realtime=True)
+    assert run.cycles == 10
+    assert run.wall_seconds >= 0.9  # ten 100-ms cycles at 1200 rpm
+    tr = traces_from_bag(run.bag)
+    assert np.all(np.isfinite(tr["ca50"][2:]))
+
+
+class ConstantSoi(Node):
+    """A user's own controller: answers every cycle's /engine/p_ivc with a constant SOI, using
+    rclpy's default QoS (reliable, volatile, depth 10)."""
+
+    def __init__(self, soi, **kwargs):
+        super().__init__("my_controller", **kwargs)
+        self.pub = self.create_publisher(Float64, T.SOI_CMD, 10)
+        self.create_subscription(Float64, T.P_IVC, lambda _: self.pub.publish(Float64(data=soi)), 10)
+
+
+def test_foreign_controller_drives_the_plant():
+    ctx = Context()
+    rclpy.init(context=ctx)
+    ca50 = []
+    nodes, exe = [], SingleThreadedExecutor(context=ctx)
+    try:
+        plant = PlantNode(context=ctx, parameter_overrides=[
+            Parameter("duration", value=1.0), Parameter("demand_source", value="parameters")])
+        mine = ConstantSoi(-6.0, context=ctx)
+        probe = Node("probe", context=ctx)
+        probe.create_subscription(Float64, T.CA50, lambda m: ca50.append(m.data), 100)
+        nodes = [plant, mine, probe]
+        for n in nodes:
+            exe.add_node(n)
+        deadline = 200
+        while plant.state != "finished" and deadline:
+            exe.spin_once(timeout_sec=0.1)
+            deadline -= 1
+        for _ in range(20):
+            exe.spin_once(timeout_sec=0.02)
+        assert plant.state == "finished" and plant.late_soi == 0
+        assert plant.engine.soi == -6.0
+        assert len(ca50) == 10 and math.isnan(ca50[0]) and all(math.isfinite(v) for v in ca50[2:])
+    finally:
+        exe.shutdown()
+        for n in nodes:
+            n.destroy_node()
+        rclpy.try_shutdown(context=ctx)
