@@ -20,7 +20,7 @@ $(STAMP): requirements.txt setup.py package.xml
 	touch $(STAMP)
 
 report: $(STAMP)
-	$(BIN)/dualfuel calibrate --out $(OUT)/calibration
+	$(BIN)/dualfuel report --out $(OUT)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q test

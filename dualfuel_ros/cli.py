@@ -45,6 +45,15 @@ def _cmd_run(args) -> int:
     return 0
 
 
+def _cmd_report(args) -> int:
+    from dualfuel_ros.bench import report
+    from dualfuel_ros.bench.progress import Progress
+    progress = Progress("report")
+    path = report.run(args.out, quick=args.quick, progress=progress)
+    print(f"wrote {path} and its figures in {progress.elapsed():.0f} s")
+    return 0
+
+
 def _cmd_echo(args) -> int:
     from dualfuel_ros.bench.echo import echo
     return echo(args.topic, count=1 if args.once else args.n, wait=args.wait)
@@ -100,6 +109,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--executor", choices=["events", "single"], default="events",
                    help="executor of the in-process graph (default: rclpy's EventsExecutor)")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("report", help="reproduce the paper: calibration, all cases, noise test, REPORT.md",
+                       description="Run the calibration, the six cases of Table A for both controllers and "
+                       "the noise test through the ROS graph; write DIR/REPORT.md and the figures (Fig. 4, "
+                       "Fig. 7 a-f, Fig. 8) to DIR/figures/.")
+    p.add_argument("--out", metavar="DIR", default="out/report", help="output folder (default out/report)")
+    p.add_argument("--quick", action="store_true", help="shortened runs and a small calibration (for tests)")
+    p.set_defaults(func=_cmd_report)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
     p.add_argument("topic")

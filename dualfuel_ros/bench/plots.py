@@ -70,3 +70,23 @@ def case_figure(case, traces: dict, path) -> Path:
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def noise_figure(case, traces: dict, path) -> Path:
+    """Fig. 8 style: actual and measured CA50 of the adaptive controller with sensor noise."""
+    fig, ax = plt.subplots(figsize=(8.0, 4.0), dpi=120)
+    t = traces["time"]
+    ax.step(t, traces["ca50_ref"], where="post", color="tab:red", lw=1.2, label="reference CA50")
+    ax.plot(t, traces["ca50_measured"], "x", ms=4, color="0.5", label="measured CA50 (with noise)")
+    ax.plot(t, traces["ca50"], ".-", ms=3, lw=0.8, color=COLORS["adaptive"], label="actual CA50")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("CA50 (CAD aTDC)")
+    ax.set_title(case.description, fontsize=9)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

@@ -1,0 +1,75 @@
+"""dualfuel report: a shortened report end to end, and the paper's numbers file."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from dualfuel_ros.bench import report
+from dualfuel_ros.cli import main
+
+CASE_ROW = re.compile(r"^\| (\d) \| (adaptive|feedforward) \| (.+) \|$")
+
+
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    assert main(["report", "--quick", "--out", str(out)]) == 0
+    return out
+
+
+def test_every_figure_is_written(quick_report):
+    figs = quick_report / "figures"
+    names = ["fig4a_soc_parity.png", "fig4b_ca50_parity.png", "fig8_noise.png"] + \
+        [f"fig7{letter}_case{i}.png" for i, letter in zip(range(1, 7), "abcdef")]
+    for name in names:
+        assert (figs / name).read_bytes()[:4] == b"\x89PNG", name
+        assert f"figures/{name}" in (quick_report / "REPORT.md").read_text()
+
+
+def test_every_table_cell_is_filled_from_a_measured_run(quick_report):
+    text = (quick_report / "REPORT.md").read_text()
+    rows = [CASE_ROW.match(line) for line in text.splitlines()]
+    rows = [r for r in rows if r]
+    assert len(rows) == 6 * 2 * 2  # six cases, two conditions, two controllers
+    for r in rows:
+        cells = [c.strip() for c in r.group(3).split("|")]
+        assert len(cells) == 4
+        for cell in cells:
+            ours = cell.split(" / ")[0]
+            assert ours and ours != "n/a" and not ours.startswith("n/a"), r.group(0)
+            assert re.search(r"\d", ours), r.group(0)
+    # the cells are the runs' metrics, not typed-in numbers
+    metrics = json.loads((quick_report / "case1" / "metrics.json").read_text())
+    sse = metrics["runs"]["adaptive"]["conditions"][0]["steady_state_error"]
+    first = next(r for r in rows if r.group(1) == "1" and r.group(2) == "adaptive")
+    assert f"{sse['min']:+.3f} .. {sse['max']:+.3f}" in first.group(3)
+    for case in report.CASES + ("noise",):
+        assert (quick_report / case / "bag" / "adaptive" / "metadata.yaml").is_file()
+    noise = re.search(r"\| SD of the actual CA50 error \(all fired cycles\) \| ([\d.]+) CAD \| 0.8512 CAD \|", text)
+    assert noise and 0.2 < float(noise.group(1)) < 1.5
+    assert "## Expected outcome on our plant" in text and "(shortened runs" in text
+
+
+def test_paper_numbers_each_appear_in_their_sentence():
+    entries = report.load_paper_results()
+    assert len(entries) > 40
+    for e in entries:
+        values = e["value"] if isinstance(e["value"], list) else [e["value"]]
+        for v in values:
+            text = f"{abs(v):g}"
+            variants = {text, f"{abs(v):.3f}", f"{abs(v):.2f}", f"{abs(v):.1f}", f"{abs(v):.4f}"}
+            assert any(t in e["sentence"] for t in variants), (e["case"], e["metric"], v)
+        assert e["controller"] in ("adaptive", "feedforward")
+        assert e["metric"] in ("settling_cycles", "overshoot", "steady_state_error", "transient_min",
+                               "transient_max", "error_sd", "error_max")
+
+
+def test_paper_sentences_are_quoted_verbatim():
+    paper = Path(__file__).resolve().parents[2] / "shared" / "paper.md"
+    if not paper.is_file():
+        pytest.skip("the paper (../shared/paper.md) is not beside this checkout")
+    text = paper.read_text()
+    for e in report.load_paper_results():
+        assert e["sentence"] in text, e["sentence"]
