@@ -2,21 +2,19 @@
 dualfuel record in their own processes against a running graph."""
 
 import signal
+import subprocess
 import time
 
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from dualfuel_ros.bench.cases import load_case
-from dualfuel_ros.bench.graph import run_graph
 from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.bench.ros_context import shared_context
 from dualfuel_ros.nodes import topics as T
 
-from graph_helpers import start, stop, wait_for, write_case
+from graph_helpers import BIN, start, stop, wait_for
 
 NODE_ARGS = {
     "plant": ["-p", "mode:=realtime", "-p", "speed:=1500.0"],
@@ -29,8 +27,7 @@ NODE_ARGS = {
 
 @pytest.fixture
 def graph_node():
-    ctx = Context()
-    rclpy.init(context=ctx)
+    ctx = shared_context()
     node = Node("test_observer", context=ctx)
     exe = SingleThreadedExecutor(context=ctx)
     exe.add_node(node)
@@ -39,7 +36,6 @@ def graph_node():
     finally:
         exe.shutdown()
         node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
 @pytest.mark.parametrize("name", sorted(NODE_ARGS))
@@ -100,23 +96,43 @@ def test_echo_reports_a_missing_topic():
     assert rc == 2 and "topic /no/such/topic not found" in out
 
 
-def test_record_from_another_process_until_ctrl_c(tmp_path):
-    bag = tmp_path / "recorded"
-    rec = start(["dualfuel", "record", "-o", str(bag), "--all"])
+def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node):
+    """As from a second terminal: record a running graph, Ctrl-C, and read the bag back."""
+    node, exe = graph_node
+    responder = SoiResponder(context=node.context)
+    exe.add_node(responder)
+    log = tmp_path / "record.log"
+    plant = start(["plant", "--ros-args", "-p", "mode:=realtime", "-p", "demand_source:=parameters"])
+    with log.open("w") as fh:
+        rec = subprocess.Popen([str(BIN / "dualfuel"), "record", "-o", str(tmp_path / "recorded"), "--all"],
+                               stdout=fh, stderr=subprocess.STDOUT)
     try:
-        time.sleep(1.5)  # let the recorder come up before the graph
-        case = load_case(write_case(tmp_path / "c.yaml", duration=1.0, change_at=0.5,
-                                    controllers=("feedforward",), shadow=False))
-        run = run_graph(case, "feedforward", tmp_path / "run_bag", realtime=True)
-        time.sleep(1.0)
+        spin = lambda: exe.spin_once(timeout_sec=0.05)  # noqa: E731
+        assert wait_for(lambda: "subscribed to /engine/ca50" in log.read_text(), timeout=60, spin=spin), \
+            log.read_text()
+        t0 = time.monotonic()
+        wait_for(lambda: time.monotonic() - t0 > 1.5, timeout=5, spin=spin)  # about 15 cycles at 1200 rpm
+        rec.send_signal(signal.SIGINT)
+        rec.wait(timeout=30)
     finally:
-        rc, out = stop(rec, signal.SIGINT)
-    assert rc == 0 and "wrote" in out, out
-    data = read_bag(bag)
-    assert len(data[T.CA50]) == run.cycles == 10
-    stamps = [s for s, _ in data[T.CA50]]
+        if rec.poll() is None:
+            rec.kill()
+        stop(plant)
+        exe.remove_node(responder)
+        responder.destroy_node()
+    out = log.read_text()
+    assert rec.returncode == 0 and "wrote" in out, out
+    data = read_bag(tmp_path / "recorded")
+    ca50 = data[T.CA50]
+    assert len(ca50) >= 5
+    stamps = [s for s, _ in ca50]
     assert stamps == sorted(stamps)
-    assert T.CYLINDER_PRESSURE in data and T.DIAGNOSTICS in data
+    # stamps are simulated time at arrival (the latest /clock), as ros2 bag record stamps them
+    clock = [s for s, _ in data[T.CLOCK]]
+    assert clock[0] <= stamps[0] and stamps[-1] <= clock[-1]
+    assert stamps[-1] - stamps[0] >= 300_000_000
+    assert abs(len(clock) - len(ca50)) <= 2
+    assert T.CYLINDER_PRESSURE in data and T.CLOCK in data
 
 
 def test_record_refuses_an_existing_bag(tmp_path):

@@ -4,8 +4,6 @@ import math
 
 import numpy as np
 import pytest
-import rclpy
-from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -14,6 +12,7 @@ from std_msgs.msg import Float64
 from dualfuel_ros.bench.cases import load_case
 from dualfuel_ros.bench.graph import run_graph
 from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.bench.ros_context import shared_context
 from dualfuel_ros.bench.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.plant import PlantNode
@@ -111,8 +110,7 @@ class ConstantSoi(Node):
 
 
 def test_foreign_controller_drives_the_plant():
-    ctx = Context()
-    rclpy.init(context=ctx)
+    ctx = shared_context()
     ca50 = []
     nodes, exe = [], SingleThreadedExecutor(context=ctx)
     try:
@@ -137,4 +135,3 @@ def test_foreign_controller_drives_the_plant():
         exe.shutdown()
         for n in nodes:
             n.destroy_node()
-        rclpy.try_shutdown(context=ctx)

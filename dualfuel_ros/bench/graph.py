@@ -17,7 +17,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
@@ -26,6 +25,7 @@ from rclpy.parameter import Parameter
 
 from dualfuel_ros.bench.cases import Case
 from dualfuel_ros.bench.recording import BagRecorder
+from dualfuel_ros.bench.ros_context import shared_context
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics as T
 
@@ -58,6 +58,20 @@ def graph_nodes(case: Case, controller: str) -> list[str]:
     if case.shadow:
         names += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
     return names
+
+
+def expected_topics(names: list[str], controller: str) -> set[str]:
+    """The per-cycle topics the graph of ``names`` publishes (what a complete bag holds)."""
+    out = {T.CLOCK, *T.PLANT_CYCLE_INPUTS, *T.PLANT_CYCLE_OUTPUTS, T.SOI_CMD}
+    if "egr_estimator" in names:
+        out.add(T.EGR_ESTIMATE)
+    if "test_bench" in names:
+        out |= {T.CA50_REF, *T.DEMAND.values()}
+    if "adaptive_controller" in names:
+        out |= {T.ADAPTIVE_SOI, T.ADAPTIVE_ALPHA, T.ADAPTIVE_BETA}
+    if "feedforward_controller" in names:
+        out.add(T.FEEDFORWARD_SOI)
+    return out
 
 
 def node_parameters(case: Case, controller: str, name: str, realtime: bool = False) -> dict:
@@ -128,9 +142,8 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
     With ``processes``, each node's output goes to ``log_dir/<controller>_<node>.log``."""
     names = graph_nodes(case, controller)
     timeout = timeout if timeout is not None else 120.0 + (case.duration * 2.0 if realtime else 0.0)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    nodes, children, exe, recorder = [], {}, None, None
+    ctx = shared_context()
+    nodes, children, exe, recorder, monitor = [], {}, None, None, None
     t0 = time.perf_counter()
     try:
         recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx)
@@ -170,7 +183,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                 stuck = monitor.plant.get("message", "no status from the plant")
                 raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
         cycles = int(monitor.plant.get("cycles", 0))
-        _drain(exe, recorder, cycles)
+        _drain(exe, recorder, cycles, expected_topics(names, controller))
         if progress:
             progress(cycles, monitor.plant)
         return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0, dict(monitor.plant))
@@ -180,19 +193,28 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
             exe.shutdown()
         for node in nodes:
             node.destroy_node()
+        if monitor is not None:
+            monitor.destroy_node()
         if recorder is not None:
             recorder.close()
             recorder.destroy_node()
-        rclpy.try_shutdown(context=ctx)
 
 
-def _drain(exe, recorder: BagRecorder, cycles: int, wait: float = 5.0):
-    """Spin until the recorder holds ``cycles`` messages of every per-cycle topic it records."""
+def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: float = 15.0):
+    """Spin until the recorder holds ``cycles`` messages of every expected per-cycle topic.
+
+    The publishers are transient-local, so a writer the recorder matched late still delivers its
+    whole history: wait for it (the nodes are still running), and fail rather than leave an
+    incomplete bag.
+    """
     deadline = time.monotonic() + wait
-    while time.monotonic() < deadline:
-        short = [t for t in T.PER_CYCLE if 0 < recorder.counts.get(t, 0) < cycles]
+    while True:
+        short = sorted(t for t in topics if recorder.counts.get(t, 0) < cycles)
         if not short:
             return
+        if time.monotonic() > deadline:
+            counts = ", ".join(f"{t} {recorder.counts.get(t, 0)}" for t in short)
+            raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: {counts}")
         exe.spin_once(timeout_sec=0.02)
 
 

@@ -34,7 +34,9 @@ def record(output=None, topics=None, duration=None, stream=None) -> int:
     rclpy.init(context=ctx)
     recorder = executor = None
     try:
-        recorder = BagRecorder(output, topics, context=ctx)
+        t_start = time.monotonic()
+        recorder = BagRecorder(output, topics, context=ctx, announce=lambda text: print(
+            f"dualfuel record: [{time.monotonic() - t_start:6.2f} s] {text}", file=stream, flush=True))
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(recorder)
         what = "every topic" if topics is None else ", ".join(topics)

@@ -2,9 +2,11 @@
 ``dualfuel run`` and ``dualfuel record``.
 
 Messages are written as the serialized CDR they arrive in, so the bag holds exactly what was on
-the wire. Time stamps are simulated time: with ``align_cycles`` (a ``dualfuel run``), the k-th
-message of a per-cycle topic is stamped with the time of the k-th /clock message, i.e. its cycle;
-other messages get the latest /clock time (or the wall clock when nothing publishes /clock).
+the wire. Time stamps are simulated time: with ``align_cycles`` (a ``dualfuel run``, whose
+recorder subscribes before the graph starts and takes the publishers' transient-local history),
+the k-th message of a per-cycle topic is stamped with the time of the k-th /clock message, i.e.
+its cycle; otherwise (``dualfuel record``, which records from the moment it subscribes) each
+message gets the latest /clock time, or the wall clock when nothing publishes /clock.
 """
 
 from __future__ import annotations
@@ -26,14 +28,13 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def offered_qos(node: Node, topic: str) -> QoSProfile:
-    """A subscription QoS that matches every current publisher of ``topic``, taking their history
-    where all offer transient-local and reliable delivery where all offer it (as ros2 bag does)."""
+    """A subscription QoS that matches every current publisher of ``topic``: reliable where all
+    of them offer it, volatile (messages from now on, not the publishers' history)."""
     infos = node.get_publishers_info_by_topic(topic)
     reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
-    latched = bool(infos) and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for i in infos)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                       reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE)
+                      durability=DurabilityPolicy.VOLATILE)
 DISCOVERY_PERIOD = 0.1  # s
 
 
@@ -41,7 +42,7 @@ class BagRecorder(Node):
     """Subscribes to the selected topics as they appear and writes them to ``bag_path``."""
 
     def __init__(self, bag_path, topics=None, align_cycles=False, known_types=None,
-                 node_name="dualfuel_recorder", **kwargs):
+                 node_name="dualfuel_recorder", announce=None, **kwargs):
         super().__init__(node_name, **kwargs)
         self.bag_path = Path(bag_path)
         if self.bag_path.exists():
@@ -57,8 +58,10 @@ class BagRecorder(Node):
         self.counts: dict[str, int] = {}
         self.clock_times: list[int] = []
         self.pending: dict[str, list] = {}
+        self.before_clock: list[tuple[str, bytes]] = []
         self.skipped: set[str] = set()
         self.closed = False
+        self.announce = announce
         for name, msgtype in (known_types or {}).items():
             self._subscribe(name, msgtype, CYCLE_SUB_QOS if name in T.PER_CYCLE else None)
         self._discover()
@@ -87,6 +90,8 @@ class BagRecorder(Node):
         self.types[name] = msgtype
         self.counts[name] = 0
         qos = qos or offered_qos(self, name)
+        if self.announce:
+            self.announce(f"subscribed to {name} ({msgtype})")
         self.subs[name] = self.create_subscription(pytype, name, lambda raw, n=name: self._on(n, raw),
                                                    qos, raw=True)
 
@@ -101,8 +106,14 @@ class BagRecorder(Node):
         """Selected topics not seen yet."""
         return sorted((self.selection or set()) - set(self.subs))
 
-    def _now_ns(self) -> int:
-        return self.clock_times[-1] if self.clock_times else time.time_ns()
+    def _now_ns(self) -> int | None:
+        """The latest simulated time; None while a /clock is published but none has arrived yet;
+        the wall clock in a graph without /clock."""
+        if self.clock_times:
+            return self.clock_times[-1]
+        if self.count_publishers(T.CLOCK) > 0:
+            return None
+        return time.time_ns()
 
     def _on(self, name: str, raw: bytes):
         if self.closed:
@@ -114,6 +125,9 @@ class BagRecorder(Node):
             self.clock_times.append(c.sec * 1_000_000_000 + c.nanosec)
             self._write(name, self.clock_times[-1], raw)
             self._flush_pending()
+            for other, data in self.before_clock:
+                self._write(other, self.clock_times[0], data)
+            self.before_clock.clear()
             return
         if self.align and name in T.PER_CYCLE:
             if k < len(self.clock_times):
@@ -121,7 +135,11 @@ class BagRecorder(Node):
             else:
                 self.pending.setdefault(name, []).append((k, raw))
             return
-        self._write(name, self._now_ns(), raw)
+        stamp = self._now_ns()
+        if stamp is None:
+            self.before_clock.append((name, raw))
+        else:
+            self._write(name, stamp, raw)
 
     def _flush_pending(self):
         for name, items in self.pending.items():
@@ -134,10 +152,14 @@ class BagRecorder(Node):
         if self.closed:
             return
         self.closed = True
+        last = self.clock_times[-1] if self.clock_times else time.time_ns()
         for name, items in self.pending.items():
             for k, raw in items:
-                self._write(name, self._now_ns(), raw)
+                self._write(name, last, raw)
+        for name, raw in self.before_clock:
+            self._write(name, last, raw)
         self.pending.clear()
+        self.before_clock.clear()
         self.writer.close()
 
 
