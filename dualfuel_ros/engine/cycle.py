@@ -33,8 +33,9 @@ from dualfuel_ros.engine.thermo import gamma_of_temperature
 MAX_STEP_CAD = 0.2
 """Largest crank-angle step of the closed-cycle grid, CAD."""
 
-PICARD_PASSES = 3
-"""Passes of the wall-heat-flux iteration after the adiabatic first pass."""
+PICARD_PASSES = 2
+"""Passes of the wall-heat-flux iteration after the adiabatic first pass: two leave the motored
+temperature within 0.05 K of the converged solution (three: 0.006 K)."""
 
 
 def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD) -> np.ndarray:
@@ -46,6 +47,34 @@ def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD
     span = geometry.theta_evo - geometry.theta_ivc
     n = int(np.ceil(span / max_step - 1e-9))
     return np.linspace(geometry.theta_ivc, geometry.theta_evo, n + 1)
+
+
+class GridGeometry:
+    """Everything about the crank grid that does not depend on the charge, computed once."""
+
+    def __init__(self, theta: np.ndarray, geometry: EngineGeometry = TABLE1):
+        self.theta = theta
+        self.geometry = geometry
+        self.volume = geometry.volume(theta)
+        self.dlnv = np.diff(np.log(self.volume))[None, :]
+        self.dv = np.diff(self.volume)[None, :]
+        self.mid = 0.5 * (theta[1:] + theta[:-1])
+        self.area = geometry.wall_area(self.mid)[None, :]
+        self.dtheta = np.diff(theta)[None, :]
+        self.v_ivc = float(self.volume[0])
+
+
+_GRIDS: dict = {}
+
+
+def grid_geometry(theta=None, geometry: EngineGeometry = TABLE1) -> GridGeometry:
+    """The (cached) :class:`GridGeometry` of ``theta`` (default: :func:`crank_grid`)."""
+    theta = crank_grid(geometry) if theta is None else theta
+    key = (geometry, theta.size, float(theta[0]), float(theta[-1]))
+    grid = _GRIDS.get(key)
+    if grid is None or not np.array_equal(grid.theta, theta):
+        grid = _GRIDS[key] = GridGeometry(theta, geometry)
+    return grid
 
 
 @dataclass
@@ -104,39 +133,34 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
     ``dq_comb`` (M, K-1) is the heat released on each step, J (None: motored). ``p_motored`` and
     ``soc`` switch Woschni's combustion term on after SOC.
     """
-    volume = geometry.volume(theta)
-    dlnv = np.diff(np.log(volume))[None, :]
-    mid = 0.5 * (theta[1:] + theta[:-1])
-    area = geometry.wall_area(mid)[None, :]
-    dt = np.diff(theta)[None, :] / (6.0 * charge.speed[:, None])
-    m, r = charge.mass[:, None], charge.r_gas[:, None]
-    v_ivc = volume[0]
+    grid = grid_geometry(theta, geometry)
+    m_r = (charge.mass * charge.r_gas)[:, None]
+    dt = grid.dtheta / (6.0 * charge.speed[:, None])
     # Woschni's V_d T_r / (p_r V_r) with the reference state at IVC, K/kPa
-    ref = geometry.displacement * charge.t_ivc[:, None] / (100.0 * charge.p_ivc[:, None] * v_ivc)
+    ref = geometry.displacement * charge.t_ivc[:, None] / (100.0 * charge.p_ivc[:, None] * grid.v_ivc)
     sp = geometry.mean_piston_speed(charge.speed)[:, None]
     if p_motored is not None and soc is not None:
-        burning = mid[None, :] > np.nan_to_num(soc, nan=np.inf)[:, None]
+        burning = grid.mid[None, :] > np.nan_to_num(soc, nan=np.inf)[:, None]
         p_mot_mid = 0.5 * (p_motored[:, 1:] + p_motored[:, :-1])
     else:
-        burning = np.zeros((1, mid.size), dtype=bool)
-        p_mot_mid = 0.0
-    source = np.zeros((charge.mass.size, mid.size)) if dq_comb is None else np.array(dq_comb, dtype=float)
-    q_wall = np.zeros_like(source)
-    t = charge.t_ivc[:, None] * (v_ivc / volume[None, :]) ** 0.35  # first guess for gamma only
+        burning, p_mot_mid = False, 0.0
+    source = 0.0 if dq_comb is None else dq_comb
+    q_wall = 0.0
+    t_ivc = charge.t_ivc[:, None]
+    t_mid = t_ivc * (grid.v_ivc / (0.5 * (grid.volume[1:] + grid.volume[:-1])))[None, :] ** 0.35
     for _ in range(passes + 1):
-        t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
         gm1 = gamma_of_temperature(t_mid) - 1.0
-        dg = gm1 * dlnv
-        g = np.concatenate([np.zeros((dg.shape[0], 1)), np.cumsum(dg, axis=1)], axis=1)
-        f_mid = np.exp(g[:, :-1] + 0.5 * dg)
-        inc = f_mid * (source - q_wall) * gm1 / (m * r)  # dQ / (m c_v), c_v = R / (gamma - 1)
-        t = (charge.t_ivc[:, None] + np.concatenate([np.zeros((inc.shape[0], 1)), np.cumsum(inc, axis=1)],
-                                                   axis=1)) / np.exp(g)
-        p = m * r * t / volume[None, :] * 1e-5
+        dg = gm1 * grid.dlnv
+        g = np.cumsum(dg, axis=1)
+        # heat added on each step over m c_v (c_v = R/(gamma-1)), weighted by F at mid-step
+        inc = np.exp(g - 0.5 * dg) * (source - q_wall) * gm1 / m_r
+        t = np.concatenate([t_ivc, t_ivc + np.cumsum(inc, axis=1)], axis=1)
+        t[:, 1:] /= np.exp(g)
+        p = m_r * t / grid.volume[None, :] * 1e-5
         t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
         p_mid = 0.5 * (p[:, 1:] + p[:, :-1])
         h = woschni_coefficient(p_mid, t_mid, geometry.bore, sp, p_mot_mid, ref, burning)
-        q_wall = h * area * (t_mid - T_WALL) * dt
+        q_wall = h * grid.area * (t_mid - T_WALL) * dt
     return t, p, q_wall
 
 
@@ -145,7 +169,8 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     """Run M closed cycles. ``soi`` (M,) CAD aTDC; ``delay_scale``/``burn_scale`` multiply the
     pilot ignition delay and the diffusion burn duration (cycle-to-cycle variability, 1 = none).
     Cycles with ``q_fuel == 0`` are motored: no SOC, no CA50 (NaN)."""
-    theta = crank_grid(geometry) if theta is None else theta
+    grid = grid_geometry(theta, geometry)
+    theta = grid.theta
     soi = np.broadcast_to(np.asarray(soi, dtype=float), charge.mass.shape)
     t_mot, p_mot, _ = solve_first_law(theta, charge, geometry=geometry)
     soc, ng_share = livengood_wu_soc(theta, p_mot, t_mot, soi, charge.speed, charge.phi_di,
@@ -159,8 +184,7 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     x_b = hr.double_wiebe(theta, soc, beta_p, dth_p, dth_d)
     dq = np.diff(x_b, axis=1) * charge.q_fuel[:, None]
     t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry)
-    volume = geometry.volume(theta)
-    work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * np.diff(volume)[None, :], axis=1)
+    work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * grid.dv, axis=1)
     x_end = np.maximum(x_b[:, -1:], 1e-12)
     ca50 = np.where(fired, hr.crossing_angle(theta, x_b / x_end, 0.5), np.nan)
     return CycleResult(

@@ -79,7 +79,7 @@ def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residua
     v_ivc = geometry.volume(geometry.theta_ivc)
     ng_per_gas = (1.0 - egr) * np.where(fired, phi_ng, 0.0) / AFR_ST_NG
     r_gas = np.full(p_ivc.shape, 290.0)
-    for _ in range(3):  # R depends on the composition, which depends on the mass
+    for _ in range(2):  # R depends on the composition, which depends on the mass (converges fast)
         m = p_ivc * 1e5 * v_ivc / (r_gas * t_ivc)
         m_gas = np.maximum(m - m_residual, 1e-9) / (1.0 + ng_per_gas)
         m_ng = ng_per_gas * m_gas

@@ -25,8 +25,10 @@ def woschni_coefficient(p_bar, t_k, bore, mean_piston_speed, p_motored_bar, v_d_
     ``v_d_over_v_r_t_r_over_p_r`` is V_d T_r / (p_r V_r) in K/kPa with r the IVC state;
     ``combustion`` is a boolean mask (True after SOC) selecting C2.
     """
-    p_kpa = 100.0 * np.asarray(p_bar, dtype=float)
-    rise = np.maximum(100.0 * (np.asarray(p_bar) - np.asarray(p_motored_bar)), 0.0)
-    w = WOSCHNI_C1 * mean_piston_speed + np.where(combustion, WOSCHNI_C2_COMBUSTION, 0.0) * \
-        v_d_over_v_r_t_r_over_p_r * rise
-    return WOSCHNI_COEFF * bore ** -0.2 * p_kpa ** 0.8 * np.asarray(t_k, dtype=float) ** -0.55 * w ** 0.8
+    p_bar = np.asarray(p_bar, dtype=float)
+    w = WOSCHNI_C1 * mean_piston_speed
+    if np.any(combustion):
+        rise = np.maximum(100.0 * (p_bar - np.asarray(p_motored_bar)), 0.0)
+        w = w + np.where(combustion, WOSCHNI_C2_COMBUSTION, 0.0) * v_d_over_v_r_t_r_over_p_r * rise
+    # p^0.8 w^0.8 T^-0.55 as one power and one exponential (the hot spot of the plant)
+    return WOSCHNI_COEFF * bore ** -0.2 * (100.0 * p_bar * w) ** 0.8 * np.exp(-0.55 * np.log(t_k))

@@ -152,6 +152,7 @@ class Engine:
         self.airpath = EgrPath(self.demand.egr, X_O2_AIR, self.config.egr_delay,
                                self.config.manifold_time_constant)
         self._residual_mass, self._residual_t, self._residual_o2 = 0.0, 800.0, X_O2_AIR
+        self._r_gas = 290.0
         x_o2_exhaust = X_O2_AIR
         for _ in range(6):
             comp, t_ivc = self._compose(self.demand, fired=True)
@@ -174,18 +175,22 @@ class Engine:
         return float(m_r[0]), float(t_r[0])
 
     def _compose(self, demand: Demand, fired: bool):
-        """Trapped charge from the manifold state; T_IVC from mixing with the residual."""
+        """Trapped charge from the manifold state; T_IVC from mixing with the residual.
+
+        T_IVC and the trapped mass depend on each other (the residual's share of the mass sets
+        the mixing temperature); the fixed point converges in a few steps, iterated here on the
+        ideal-gas mass with the previous cycle's gas constant before composing the charge once.
+        """
         p_ivc = demand.p_im
+        pv = p_ivc * 1e5 * self.geometry.volume(self.geometry.theta_ivc)
         t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
-        for _ in range(3):
-            comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng,
-                                     self.airpath.egr, self.airpath.x_o2_of_egr_in_manifold,
-                                     self._residual_mass, self._residual_o2, fired, self.geometry)
-            y_r = self._residual_mass / float(comp.charge.mass[0])
+        for _ in range(4):
+            y_r = self._residual_mass * self._r_gas * t_ivc / pv
             t_ivc = float(gx.ivc_temperature(demand.t_im, self._residual_t, y_r))
         comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng,
                                  self.airpath.egr, self.airpath.x_o2_of_egr_in_manifold,
                                  self._residual_mass, self._residual_o2, fired, self.geometry)
+        self._r_gas = float(comp.charge.r_gas[0])
         return comp, t_ivc
 
     # -- the cycle ------------------------------------------------------------------------------
