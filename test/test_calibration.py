@@ -116,3 +116,14 @@ def test_calibrate_reads_a_user_csv_and_reports_bad_rows(tmp_path, capsys):
     (tmp_path / "cols.csv").write_text("speed_rpm,p_ivc_bar\n1200,3\n")
     assert main(["calibrate", "--data", str(tmp_path / "cols.csv"), "--out", str(tmp_path / "o3")]) == 2
     assert "missing column(s) t_ivc_k" in capsys.readouterr().err
+
+
+def test_shipped_calibration_is_what_calibrate_produces(tmp_path):
+    """config/params/model_calibrated.yaml (the nodes' default) must come from the current engine:
+    rerun `dualfuel calibrate` after changing the physics."""
+    from dualfuel_ros.resources import config_path
+    calibrate.run(tmp_path / "cal", params_out=tmp_path / "fresh.yaml")
+    fresh = load_coefficients(tmp_path / "fresh.yaml")
+    shipped = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    for name, value in fresh.as_dict().items():
+        assert getattr(shipped, name) == pytest.approx(value, rel=1e-5), name

@@ -200,3 +200,18 @@ def test_demand_outside_validity_limits_is_refused():
         Demand(speed=float("nan"))
     with pytest.raises(ValueError, match="unknown sensor"):
         EngineConfig(sensors={"lambda": SensorSpec()})
+
+
+def test_picard_passes_converge_the_fired_and_motored_traces():
+    from dualfuel_ros.engine.cycle import FIRED_PASSES, MOTORED_PASSES
+    comp = gx.trapped_charge(3.0, 350.0, 1200.0, 0.4, 0.4, 0.25, 0.08, 2e-4, 0.08, True)
+    theta = crank_grid()
+    t_ref, p_ref, _ = solve_first_law(theta, comp.charge, passes=12)
+    t_mot, p_mot, _ = solve_first_law(theta, comp.charge, passes=MOTORED_PASSES)
+    assert np.abs(t_mot - t_ref).max() < 0.1
+    res = closed_cycle(comp.charge, np.array([-4.0]))
+    dq = np.diff(res.burned_fraction, axis=1) * comp.charge.q_fuel[:, None]
+    t_f, p_f, _ = solve_first_law(theta, comp.charge, dq, p_ref, res.soc, passes=12, t_guess=t_ref)
+    assert np.abs(res.temperature - t_f).max() < 1.0
+    assert np.abs(res.pressure - p_f).max() < 0.1
+    assert FIRED_PASSES >= 1

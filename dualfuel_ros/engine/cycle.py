@@ -11,7 +11,7 @@ by an integrating factor, F = exp(integral (gamma - 1) d ln V):
     T_i = [T_IVC + sum_{k<i} F_{k+1/2} (dQ_comb,k - dQ_wall,k) / (m c_v,k)] / F_i.
 
 The wall heat flux and gamma depend on T, so the solution is repeated (Picard iteration) with
-dQ_wall and gamma taken from the previous pass; three passes change T by well under 1 K.
+dQ_wall and gamma taken from the previous pass (MOTORED_PASSES, FIRED_PASSES).
 
 Sequence for a fired cycle: motored trace (the unfired p, T with heat loss) -> SOC from the
 two-phase Livengood-Wu integral on it -> double-Wiebe burn -> fired trace -> CA50 from the
@@ -33,9 +33,12 @@ from dualfuel_ros.engine.thermo import gamma_of_temperature
 MAX_STEP_CAD = 0.2
 """Largest crank-angle step of the closed-cycle grid, CAD."""
 
-PICARD_PASSES = 2
-"""Passes of the wall-heat-flux iteration after the adiabatic first pass: two leave the motored
-temperature within 0.05 K of the converged solution (three: 0.006 K)."""
+MOTORED_PASSES = 3
+FIRED_PASSES = 4
+"""Solutions of the first law per trace, each with gamma and the wall heat of the previous trace.
+From the first guesses used (polytropic n = 1.35 for the motored trace, the motored trace for the
+fired one) these leave the motored temperature within 0.1 K and the fired one within 1 K (0.05
+bar) of the converged solution; the engine tests check it."""
 
 
 def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD) -> np.ndarray:
@@ -127,11 +130,13 @@ class CycleResult:
 
 
 def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=None,
-                    geometry: EngineGeometry = TABLE1, passes: int = PICARD_PASSES):
+                    geometry: EngineGeometry = TABLE1, passes: int = MOTORED_PASSES, t_guess=None):
     """Temperature and pressure traces (M, K) and per-step wall heat (M, K-1) of the closed cycle.
 
     ``dq_comb`` (M, K-1) is the heat released on each step, J (None: motored). ``p_motored`` and
-    ``soc`` switch Woschni's combustion term on after SOC.
+    ``soc`` switch Woschni's combustion term on after SOC. Each pass takes gamma and the wall heat
+    from the previous temperature trace, starting from ``t_guess`` (default: polytropic
+    compression with n = 1.35, close to the motored trace).
     """
     grid = grid_geometry(theta, geometry)
     m_r = (charge.mass * charge.r_gas)[:, None]
@@ -145,10 +150,20 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
     else:
         burning, p_mot_mid = False, 0.0
     source = 0.0 if dq_comb is None else dq_comb
-    q_wall = 0.0
     t_ivc = charge.t_ivc[:, None]
-    t_mid = t_ivc * (grid.v_ivc / (0.5 * (grid.volume[1:] + grid.volume[:-1])))[None, :] ** 0.35
-    for _ in range(passes + 1):
+    if t_guess is None:
+        t = t_ivc * (grid.v_ivc / grid.volume)[None, :] ** 0.35
+    else:
+        t = t_guess
+    p = m_r * t / grid.volume[None, :] * 1e-5
+
+    def wall_heat(t, p):
+        t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
+        h = woschni_coefficient(0.5 * (p[:, 1:] + p[:, :-1]), t_mid, geometry.bore, sp, p_mot_mid, ref, burning)
+        return t_mid, h * grid.area * (t_mid - T_WALL) * dt
+
+    for _ in range(passes):
+        t_mid, q_wall = wall_heat(t, p)
         gm1 = gamma_of_temperature(t_mid) - 1.0
         dg = gm1 * grid.dlnv
         g = np.cumsum(dg, axis=1)
@@ -157,11 +172,7 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
         t = np.concatenate([t_ivc, t_ivc + np.cumsum(inc, axis=1)], axis=1)
         t[:, 1:] /= np.exp(g)
         p = m_r * t / grid.volume[None, :] * 1e-5
-        t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
-        p_mid = 0.5 * (p[:, 1:] + p[:, :-1])
-        h = woschni_coefficient(p_mid, t_mid, geometry.bore, sp, p_mot_mid, ref, burning)
-        q_wall = h * grid.area * (t_mid - T_WALL) * dt
-    return t, p, q_wall
+    return t, p, wall_heat(t, p)[1]
 
 
 def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=None,
@@ -183,7 +194,7 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     dth_d = dth_d * np.asarray(burn_scale)
     x_b = hr.double_wiebe(theta, soc, beta_p, dth_p, dth_d)
     dq = np.diff(x_b, axis=1) * charge.q_fuel[:, None]
-    t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry)
+    t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry, FIRED_PASSES, t_guess=t_mot)
     work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * grid.dv, axis=1)
     x_end = np.maximum(x_b[:, -1:], 1e-12)
     ca50 = np.where(fired, hr.crossing_angle(theta, x_b / x_end, 0.5), np.nan)
