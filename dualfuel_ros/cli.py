@@ -54,6 +54,16 @@ def _cmd_report(args) -> int:
     return 0
 
 
+def _cmd_bench(args) -> int:
+    from dualfuel_ros.bench import benchmark
+    from dualfuel_ros.bench.progress import Progress
+    progress = Progress("bench")
+    results = benchmark.run(args.out, quick=args.quick, realtime_cycles=args.realtime_cycles, progress=progress)
+    print(benchmark.table(results))
+    print(f"saved {args.out} ({progress.elapsed():.0f} s)")
+    return 0
+
+
 def _cmd_echo(args) -> int:
     from dualfuel_ros.bench.echo import echo
     return echo(args.topic, count=1 if args.once else args.n, wait=args.wait)
@@ -117,6 +127,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="DIR", default="out/report", help="output folder (default out/report)")
     p.add_argument("--quick", action="store_true", help="shortened runs and a small calibration (for tests)")
     p.set_defaults(func=_cmd_report)
+
+    p = sub.add_parser("bench", help="measure the plant and the node network against their targets",
+                       description="Plant cost, the closed loop without ROS, through the ROS graph "
+                       "(both executors, --processes), real-time SOI delays at 1500 rpm, calibration "
+                       "times and peak memory, with targets; printed and saved as JSON.")
+    p.add_argument("--quick", action="store_true", help="fewer cycles (a minute instead of ~15)")
+    p.add_argument("--realtime-cycles", type=_positive_int, default=None,
+                   help="cycles of the real-time measurement (default 10000; --quick 250)")
+    p.add_argument("--out", default="out/bench/bench.json", help="JSON file (default out/bench/bench.json)")
+    p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
     p.add_argument("topic")

@@ -135,3 +135,15 @@ def test_foreign_controller_drives_the_plant():
         exe.shutdown()
         for n in nodes:
             n.destroy_node()
+
+
+def test_the_bench_node_plays_the_case_actually_run(tmp_path):
+    """A case changed in code (here: shortened) is what the test bench plays, not its file."""
+    import dataclasses
+    case = load_case(write_case(tmp_path / "orig.yaml", duration=10.0, change_at=5.0, change={"ca50_ref": 9.0},
+                                controllers=("adaptive",), shadow=False))
+    short = dataclasses.replace(case, duration=1.0, changes=(dataclasses.replace(case.changes[0], at=0.5),))
+    results = run_case(short, tmp_path / "out")
+    tr = traces_from_bag(tmp_path / "out" / "bag" / "adaptive")
+    assert results["runs"]["adaptive"]["cycles"] == 10
+    assert tr["ca50_ref"][4] == 8.0 and tr["ca50_ref"][6] == 9.0

@@ -73,3 +73,16 @@ def test_paper_sentences_are_quoted_verbatim():
     text = paper.read_text()
     for e in report.load_paper_results():
         assert e["sentence"] in text, e["sentence"]
+
+
+def test_bench_runs_and_reports_every_quantity(tmp_path, capsys):
+    """dualfuel bench is a benchmark, not a test: only that it measures and reports everything."""
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--realtime-cycles", "15", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    results = json.loads(out.read_text())
+    for key in ("plant_single", "plant_vectorised_256", "loop_without_ros", "graph_inprocess_events",
+                "graph_inprocess_single", "graph_processes", "realtime_1500", "calibration_data_s"):
+        assert key in results
+    assert results["realtime_1500"]["cycles"] == 15
+    assert "SOI delay p50 / p99 / max" in text and "ratio to no ROS" in text

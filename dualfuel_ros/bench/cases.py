@@ -244,3 +244,26 @@ def load_case(path) -> Case:
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
         raise CaseError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
     return parse_case(doc, str(path))
+
+
+def case_document(case: Case) -> dict:
+    """The YAML document of ``case`` (parse_case of it gives the same case back)."""
+    doc = {"name": case.name, "description": case.description, "duration": case.duration, "seed": case.seed,
+           "controllers": list(case.controllers), "shadow": case.shadow, "initial": dict(case.initial),
+           "changes": [{"at": ch.at, "ramp": ch.ramp, "set": dict(ch.values)} for ch in case.changes]}
+    if case.plant:
+        doc["plant"] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.plant.items()}
+    if case.faults:
+        doc["faults"] = list(case.faults)
+    return doc
+
+
+def materialise(case: Case, folder) -> Case:
+    """Write ``case`` to ``folder/<name>.yaml`` and return it with that path: the test bench node
+    reads its schedule from a file, which must be the case actually run (a shortened or edited
+    copy included)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{case.name}.yaml"
+    path.write_text(yaml.safe_dump(case_document(case), sort_keys=False))
+    return parse_case(yaml.safe_load(path.read_text()), str(path))

@@ -137,20 +137,22 @@ def _ros_args(params: dict) -> list[str]:
 
 def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, realtime: bool = False,
               executor: str = "events", progress=None, timeout: float | None = None,
-              log_dir: Path | None = None) -> GraphRun:
-    """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``.
-    With ``processes``, each node's output goes to ``log_dir/<controller>_<node>.log``."""
+              log_dir: Path | None = None, record: bool = True) -> GraphRun:
+    """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``
+    (``record=False``: no recorder, for measuring the graph alone). With ``processes``, each
+    node's output goes to ``log_dir/<controller>_<node>.log``."""
     names = graph_nodes(case, controller)
     timeout = timeout if timeout is not None else 120.0 + (case.duration * 2.0 if realtime else 0.0)
     ctx = shared_context()
     nodes, children, exe, recorder, monitor = [], {}, None, None, None
     t0 = time.perf_counter()
     try:
-        recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx)
         monitor = Monitor(context=ctx)
         exe = make_executor(executor, ctx)
-        exe.add_node(recorder)
         exe.add_node(monitor)
+        if record:
+            recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx)
+            exe.add_node(recorder)
         for name in names:
             params = node_parameters(case, controller, name, realtime)
             module, cls = NODES[name]
@@ -178,12 +180,14 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
                 last = elapsed
-                progress(recorder.counts.get(T.CA50, 0), monitor.plant)
+                progress(recorder.counts.get(T.CA50, 0) if recorder else int(monitor.plant.get("cycles", 0)),
+                         monitor.plant)
             if elapsed > timeout:
                 stuck = monitor.plant.get("message", "no status from the plant")
                 raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
         cycles = int(monitor.plant.get("cycles", 0))
-        _drain(exe, recorder, cycles, expected_topics(names, controller))
+        if recorder is not None:
+            _drain(exe, recorder, cycles, expected_topics(names, controller))
         if progress:
             progress(cycles, monitor.plant)
         return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0, dict(monitor.plant))

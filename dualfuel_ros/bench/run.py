@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from dualfuel_ros.bench import plots
-from dualfuel_ros.bench.cases import Case, load_case
+from dualfuel_ros.bench.cases import Case, load_case, materialise
 from dualfuel_ros.bench.graph import run_graph
 from dualfuel_ros.bench.metrics import run_metrics
 from dualfuel_ros.bench.recording import read_bag
@@ -43,6 +43,7 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
     case = case if isinstance(case, Case) else load_case(case)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    case = materialise(case, out_dir)
     results = {"case": case.name, "description": case.description, "duration": case.duration,
                "mode": ("realtime" if realtime else "lockstep") + (", processes" if processes else ", one executor"),
                "runs": {}}

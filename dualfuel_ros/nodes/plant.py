@@ -94,6 +94,7 @@ class PlantNode(Node):
         self.bad_soi = 0
         self.soi_delays: list[float] = []
         self._published_at = 0.0
+        self._started_at = 0.0
         self.timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady_clock())
         self.health.set("ok", "waiting for a SOI publisher on /engine/soi_cmd", state=self.state)
 
@@ -121,6 +122,7 @@ class PlantNode(Node):
                     self.timer.cancel()
                     self.timer = self.create_timer(float(cycle_period(self.engine.demand.speed)),
                                                    self._tick, clock=steady_clock())
+                self._started_at = time.perf_counter()
                 self._publish_clock()
             return
         if self.mode != "lockstep":
@@ -204,9 +206,10 @@ class PlantNode(Node):
         if self.duration > 0.0 and self.engine.time >= self.duration - 1e-9:
             self.state = "finished"
             self.timer.cancel()
+            wall = time.perf_counter() - self._started_at
             self.health.set("ok", f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
                             state="finished", cycles=self.engine.index, late_soi=self.late_soi,
-                            **self._delay_stats())
+                            wall_s=f"{wall:.6f}", **self._delay_stats())
             return
         self.health.values.update(state="running", cycles=str(self.engine.index), late_soi=str(self.late_soi))
         if self.mode == "lockstep":
