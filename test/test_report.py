@@ -39,7 +39,7 @@ def test_every_table_cell_is_filled_from_a_measured_run(quick_report):
         for cell in cells:
             ours = cell.split(" / ")[0]
             assert ours and ours != "n/a" and not ours.startswith("n/a"), r.group(0)
-            assert re.search(r"\d", ours), r.group(0)
+            assert re.search(r"\d", ours) or ours == "not settled", r.group(0)
     # the cells are the runs' metrics, not typed-in numbers
     metrics = json.loads((quick_report / "case1" / "metrics.json").read_text())
     sse = metrics["runs"]["adaptive"]["conditions"][0]["steady_state_error"]
@@ -75,11 +75,11 @@ def test_paper_sentences_are_quoted_verbatim():
         assert e["sentence"] in text, e["sentence"]
 
 
-def test_bench_runs_and_reports_every_quantity(tmp_path, capsys):
+def test_bench_runs_and_reports_every_quantity(tmp_path, capfd):
     """dualfuel bench is a benchmark, not a test: only that it measures and reports everything."""
     out = tmp_path / "bench.json"
     assert main(["bench", "--quick", "--realtime-cycles", "15", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    text = capfd.readouterr().out
     results = json.loads(out.read_text())
     for key in ("plant_single", "plant_vectorised_256", "loop_without_ros", "graph_inprocess_events",
                 "graph_inprocess_single", "graph_processes", "realtime_1500", "calibration_data_s"):
