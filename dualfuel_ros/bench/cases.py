@@ -26,7 +26,9 @@ A case file is YAML::
       burn_variability: 0.0
       sensors:                     # noise / bias / lag per sensor
         ca50: {noise: 0.5}
-    faults: []                     # reserved for fault injection cases
+    faults:                        # optional fault injection, in simulated time
+      - {type: nan, sensor: ca50, start: 4.0, end: 6.0}      # also: inf, stuck, bias (+ value)
+      - {type: soi_loss, start: 3.0, end: 3.5}               # commands do not reach the injector
 
 Errors name the file, the key, the value and what is allowed (:class:`CaseError`).
 """
@@ -61,6 +63,7 @@ TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", 
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
 SENSOR_KEYS = {"noise", "bias", "lag"}
 CHANGE_KEYS = {"at", "ramp", "set"}
+FAULT_KEYS = {"type", "sensor", "start", "end", "value"}
 
 
 class CaseError(ValueError):
@@ -225,9 +228,42 @@ def parse_case(doc, path: str = "<case>") -> Case:
     faults = doc.get("faults", []) or []
     if not isinstance(faults, list):
         raise _err(path, "faults", faults, "must be a list")
+    faults = tuple(_fault(path, i, f, duration) for i, f in enumerate(faults))
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
                 plant=plant_out, faults=tuple(faults), path=str(path))
+
+
+def _fault(path, i, f, duration) -> dict:
+    from dualfuel_ros.engine.sensors import FAULT_TYPES
+    where = f"faults[{i}]."
+    if not isinstance(f, dict):
+        raise _err(path, f"faults[{i}]", f, "must be a mapping with type, start, end (and sensor, value)")
+    _unknown(path, where, f, FAULT_KEYS)
+    for key in ("type", "start", "end"):
+        if key not in f:
+            raise _err(path, f"{where}{key}", None, "missing")
+    if f["type"] not in FAULT_TYPES:
+        raise _err(path, f"{where}type", f["type"], f"must be one of {', '.join(FAULT_TYPES)}")
+    start = _number(path, f"{where}start", f["start"], 0.0, duration, "s (within duration)")
+    end = _number(path, f"{where}end", f["end"], 0.0, duration + 1e-9, "s (within duration)")
+    if end <= start:
+        raise _err(path, f"{where}end", end, f"must be after start ({start:g} s)")
+    out = {"type": f["type"], "start": start, "end": end}
+    if f["type"] != "soi_loss":
+        sensor = f.get("sensor")
+        if sensor not in SENSOR_NAMES:
+            raise _err(path, f"{where}sensor", sensor, f"must be one of {', '.join(SENSOR_NAMES)}")
+        out["sensor"] = sensor
+    elif "sensor" in f:
+        raise _err(path, f"{where}sensor", f["sensor"], "a soi_loss fault has no sensor")
+    if f["type"] == "bias":
+        if "value" not in f:
+            raise _err(path, f"{where}value", None, "missing: a bias fault needs the offset")
+        out["value"] = _number(path, f"{where}value", f["value"])
+    elif "value" in f:
+        raise _err(path, f"{where}value", f["value"], f"only a bias fault takes a value")
+    return out
 
 
 def load_case(path) -> Case:

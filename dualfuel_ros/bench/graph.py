@@ -9,6 +9,7 @@ a monitor that watches /diagnostics for the plant's "finished".
 from __future__ import annotations
 
 import importlib
+import json
 import os
 import signal
 import subprocess
@@ -90,8 +91,12 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
         for sensor, spec in plant.get("sensors", {}).items():
             for k, v in spec.items():
                 params[f"sensors.{sensor}.{k}"] = float(v)
+        if case.faults:
+            params["faults"] = json.dumps(list(case.faults))
     elif name in ("adaptive_controller", "feedforward_controller"):
         params["drive_injector"] = name == CONTROLLER_NODE[controller]
+        if name == "adaptive_controller":
+            params["fallback_to_feedforward"] = "feedforward_controller" in graph_nodes(case, controller)
     elif name == "test_bench":
         params["case_file"] = str(Path(case.path).resolve())
     return params

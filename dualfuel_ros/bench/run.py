@@ -18,7 +18,7 @@ from dualfuel_ros.bench.recording import read_bag
 from dualfuel_ros.nodes import topics as T
 
 TRACE_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
-                "soi": T.SOI_CMD, "soi_adaptive": T.ADAPTIVE_SOI, "soi_feedforward": T.FEEDFORWARD_SOI,
+                "soi": T.SOI_CMD, "soi_applied": T.SOI_APPLIED, "soi_adaptive": T.ADAPTIVE_SOI, "soi_feedforward": T.FEEDFORWARD_SOI,
                 "speed": T.SPEED, "phi_ng": T.PHI_NG, "egr": T.EGR, "egr_estimate": T.EGR_ESTIMATE,
                 "soc": T.SOC, "imep": T.IMEP, "alpha": T.ADAPTIVE_ALPHA, "beta": T.ADAPTIVE_BETA}
 
@@ -94,8 +94,8 @@ def summary_lines(results: dict) -> list[str]:
                 continue
             settle = c["settling_cycles"]
             lines.append(f"    condition {i + 1}: steady-state error {sse['min']:+.3f} .. {sse['max']:+.3f} "
-                         f"CAD (mean {sse['mean']:+.3f}), settled in "
-                         f"{settle if settle is not None else 'not'} cycles, overshoot {c['overshoot']:.3f} CAD, "
+                         f"CAD (mean {sse['mean']:+.3f}), "
+                         f"{f'settled in {settle} cycles' if settle is not None else 'not settled'}, overshoot {c['overshoot']:.3f} CAD, "
                          f"CA50 {c['transient_min']:.2f} .. {c['transient_max']:.2f} during the transient")
     lines.append(f"  wrote {results['figure']} and metrics.json")
     return lines

@@ -113,6 +113,13 @@ class AdaptiveController:
         y_d, x1, x2, u, _ = self._pending
         return (u if u_applied is None else u_applied) + self.alpha_bar * x1 + self.beta_bar * x2
 
+    def align(self, u: float, y_d: float, n: float, phi_ng: float, phi_di: float) -> None:
+        """Re-initialise alpha_bar so that the control law (Eqn 29) gives ``u`` now: the bumpless
+        return from a fallback. beta_bar is kept; the pending command is dropped."""
+        x1, x2 = (float(v) for v in adaptive_states(n, phi_ng, phi_di, self.coeffs))
+        self.alpha_bar = (y_d - u - self.beta_bar * x2) / x1
+        self._pending = None
+
     @property
     def pending(self) -> bool:
         """Whether a command awaits its cycle's CA50."""

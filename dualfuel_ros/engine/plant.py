@@ -22,7 +22,7 @@ from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.airpath import EGR_TRANSPORT_DELAY, MANIFOLD_TIME_CONSTANT, EgrPath
 from dualfuel_ros.engine.cycle import CycleResult, closed_cycle, crank_grid
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry, cycle_period
-from dualfuel_ros.engine.sensors import Sensor, SensorSpec
+from dualfuel_ros.engine.sensors import Fault, FaultySensor, SensorSpec
 from dualfuel_ros.engine.thermo import X_O2_AIR
 from dualfuel_ros.validation import check_range
 
@@ -87,11 +87,17 @@ class EngineConfig:
     egr_delay: float = EGR_TRANSPORT_DELAY
     manifold_time_constant: float = MANIFOLD_TIME_CONSTANT
     sensors: dict = field(default_factory=dict)
+    faults: tuple = ()
 
     def __post_init__(self):
         unknown = set(self.sensors) - set(SENSOR_NAMES)
         if unknown:
             raise ValueError(f"unknown sensor(s) {sorted(unknown)}; known: {', '.join(SENSOR_NAMES)}")
+        for f in self.faults:
+            if not isinstance(f, Fault):
+                raise ValueError(f"faults must be Fault objects, got {f!r}")
+            if f.sensor and f.sensor not in SENSOR_NAMES:
+                raise ValueError(f"fault on unknown sensor {f.sensor!r}; known: {', '.join(SENSOR_NAMES)}")
         if self.motored_cycles < 0:
             raise ValueError(f"motored_cycles={self.motored_cycles} must be >= 0")
         for name in ("ignition_variability", "burn_variability", "egr_delay", "manifold_time_constant"):
@@ -126,6 +132,7 @@ class CycleOutputs:
     time: float
     soi: float
     soi_clamped: bool
+    soi_lost: bool
     soc: float
     ca50: float
     ca50_measured: float
@@ -165,7 +172,8 @@ class Engine:
         specs = {name: self.config.sensors.get(name, SensorSpec()) for name in SENSOR_NAMES}
         initial = {"p_ivc": self.demand.p_im, "t_ivc": t_ivc, "o2_ambient": X_O2_AIR,
                    "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": x_o2_exhaust, "ca50": 0.0}
-        self.sensors = {n: Sensor(specs[n], self.rng, initial[n]) for n in SENSOR_NAMES}
+        self.sensors = {n: FaultySensor(specs[n], self.rng, initial[n],
+                                        [f for f in self.config.faults if f.sensor == n]) for n in SENSOR_NAMES}
         self._pending = None
         self.soi = self.config.initial_soi
 
@@ -208,10 +216,10 @@ class Engine:
         inputs = CycleInputs(
             index=self.index, time=self.time, speed=d.speed, phi_di=d.phi_di if fired else 0.0,
             phi_ng=d.phi_ng if fired else 0.0,
-            p_ivc=s["p_ivc"].read(d.p_im, dt), t_ivc=s["t_ivc"].read(t_ivc, dt),
-            o2_ambient=s["o2_ambient"].read(X_O2_AIR, dt),
-            o2_intake=s["o2_intake"].read(self.airpath.x_o2_intake, dt),
-            o2_exhaust=s["o2_exhaust"].read(self._x_o2_exhaust, dt),
+            p_ivc=s["p_ivc"].read_at(d.p_im, dt, self.time), t_ivc=s["t_ivc"].read_at(t_ivc, dt, self.time),
+            o2_ambient=s["o2_ambient"].read_at(X_O2_AIR, dt, self.time),
+            o2_intake=s["o2_intake"].read_at(self.airpath.x_o2_intake, dt, self.time),
+            o2_exhaust=s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, self.time),
             egr=self.airpath.egr, x_r=float(comp.x_r[0]), fired=fired)
         self._pending = (comp, t_ivc, dt)
         return inputs
@@ -223,6 +231,9 @@ class Engine:
         if not math.isfinite(soi):
             raise ValueError(f"soi={soi!r} is not finite")
         comp, t_ivc, dt = self._pending
+        lost = any(f.type == "soi_loss" and f.active(self.time) for f in self.config.faults)
+        if lost:
+            soi = self.soi  # the command never reached the injector: it holds the previous SOI
         lo, hi = SOI_WINDOW
         applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
         applied = round(applied, 6)
@@ -235,7 +246,8 @@ class Engine:
         ca50 = float(res.ca50[0])
         out = CycleOutputs(
             index=self.index, time=self.time, soi=applied, soi_clamped=not lo <= soi <= hi,
-            soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read(ca50, dt),
+            soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read_at(ca50, dt, self.time),
+            soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
             t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]))
         # gas exchange to the next cycle

@@ -44,3 +44,61 @@ class Sensor:
             self._state = true_value
         noise = self.rng.normal(0.0, self.spec.noise) if self.spec.noise > 0 else 0.0
         return self._state + self.spec.bias + noise
+
+
+FAULT_TYPES = ("nan", "inf", "stuck", "bias", "soi_loss")
+"""nan: the sensor reports NaN (dropout, NaN burst); inf: it reports +inf; stuck: it keeps the
+value it had when the fault began; bias: it adds ``value``; soi_loss: SOI commands do not reach
+the injector (the previous SOI is held)."""
+
+
+@dataclass(frozen=True)
+class Fault:
+    """A fault active from ``start`` to ``end`` (s of simulated time, end exclusive)."""
+
+    type: str
+    start: float
+    end: float
+    sensor: str = ""
+    value: float = 0.0
+
+    def __post_init__(self):
+        if self.type not in FAULT_TYPES:
+            raise ValueError(f"fault type {self.type!r} must be one of {', '.join(FAULT_TYPES)}")
+        if not (math.isfinite(self.start) and math.isfinite(self.end) and self.start < self.end):
+            raise ValueError(f"fault window start={self.start} end={self.end}: need start < end, both finite")
+        if self.type != "soi_loss" and not self.sensor:
+            raise ValueError(f"a {self.type} fault needs a sensor")
+        if not math.isfinite(self.value):
+            raise ValueError(f"fault value={self.value!r} must be finite")
+
+    def active(self, t: float) -> bool:
+        return self.start - 1e-9 <= t < self.end - 1e-9
+
+
+class FaultySensor(Sensor):
+    """A :class:`Sensor` with faults applied to its reading at the cycle's time."""
+
+    def __init__(self, spec: SensorSpec, rng: np.random.Generator, initial: float, faults=()):
+        super().__init__(spec, rng, initial)
+        self.faults = tuple(faults)
+        self._stuck: dict[int, float] = {}
+        self._last = initial
+
+    def read_at(self, true_value: float, dt: float, t: float) -> float:
+        value = self.read(true_value, dt)
+        for i, f in enumerate(self.faults):
+            if not f.active(t):
+                self._stuck.pop(i, None)
+                continue
+            if f.type == "nan":
+                value = math.nan
+            elif f.type == "inf":
+                value = math.inf
+            elif f.type == "bias":
+                value = value + f.value
+            elif f.type == "stuck":
+                value = self._stuck.setdefault(i, self._last)
+        if math.isfinite(value) and not any(f.active(t) and f.type == "stuck" for f in self.faults):
+            self._last = value
+        return value

@@ -15,13 +15,14 @@ import math
 import time
 
 import numpy as np
+import yaml
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, Engine, EngineConfig
 from dualfuel_ros.engine.geometry import cycle_period
-from dualfuel_ros.engine.sensors import SensorSpec
+from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
                                        int_param, run_node, steady_clock, str_param)
@@ -73,12 +74,15 @@ class PlantNode(Node):
                                              "variability: SD of ln(ignition-delay multiplier)", 0.0, 0.5),
             burn_variability=float_param(self, "burn_variability", 0.0, "cycle-to-cycle variability: "
                                          "SD of ln(burn-duration multiplier)", 0.0, 0.5),
-            sensors=sensors)
+            sensors=sensors, faults=parse_faults(str_param(
+                self, "faults", "[]", "fault injection: a YAML list of {type: nan|inf|stuck|bias|"
+                "soi_loss, sensor, start, end, value} (times in s of simulated time)")))
         self.engine = Engine(self.param_demand, config)
         self.held_soi = config.initial_soi
 
         self.pub = {t: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
-                    for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP)}
+                    for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP,
+                              topics.SOI_APPLIED)}
         self.pub_pressure = self.create_publisher(Float64MultiArray, topics.CYLINDER_PRESSURE, CYCLE_PUB_QOS)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
         self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, COMMAND_SUB_QOS)
@@ -192,7 +196,7 @@ class PlantNode(Node):
         out = self.engine.finish_cycle(soi)
         self.held_soi = out.soi
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
-                             (topics.SOC, out.soc), (topics.IMEP, out.imep)):
+                             (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
             self.pub[topic].publish(Float64(data=float(value)))
         arr = Float64MultiArray()
         arr.layout.dim = [MultiArrayDimension(
@@ -201,6 +205,11 @@ class PlantNode(Node):
             stride=self.engine.theta.size)]
         arr.data = out.pressure.tolist()
         self.pub_pressure.publish(arr)
+        if out.soi_lost:
+            self.health.set("warn", f"cycle {out.index}: SOI command lost before the injector (fault): "
+                            f"holding {out.soi:.1f} CAD")
+        elif self.health.message.startswith(f"cycle {out.index - 1}: SOI command lost"):
+            self.health.set("ok", f"cycle {out.index}: SOI commands reach the injector again")
         if out.soi_clamped:
             self.health.set("warn", f"SOI {soi:.2f} outside the injector window: clamped to {out.soi:.1f}")
         if self.duration > 0.0 and self.engine.time >= self.duration - 1e-9:
@@ -240,6 +249,27 @@ class PlantNode(Node):
         d = np.array(self.soi_delays) * 1e3
         return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}", "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
                 "soi_delay_max_ms": f"{d.max():.4f}"}
+
+
+def parse_faults(text: str) -> tuple:
+    """Faults from the ``faults`` parameter (a YAML list); ValueError names what is wrong."""
+    try:
+        items = yaml.safe_load(text) or []
+    except yaml.YAMLError as exc:
+        raise ValueError(f"parameter faults is not valid YAML: {exc}") from None
+    if not isinstance(items, list):
+        raise ValueError(f"parameter faults={text!r} must be a list")
+    faults = []
+    for i, f in enumerate(items):
+        if not isinstance(f, dict):
+            raise ValueError(f"parameter faults[{i}]={f!r} must be a mapping")
+        try:
+            faults.append(Fault(type=f.get("type", ""), start=float(f.get("start", 0.0)),
+                                end=float(f.get("end", 0.0)), sensor=f.get("sensor", ""),
+                                value=float(f.get("value", 0.0))))
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"parameter faults[{i}]: {exc}") from None
+    return tuple(faults)
 
 
 def main(args=None):

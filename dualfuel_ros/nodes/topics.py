@@ -21,6 +21,7 @@ CA50_REF = "/control/ca50_ref"
 ADAPTIVE_SOI = "/control/adaptive/soi"
 FEEDFORWARD_SOI = "/control/feedforward/soi"
 SOI_CMD = "/engine/soi_cmd"
+SOI_APPLIED = "/engine/soi_applied"  # the SOI the injector actually used (after limits, quantisation, faults)
 ADAPTIVE_ALPHA = "/control/adaptive/alpha"
 ADAPTIVE_BETA = "/control/adaptive/beta"
 DIAGNOSTICS = "/diagnostics"
@@ -38,7 +39,7 @@ DEMAND = {
 PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
 """Published by the plant at IVC of each cycle, before it needs the SOI."""
 
-PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, CYLINDER_PRESSURE)
+PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE)
 """Published by the plant when the cycle is finished."""
 
 PER_CYCLE = (CLOCK, *DEMAND.values(), CA50_REF, *PLANT_CYCLE_INPUTS, EGR_ESTIMATE, ADAPTIVE_SOI,
