@@ -7,8 +7,20 @@ status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 from pathlib import Path
+
+
+def _terminate(signum, frame):
+    raise KeyboardInterrupt
+
+
+try:
+    from rclpy.executors import ExternalShutdownException
+except ImportError:  # the pure layers work without ROS
+    class ExternalShutdownException(Exception):
+        pass
 
 
 class UserError(Exception):
@@ -157,13 +169,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # SIGTERM ends a run like Ctrl-C: nodes stopped, bags closed (rclpy may install its own
+    # handler later, which shuts the graph down the same way)
+    signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except (UserError, ValueError) as exc:
         print(f"dualfuel {args.command}: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print(f"dualfuel {args.command}: interrupted", file=sys.stderr)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        print(f"dualfuel {args.command}: interrupted; every node stopped, bags closed", file=sys.stderr)
         return 130
 
 

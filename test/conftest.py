@@ -7,5 +7,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 # Every test process gets its own DDS domain so parallel runs never see each other's graphs.
-os.environ.setdefault("ROS_DOMAIN_ID", str(10 + os.getpid() % 200))
+# Only 0-101 are safe on Linux: higher domain IDs put the DDS ports into the ephemeral port range,
+# where participants intermittently fail to discover each other.
+os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 os.environ.setdefault("MPLBACKEND", "Agg")

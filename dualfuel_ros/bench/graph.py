@@ -111,18 +111,36 @@ def make_executor(kind: str, context: Context):
     raise ValueError(f"executor={kind!r} must be one of {', '.join(EXECUTORS)}")
 
 
+HANG_TIMEOUT = 5.0
+"""Seconds without a /diagnostics heartbeat (each node sends one a second) after which a node
+in its own process counts as hung."""
+
+STARTUP_TIMEOUT = 30.0
+"""Seconds a node process may take to send its first heartbeat."""
+
+
 class Monitor(Node):
-    """Watches /diagnostics for the plant's status."""
+    """Watches /diagnostics: the plant's status and every node's heartbeat."""
 
     def __init__(self, **kwargs):
         super().__init__("dualfuel_monitor", **kwargs)
         self.status: dict[str, dict] = {}
+        self.heard: dict[str, float] = {}
         self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on, 100)
 
     def _on(self, msg):
+        now = time.monotonic()
         for s in msg.status:
+            self.heard[s.name] = now
             self.status[s.name] = {"level": s.level[0] if isinstance(s.level, bytes) else s.level,
                                    "message": s.message, **{kv.key: kv.value for kv in s.values}}
+
+    def silent(self, names, timeout: float, started: float, startup: float = STARTUP_TIMEOUT) -> list[str]:
+        """Nodes (by name) not heard within ``timeout`` s, or never heard ``startup`` s after
+        ``started`` (monotonic time)."""
+        now = time.monotonic()
+        return [n for n in names
+                if (now - self.heard[f"/{n}"] > timeout if f"/{n}" in self.heard else now - started > startup)]
 
     @property
     def plant(self) -> dict:
@@ -165,15 +183,17 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                 logs = Path(log_dir) if log_dir else Path(bag).parent
                 logs.mkdir(parents=True, exist_ok=True)
                 log = open(logs / f"{controller}_{name}.log", "w")
+                # own session: a Ctrl-C in the terminal reaches the orchestrator, which then stops
+                # the nodes in order (and does not mistake their exit for a crash)
                 children[name] = (subprocess.Popen(
                     [sys.executable, "-m", module, *_ros_args(params)], stdout=log, stderr=subprocess.STDOUT,
-                    text=True, env=dict(os.environ, PYTHONUNBUFFERED="1")), log)
+                    text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True), log)
             else:
                 node_cls = getattr(importlib.import_module(module), cls)
                 node = node_cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
                 nodes.append(node)
                 exe.add_node(node)
-        last = 0.0
+        last, spawned = 0.0, time.monotonic()
         while not monitor.finished():
             exe.spin_once(timeout_sec=0.05)
             for name, (proc, log) in children.items():
@@ -182,6 +202,10 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                     err = Path(log.name).read_text().strip().splitlines()
                     raise RunError(f"node {name} exited with status {proc.returncode} during the run"
                                    + (f": {err[-1]}" if err else "") + f" (log: {log.name})")
+            hung = monitor.silent(children, HANG_TIMEOUT, spawned)
+            if hung:
+                raise RunError(f"node {hung[0]} stopped responding: no /diagnostics heartbeat for "
+                               f"{HANG_TIMEOUT:g} s (log: {children[hung[0]][1].name})")
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
                 last = elapsed

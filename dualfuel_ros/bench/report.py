@@ -133,7 +133,7 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
         say(f"{name}: {case.description}")
         res = run_case(case, out / name, progress=progress.step_text if progress else None)
         results[name] = (case, res)
-        traces[name] = {c: _with_plant_inputs(Path(r["bag"])) for c, r in res["runs"].items()}
+        traces[name] = {c: traces_from_bag(Path(r["bag"])) for c, r in res["runs"].items()}
         if name in FIG7:
             shutil.copy(res["figure"], figures / f"fig7{FIG7[name]}_{name}.png")
     noise_case, noise_res = results["noise"]
@@ -145,18 +145,6 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
     (out / "report.json").write_text(json.dumps({k: v[1] for k, v in results.items()}, indent=2, default=str))
     say(f"wrote {path}")
     return path
-
-
-def _with_plant_inputs(bag: Path) -> dict:
-    from dualfuel_ros.bench.recording import read_bag
-    from dualfuel_ros.nodes import topics as T
-    tr = traces_from_bag(bag)
-    extra = read_bag(bag, {T.P_IVC, T.T_IVC, T.X_R, T.PHI_DI})
-    n = len(tr["time"])
-    for key, topic in (("p_ivc", T.P_IVC), ("t_ivc", T.T_IVC), ("x_r", T.X_R), ("phi_di", T.PHI_DI)):
-        values = [m.data for _, m in extra.get(topic, [])][:n]
-        tr[key] = np.array(values + [np.nan] * (n - len(values)))
-    return tr
 
 
 def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:

@@ -1,0 +1,93 @@
+"""Fault-injection cases through the node graph: each fault's defined response, reported on
+/diagnostics, recovery when it ends, and CA50 inside a stated band of the reference meanwhile."""
+
+import numpy as np
+import pytest
+
+from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.bench.run import run_case, traces_from_bag
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.resources import config_path
+
+
+def run_fault(name, tmp_path):
+    results = run_case(config_path("cases", "faults", f"{name}.yaml"), tmp_path / name)
+    controller = next(iter(results["runs"]))
+    bag = tmp_path / name / "bag" / controller
+    tr = traces_from_bag(bag)
+    diags = [s.message for _, m in read_bag(bag, {T.DIAGNOSTICS}).get(T.DIAGNOSTICS, []) for s in m.status]
+    return tr, diags
+
+
+def window(tr, start, end):
+    return (tr["time"] >= start - 1e-9) & (tr["time"] < end - 1e-9)
+
+
+def test_ca50_sensor_dropout_hands_over_to_feedforward_without_a_bump(tmp_path):
+    tr, diags = run_fault("sensor_dropout", tmp_path)
+    e = tr["ca50"] - tr["ca50_ref"]
+    during = window(tr, 3.0, 5.0)
+    assert np.all(np.isnan(tr["ca50_measured"][during]))
+    assert np.max(np.abs(e[during])) <= 1.5           # stated band: the feedforward controller's
+    steps = np.abs(np.diff(tr["soi"][window(tr, 2.9, 5.0)]))
+    assert steps.max() <= 0.25                         # bumpless: the offset decays, no jump
+    assert any("feedback lost" in d and "feedforward SOI" in d for d in diags)
+    assert any("feedback returned" in d for d in diags)
+    assert np.max(np.abs(e[window(tr, 5.3, 6.0)])) <= 0.1  # adaptive control again
+
+
+def test_nan_burst_on_ivc_sensors_is_rejected_and_last_good_values_held(tmp_path):
+    tr, diags = run_fault("nan_burst", tmp_path)
+    before, during = window(tr, 2.5, 3.0), window(tr, 3.0, 3.4)
+    assert np.all(tr["soi"][during] == tr["soi"][before][-1])
+    e = tr["ca50"] - tr["ca50_ref"]
+    assert np.max(np.abs(e[during] - e[before][-1])) <= 0.05
+    assert any("p_ivc=nan" in d and "holding" in d for d in diags)
+    assert any("t_ivc=inf" in d for d in diags)
+    assert diags[-1] == "controlling" or any(d == "controlling" for d in diags[-5:])
+
+
+def test_stuck_ivc_temperature_sensor_keeps_feedforward_in_band(tmp_path):
+    tr, _ = run_fault("stuck_sensor", tmp_path)
+    during = window(tr, 3.0, 6.0)
+    assert np.ptp(tr["t_ivc"][during]) == 0.0  # stuck
+    e = tr["ca50"] - tr["ca50_ref"]
+    assert np.max(np.abs(e[during])) <= 1.5
+
+
+def test_biased_o2_sensor_shifts_the_egr_estimate_and_recovers(tmp_path):
+    tr, _ = run_fault("biased_o2", tmp_path)
+    during, before = window(tr, 3.5, 6.0), window(tr, 2.0, 3.0)
+    err = tr["egr_estimate"] - tr["egr"]
+    assert np.max(np.abs(err[before])) < 0.005
+    assert np.min(np.abs(err[during])) > 0.01   # the bias moves Eqn 69's estimate
+    e = tr["ca50"] - tr["ca50_ref"]
+    assert np.max(np.abs(e[during])) <= 1.5
+
+
+def test_soi_command_loss_holds_the_previous_soi_without_wind_up(tmp_path):
+    tr, diags = run_fault("soi_command_loss", tmp_path)
+    during = window(tr, 3.0, 3.5)
+    held = tr["soi_applied"][window(tr, 2.9, 3.0)][-1]
+    assert np.all(tr["soi_applied"][during] == held)
+    assert any("SOI command lost" in d for d in diags)
+    e = tr["ca50"] - tr["ca50_ref"]
+    assert np.max(np.abs(e[during])) <= 1.1            # the held SOI: the 1-CAD reference step is missed
+    after = window(tr, 3.5, 6.0)
+    assert np.max(e[after]) <= 0.15                     # no wind-up overshoot when commands return
+    assert np.max(np.abs(e[window(tr, 3.7, 6.0)])) <= 0.1
+
+
+@pytest.mark.parametrize("text, match", [
+    ("faults: [{type: melt, sensor: ca50, start: 1, end: 2}]", "faults\\[0\\].type='melt'"),
+    ("faults: [{type: nan, sensor: lambda, start: 1, end: 2}]", "faults\\[0\\].sensor='lambda'"),
+    ("faults: [{type: nan, sensor: ca50, start: 2, end: 1}]", "faults\\[0\\].end=1.0: must be after start"),
+    ("faults: [{type: bias, sensor: ca50, start: 1, end: 2}]", "faults\\[0\\].value=None: missing"),
+])
+def test_bad_fault_entries_are_refused(tmp_path, text, match):
+    from dualfuel_ros.bench.cases import CaseError, load_case
+    src = config_path("cases", "case1.yaml").read_text().replace("changes:", text + "\nchanges:")
+    path = tmp_path / "bad.yaml"
+    path.write_text(src)
+    with pytest.raises(CaseError, match=match):
+        load_case(path)

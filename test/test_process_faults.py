@@ -1,0 +1,83 @@
+"""Process faults in --processes mode: a crashed or hung node is detected and named, Ctrl-C and
+SIGTERM end every node and leave a complete, readable bag."""
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.nodes import topics as T
+
+from graph_helpers import BIN, wait_for
+
+
+def start_run(tmp_path, *extra):
+    log = (tmp_path / "run.log").open("w")
+    proc = subprocess.Popen([str(BIN / "dualfuel"), "run", "config/cases/case1.yaml", "--out", str(tmp_path / "out"),
+                             "--processes", "--realtime", *extra], stdout=log, stderr=subprocess.STDOUT,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    return proc, tmp_path / "run.log"
+
+
+def child_pid(parent, module):
+    out = subprocess.run(["pgrep", "-P", str(parent), "-f", module], capture_output=True, text=True).stdout.split()
+    return int(out[0]) if out else None
+
+
+def node_children(parent):
+    return subprocess.run(["pgrep", "-P", str(parent), "-f", "dualfuel_ros.nodes"],
+                          capture_output=True, text=True).stdout.split()
+
+
+def wait_running(log):
+    """Until cycles flow (the progress line counts recorded cycles)."""
+    assert wait_for(lambda: re.search(r"adaptive: cycle [1-9]", log.read_text()), timeout=60), log.read_text()
+
+
+@pytest.mark.parametrize("how, expect", [
+    (signal.SIGKILL, "node egr_estimator exited with status -9 during the run"),
+    (signal.SIGSTOP, "node egr_estimator stopped responding"),
+])
+def test_crashed_or_hung_node_stops_the_run_and_is_named(tmp_path, how, expect):
+    proc, log = start_run(tmp_path)
+    try:
+        wait_running(log)
+        pid = child_pid(proc.pid, "dualfuel_ros.nodes.egr_estimator")
+        assert pid
+        os.kill(pid, how)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = log.read_text()
+    assert proc.returncode == 2 and expect in text and "Traceback" not in text, text
+    assert not node_children(proc.pid)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_run_stops_every_node_and_leaves_a_readable_bag(tmp_path, sig):
+    proc, log = start_run(tmp_path)
+    try:
+        wait_running(log)
+        time.sleep(1.0)
+        children = node_children(proc.pid)
+        assert len(children) == 5
+        proc.send_signal(sig)
+        proc.wait(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    text = log.read_text()
+    assert proc.returncode == 130 and "interrupted" in text and "Traceback" not in text, text
+    for pid in children:
+        assert not os.path.exists(f"/proc/{pid}") or "zombie" in open(f"/proc/{pid}/status").read().lower()
+    data = read_bag(tmp_path / "out" / "bag" / "adaptive")
+    cycles = len(data[T.CLOCK])
+    assert 10 <= cycles < 100
+    assert len(data[T.CA50]) >= cycles - 1   # complete up to the cycle in flight at the signal
+    stamps = [s for s, _ in data[T.CA50]]
+    assert stamps == sorted(stamps)
