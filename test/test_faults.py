@@ -91,3 +91,20 @@ def test_bad_fault_entries_are_refused(tmp_path, text, match):
     path.write_text(src)
     with pytest.raises(CaseError, match=match):
         load_case(path)
+
+
+def test_soak_drive_stays_finite_and_bounded(tmp_path):
+    """The first minute of the soak drive (random ramps of every input), adaptive control."""
+    import dataclasses
+
+    from dualfuel_ros.bench.cases import load_case
+    case = load_case(config_path("cases", "soak.yaml"))
+    short = dataclasses.replace(case, duration=60.0, controllers=("adaptive",), shadow=False,
+                                changes=tuple(ch for ch in case.changes if ch.at + ch.ramp < 59.0))
+    results = run_case(short, tmp_path / "soak")
+    m = results["runs"]["adaptive"]
+    assert m["nonfinite_ca50_fired"] == 0 and m["late_soi"] == 0
+    assert -25.0 <= m["soi_min"] <= m["soi_max"] <= 5.0
+    for cond in m["conditions"]:
+        sse = cond["steady_state_error"]
+        assert sse is None or max(abs(sse["min"]), abs(sse["max"])) <= 0.1

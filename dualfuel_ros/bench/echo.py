@@ -12,6 +12,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dualfuel_ros.bench.recording import message_class
+
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.BEST_AVAILABLE, durability=DurabilityPolicy.VOLATILE)
 """Matches reliable and best-effort publishers; volatile, so it shows new messages only."""
@@ -58,8 +60,7 @@ def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None) 
                       f"(is the graph running on ROS_DOMAIN_ID the same as here?)", file=sys.stderr)
                 return 2
             executor.spin_once(timeout_sec=0.05)
-        pkg, _, cls = msgtype.split("/")
-        pytype = getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
+        pytype = message_class(msgtype)
         shown = [0]
 
         def on_msg(msg):

@@ -11,6 +11,16 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
+def _save(fig, path) -> Path:
+    """Lay out, write the PNG (creating its folder) and free the figure."""
+    fig.tight_layout()
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def parity(actual, predicted, name: str, path, subtitle: str = "") -> Path:
     """Fig. 4-style parity plot: model vs engine with +-1 CAD dashed lines."""
     actual, predicted = np.asarray(actual), np.asarray(predicted)
@@ -30,12 +40,7 @@ def parity(actual, predicted, name: str, path, subtitle: str = "") -> Path:
                  fontsize=9)
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 COLORS = {"adaptive": "tab:green", "feedforward": "tab:blue"}
@@ -64,12 +69,7 @@ def case_figure(case, traces: dict, path) -> Path:
     ax2.set_xlabel("time (s)")
     ax2.legend(fontsize=8, loc="lower right")
     ax2.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def noise_figure(case, traces: dict, path) -> Path:
@@ -84,9 +84,4 @@ def noise_figure(case, traces: dict, path) -> Path:
     ax.set_title(case.description, fontsize=9)
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(fig, path)

@@ -27,6 +27,12 @@ from dualfuel_ros.nodes.common import CYCLE_SUB_QOS, steady_clock
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
+def message_class(msgtype: str):
+    """The Python class of a ROS message type name such as ``std_msgs/msg/Float64``."""
+    pkg, _, cls = msgtype.split("/")
+    return getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
+
+
 def offered_qos(node: Node, topic: str) -> QoSProfile:
     """A subscription QoS that matches every current publisher of ``topic``: reliable where all
     of them offer it, volatile (messages from now on, not the publishers' history)."""
@@ -81,8 +87,7 @@ class BagRecorder(Node):
             self.get_logger().warning(f"not recording {name}: no message definition for {msgtype}")
             return
         try:
-            pkg, _, cls = msgtype.split("/")
-            pytype = getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
+            pytype = message_class(msgtype)
         except (ImportError, AttributeError, ValueError):
             self.skipped.add(name)
             self.get_logger().warning(f"not recording {name}: cannot import {msgtype}")

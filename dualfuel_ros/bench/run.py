@@ -24,6 +24,18 @@ TRACE_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.
                 "soc": T.SOC, "imep": T.IMEP, "alpha": T.ADAPTIVE_ALPHA, "beta": T.ADAPTIVE_BETA}
 
 
+def memory_mb() -> dict:
+    """Resident and peak resident memory of this process, MB (Linux /proc)."""
+    out = {}
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith(("VmRSS:", "VmHWM:")):
+                out["rss_mb" if line.startswith("VmRSS") else "peak_rss_mb"] = int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
+    return out
+
+
 def traces_from_bag(bag) -> dict[str, np.ndarray]:
     """Per-cycle arrays (index k = cycle k) of a run's bag; ``time`` from /clock."""
     data = read_bag(bag, set(TRACE_TOPICS.values()) | {T.CLOCK})
@@ -58,8 +70,10 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
             def report(done, status, c=controller):
                 t = status.get("message", "")
                 progress(f"{case.name} {c}: cycle {done}" + (f" ({t})" if t.startswith("finished") else ""))
+        mem_start = memory_mb()
         run = run_graph(case, controller, bag, processes=processes, realtime=realtime, executor=executor,
                         progress=report, log_dir=out_dir / "logs")
+        mem_end = memory_mb()
         tr = traces_from_bag(bag)
         traces[controller] = tr
         fired = np.isfinite(tr["ca50"])
@@ -67,7 +81,9 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
         metrics.update(bag=str(bag), wall_seconds=run.wall_seconds,
                        cycles_per_second=run.cycles / run.wall_seconds if run.wall_seconds > 0 else None,
                        late_soi=int(run.plant_status.get("late_soi", 0) or 0),
-                       plant_message=run.plant_status.get("message", ""))
+                       plant_message=run.plant_status.get("message", ""),
+                       memory_start=mem_start, memory_end=mem_end,
+                       nonfinite_ca50_fired=int(np.sum(~np.isfinite(tr["ca50"][2:]))))
         results["runs"][controller] = metrics
     fig = plots.case_figure(case, traces, out_dir / f"fig7_{case.name}.png")
     results["figure"] = str(fig)
@@ -88,7 +104,17 @@ def summary_lines(results: dict) -> list[str]:
     for controller, m in results["runs"].items():
         lines.append(f"  {controller}: {m['cycles']} cycles in {m['wall_seconds']:.1f} s "
                      f"({m['cycles_per_second']:.0f} cycles/s), late SOI {m['late_soi']}")
-        for i, c in enumerate(m["conditions"]):
+        conds = m["conditions"]
+        if len(conds) > 6:
+            sses = [c["steady_state_error"] for c in conds if c.get("steady_state_error")]
+            settled = sum(c["settling_cycles"] is not None for c in conds)
+            lines.append(f"    {len(conds)} conditions: steady-state error {min(x['min'] for x in sses):+.3f} .. "
+                         f"{max(x['max'] for x in sses):+.3f} CAD, {settled} settled; SOI "
+                         f"{m['soi_min']:+.1f} .. {m['soi_max']:+.1f} CAD; CA50 error SD {m['error_sd']:.3f}, "
+                         f"max {m['error_max']:.3f} CAD; {m['nonfinite_ca50_fired']} fired cycles without CA50; "
+                         f"RSS {m['memory_start'].get('rss_mb', 0):.0f} -> {m['memory_end'].get('rss_mb', 0):.0f} MB")
+            conds = []
+        for i, c in enumerate(conds):
             sse = c.get("steady_state_error")
             if not sse:
                 lines.append(f"    condition {i + 1}: no steady-state window")

@@ -37,7 +37,7 @@ def model_alpha(egr, p_soi, t_soi, coeffs: ModelCoefficients):
 
 def model_beta(x_d, coeffs: ModelCoefficients):
     """beta = c11 (1 + X_d)^c8, Eqn 25, CAD."""
-    x_d = check_range("x_d", x_d, 0.0, 1.0, hi_open=True)
+    x_d = check_range("x_d", x_d, 0.0, 2.0, hi_open=True)
     return coeffs.c11 * (1.0 + x_d) ** coeffs.c8
 
 

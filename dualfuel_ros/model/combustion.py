@@ -16,7 +16,8 @@ p_ivc      (0, 20] bar            pressure at IVC
 t_ivc      [200, 800] K           temperature at IVC
 n          [300, 4000] rpm        engine speed
 egr        [0, 1)                 EGR mass fraction
-x_r        [0, 1)                 residual gas mass fraction (Eqn 11)
+x_r        [0, 1)                 residual gas mass fraction (Eqn 11);
+                                  X_d = egr + x_r (Eqn 10) is then in [0, 2)
 phi_ng     (0, 2]                 natural-gas equivalence ratio (Eqn 5)
 phi_di     (0, 2]                 diesel equivalence ratio (Eqn 6)
 ========== ====================== =====================================
@@ -166,7 +167,7 @@ def residual_fraction(m_r, m_air, m_ng, m_diesel, m_egr):
 def burn_duration(x_d, phi_ng, phi_di, c7, c8, c9, c10):
     """Burn duration BD = c7 (1 + X_d)^c8 (phi_NG^c9 + phi_DI^c10), Eqn 9, CAD."""
     phi_ng, phi_di = _phis(phi_ng, phi_di)
-    x_d = check_range("x_d", x_d, 0.0, 1.0, hi_open=True)
+    x_d = check_range("x_d", x_d, 0.0, 2.0, hi_open=True)  # EGR + X_r: two fractions, each < 1
     return c7 * (1.0 + x_d) ** c8 * (phi_ng ** c9 + phi_di ** c10)
 
 
