@@ -7,6 +7,8 @@ input and its allowed range, instead of propagating a silent NaN.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -39,6 +41,11 @@ def check_range(name: str, value, lo: float = -np.inf, hi: float = np.inf, *,
         If any element is NaN, infinite or outside the range. The message names the input, the
         first offending value and the allowed range.
     """
+    if type(value) in (float, int, np.float64):  # scalar fast path (controllers call this every cycle)
+        v = float(value)
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+        if ok:
+            return np.float64(v)
     arr = np.asarray(value, dtype=float)
     bad = ~np.isfinite(arr)
     if np.isfinite(lo):

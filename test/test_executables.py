@@ -62,6 +62,34 @@ def test_bad_parameters_are_refused_in_one_line(args, message):
     assert rc == 2 and message in out and "Traceback" not in out, out
 
 
+def test_bad_parameter_files_are_refused_in_one_line(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    soi_min: [1, 2\n")
+    rc, out = _wait(start(["feedforward_controller", "--ros-args", "--params-file", str(bad)]))
+    assert rc == 2 and "cannot start" in out and str(bad) in out and "Traceback" not in out, out
+    wrong = tmp_path / "range.yaml"
+    wrong.write_text("/**:\n  ros__parameters:\n    soi_min: -99.0\n")
+    rc, out = _wait(start(["feedforward_controller", "--ros-args", "--params-file", str(wrong)]))
+    assert rc == 2 and "soi_min out of range" in out and "Traceback" not in out, out
+
+
+def test_parameters_set_at_run_time_are_refused(graph_node):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    node, exe = graph_node
+    proc = start(["feedforward_controller"])
+    try:
+        client = AsyncParameterClient(node, "feedforward_controller")
+        assert client.wait_for_services(timeout_sec=30.0)
+        future = client.set_parameters([Parameter("soi_min", value=-20.0), Parameter("c5", value=-1.0)])
+        exe.spin_until_future_complete(future, timeout_sec=30.0)
+        results = future.result().results
+        assert [r.successful for r in results] == [False, False]
+        assert all("read-only" in r.reason for r in results), [r.reason for r in results]
+    finally:
+        stop(proc)
+
+
 def _wait(proc, timeout=60):
     out, _ = proc.communicate(timeout=timeout)
     return proc.returncode, out

@@ -8,6 +8,7 @@ from typing import Callable
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -142,7 +143,11 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     A parameter outside its declared range or of the wrong type, or any other invalid
     configuration, ends the node with one line on stderr and exit status 2.
     """
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except RCLError as exc:  # e.g. a --params-file that is not valid YAML
+        print(f"{name}: error: cannot start: {exc}", file=sys.stderr)
+        return 2
     node = None
     try:
         node = factory()
