@@ -194,4 +194,41 @@ def table(r: dict) -> str:
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     lines = [" | ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
     lines.insert(1, "-+-".join("-" * w for w in widths))
-    return "\n".join(lines)
+    return "\n".join(lines + ["", "Why (from this run's numbers):"] + [f"- {w}" for w in reasons(r)])
+
+
+MESSAGES_PER_CYCLE = 31
+"""Messages of one lockstep cycle in the benchmark graph: /clock, 7 from the test bench, 10 IVC
+inputs, 6 results and the pressure trace from the plant, the EGR estimate, 3 + 1 from the
+adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
+
+
+def reasons(r: dict) -> list[str]:
+    """Where the time goes, from the measured rates (ms per cycle, us per message)."""
+    plant_ms = 1e3 / r["plant_single"]
+    loop_ms = 1e3 / r["loop_without_ros"]
+    out = [f"the plant costs {plant_ms:.2f} ms per crank-resolved cycle: 7 first-law solutions of the "
+           f"closed cycle on 1429 crank angles (3 for the motored trace, 4 for the fired one, Picard "
+           f"iterations on the Woschni wall heat) in numpy, where each of ~200 array operations of a "
+           f"cycle costs a few microseconds of interpreter and dispatch overhead; vectorised over 256 "
+           f"operating points it reaches {r['plant_vectorised_256']:.0f} cycles/s. A compiled kernel "
+           f"(numba or C) for the first-law pass would be needed for {TARGETS['plant_single']:.0f} "
+           f"single cycles/s; we kept the readable numpy",
+           f"the same work without ROS (plant, both controllers, EGR estimator, schedule) takes "
+           f"{loop_ms:.2f} ms per cycle: no graph can run faster than {r['loop_without_ros']:.0f} cycles/s here"]
+    for key, label in (("graph_inprocess_events", "one process, EventsExecutor"),
+                       ("graph_inprocess_single", "one process, SingleThreadedExecutor"),
+                       ("graph_processes", "--processes")):
+        g_ms = 1e3 / r[key]["cycles_per_s"]
+        per_msg = (g_ms - loop_ms) * 1e3 / MESSAGES_PER_CYCLE
+        out.append(f"{label}: {g_ms:.2f} ms per cycle, {g_ms - loop_ms:.2f} ms more than without ROS, "
+                   f"about {per_msg:.0f} us for each of the {MESSAGES_PER_CYCLE} messages a cycle needs "
+                   f"(serialise, publish, wake the executor, deserialise, Python callback)")
+    rt = r["realtime_1500"]
+    if "soi_delay_p99_ms" in rt:
+        out.append(f"real time: the SOI answers the IVC publication through plant -> EGR estimator -> "
+                   f"feedforward controller -> plant, three message hops of Python callbacks; p99 "
+                   f"{rt['soi_delay_p99_ms']:.3f} ms is {rt['soi_delay_p99_ms'] / CYCLE_MS_1500 * 100:.1f} % of "
+                   f"the 80-ms cycle and {rt['soi_delay_p99_ms'] / FIRING_INTERVAL_MS * 100:.1f} % of the "
+                   f"13.3-ms firing interval")
+    return out
