@@ -173,3 +173,11 @@ def test_parameter_file_errors_name_file_and_key(tmp_path):
     bad.write_text("/**:\n  ros__parameters:\n" + "".join(f"    {n}: {v}\n" for n, v in values.items()))
     with pytest.raises(ValueError, match=r"c5='x' must be a number"):
         load_coefficients(bad)
+
+
+def test_ca50_model_class_adds_no_physics():
+    model = cm.Ca50Model(C)
+    args = dict(soi=-12.0, p_ivc=3.2, t_ivc=385.0, n=1300.0, egr=0.2, phi_ng=0.45, phi_di=0.35)
+    assert model.soc(**args) == cm.soc_simplified(coeffs=C, **args)
+    assert model.soc_integral(**args) == cm.soc_integral(coeffs=C, **args)
+    assert model.ca50(x_r=0.03, **args) == cm.ca50(x_r=0.03, coeffs=C, **args)

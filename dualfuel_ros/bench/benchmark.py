@@ -41,6 +41,12 @@ def _rate(n, seconds):
     return n / seconds if seconds > 0 else float("inf")
 
 
+def best_of(measure, repeats: int = 3) -> float:
+    """The highest of ``repeats`` rates: on a shared machine the slower blocks measure the
+    neighbours, not the code."""
+    return max(measure() for _ in range(repeats))
+
+
 def plant_single(cycles: int) -> float:
     """Crank-resolved cycles per second, one cycle at a time (Engine.run_cycle)."""
     engine = Engine(Demand())
@@ -115,14 +121,14 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     n_plant = 300 if quick else 2000
     results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
                           f"{platform.python_version()}", "quick": quick}
-    say("plant, one cycle at a time")
-    results["plant_single"] = plant_single(n_plant)
-    say("plant, vectorised over 256 operating points")
-    results["plant_vectorised_256"] = plant_vectorised(256, 2 if quick else 8)
+    say("plant, one cycle at a time (best of 3)")
+    results["plant_single"] = best_of(lambda: plant_single(n_plant))
+    say("plant, vectorised over 256 operating points (best of 3)")
+    results["plant_vectorised_256"] = best_of(lambda: plant_vectorised(256, 2 if quick else 8))
     loop_cycles = 200 if quick else 1000
     case = bench_case(loop_cycles * 0.1)
-    say("closed loop without ROS")
-    results["loop_without_ros"] = loop_without_ros(case, loop_cycles)
+    say("closed loop without ROS (best of 3)")
+    results["loop_without_ros"] = best_of(lambda: loop_without_ros(case, loop_cycles))
     for kind in ("events", "single"):
         say(f"closed loop through the ROS graph, lockstep, one process, {kind} executor")
         results[f"graph_inprocess_{kind}"] = graph(case, executor=kind)

@@ -124,10 +124,6 @@ class CycleResult:
     p_evo: np.ndarray             # bar
     t_evo: np.ndarray             # K
 
-    @property
-    def peak_pressure(self):
-        return self.pressure.max(axis=1)
-
 
 def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=None,
                     geometry: EngineGeometry = TABLE1, passes: int = MOTORED_PASSES, t_guess=None):

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dualfuel_ros.validation import check_range
 
 
 @dataclass(frozen=True)
@@ -78,14 +77,6 @@ class EngineGeometry:
         """Mean piston speed S_p = 2 S N / 60, m/s."""
         return 2.0 * self.stroke * np.asarray(speed_rpm, dtype=float) / 60.0
 
-    def volume_ratio_ivc(self, theta):
-        """V_IVC / V(theta), the compression ratio seen from IVC (Eqns 19-20).
-
-        ``theta`` must lie between IVC and EVO.
-        """
-        theta = check_range("theta", theta, self.theta_ivc, self.theta_evo, unit="CAD aTDC")
-        return self.volume(self.theta_ivc) / self.volume(theta)
-
 
 TABLE1 = EngineGeometry()
 """The engine of the paper's Table 1."""
@@ -95,7 +86,3 @@ def cycle_period(speed_rpm):
     """Duration of one four-stroke engine cycle (720 CAD), s: 120 / N."""
     return 120.0 / np.asarray(speed_rpm, dtype=float)
 
-
-def seconds_per_cad(speed_rpm):
-    """Time for one crank-angle degree, s: 1 / (6 N)."""
-    return 1.0 / (6.0 * np.asarray(speed_rpm, dtype=float))

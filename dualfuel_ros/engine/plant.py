@@ -14,7 +14,7 @@ with the residual gas converged: the data set of the paper's calibration (Table 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -299,6 +299,3 @@ def steady_state(speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi, geometry: Engine
                x_o2_exhaust=comp.x_o2_exhaust)
     return out
 
-
-def demand_fields() -> tuple[str, ...]:
-    return tuple(f.name for f in fields(Demand))

@@ -41,8 +41,3 @@ class CycleAssembler:
             values = {t: (q.popleft() if k >= self.lags[t] else None) for t, q in self._queues.items()}
             self.next_cycle += 1
             done.append((k, values))
-
-    def waiting_for(self) -> list[str]:
-        """Topics whose message for the next cycle has not arrived."""
-        k = self.next_cycle
-        return [t for t, q in self._queues.items() if k >= self.lags[t] and not q]
