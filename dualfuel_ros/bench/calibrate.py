@@ -19,7 +19,7 @@ from scipy.stats import qmc
 
 from dualfuel_ros.engine.plant import steady_state
 from dualfuel_ros.model import calibration as cal
-from dualfuel_ros.model.coefficients import PAPER_TABLE3, save_coefficients
+from dualfuel_ros.model.coefficients import COEFFICIENT_NAMES, PAPER_TABLE3, save_coefficients
 from dualfuel_ros.resources import config_path
 
 TABLE2_RANGES = {
@@ -110,9 +110,9 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     timings["data_s"] = time.perf_counter() - t0
     n = len(data["soc_cad"])
     train_idx, test_idx = cal.split_holdout(n, holdout, seed)
-    if len(train_idx) < 2 * len(cal.COEFFICIENT_NAMES):
+    if len(train_idx) < 2 * len(COEFFICIENT_NAMES):
         raise ValueError(f"{len(train_idx)} training points are too few to fit "
-                         f"{len(cal.COEFFICIENT_NAMES)} coefficients")
+                         f"{len(COEFFICIENT_NAMES)} coefficients")
     train, test = cal.subset(data, train_idx), cal.subset(data, test_idx)
     x_r_mean = float(np.mean(train["x_r"]))
     if progress:

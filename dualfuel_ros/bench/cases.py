@@ -262,7 +262,7 @@ def _fault(path, i, f, duration) -> dict:
             raise _err(path, f"{where}value", None, "missing: a bias fault needs the offset")
         out["value"] = _number(path, f"{where}value", f["value"])
     elif "value" in f:
-        raise _err(path, f"{where}value", f["value"], f"only a bias fault takes a value")
+        raise _err(path, f"{where}value", f["value"], "only a bias fault takes a value")
     return out
 
 

@@ -160,7 +160,7 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
              "change (or the first fired cycle), inside +-0.1 CAD of the final steady-state error; the "
              "steady-state error is over the last 1 s of a condition (adaptive: min .. max; feedforward: mean).",
              "", "## Calibration (Fig. 4 and Table 4)", "",
-             f"![Fig. 4a](figures/fig4a_soc_parity.png) ![Fig. 4b](figures/fig4b_ca50_parity.png)", ""]
+             "![Fig. 4a](figures/fig4a_soc_parity.png) ![Fig. 4b](figures/fig4b_ca50_parity.png)", ""]
     md = calibrate.render_markdown(cal).split("\n", 2)[2]
     shipped = load_coefficients(cal["params_file"]) == coeffs
     lines += [md.replace("## ", "### "), "",
@@ -201,7 +201,6 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
                 lines.append("| " + " | ".join(row) + " |")
                 checks.append((name, i, controller, cond, case))
         lines += ["", f"![Fig. 7{FIG7[name]}: {name}](figures/fig7{FIG7[name]}_{name}.png)", ""]
-    noise = results["noise"][1]["runs"]["adaptive"]
     tr = traces["noise"]["adaptive"]
     fired = np.isfinite(tr["ca50"])
     e = (tr["ca50"] - tr["ca50_ref"])[fired]

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dualfuel_ros.engine import heat_release as hr
+from dualfuel_ros.engine.curves import crossing_angle
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.engine.heat_transfer import T_WALL, woschni_coefficient
 from dualfuel_ros.engine.ignition import livengood_wu_soc
@@ -193,7 +194,7 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry, FIRED_PASSES, t_guess=t_mot)
     work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * grid.dv, axis=1)
     x_end = np.maximum(x_b[:, -1:], 1e-12)
-    ca50 = np.where(fired, hr.crossing_angle(theta, x_b / x_end, 0.5), np.nan)
+    ca50 = np.where(fired, crossing_angle(theta, x_b / x_end, 0.5), np.nan)
     return CycleResult(
         theta=theta, pressure=p, temperature=t, p_motored=p_mot, burned_fraction=x_b, soc=soc,
         ca50=ca50, ignition_delay_ms=delay_ms, ng_integral_at_soi=ng_share, premixed_fraction=beta_p,

@@ -79,16 +79,3 @@ def double_wiebe(theta, soc, beta_p, dth_p, dth_d):
     wd = 1.0 - np.exp(-WIEBE_A * (z / np.asarray(dth_d)[:, None]) ** (DIFFUSION_SHAPE + 1.0))
     beta = np.asarray(beta_p)[:, None]
     return beta * wp + (1.0 - beta) * wd
-
-
-def crossing_angle(theta, curve, level):
-    """First crank angle where each row of ``curve`` (M, K), non-decreasing, reaches ``level``;
-    linear interpolation inside a step; NaN where it never does."""
-    above = curve >= level
-    reached = above[:, -1]
-    idx = np.clip(np.argmax(above, axis=1), 1, len(theta) - 1)
-    rows = np.arange(curve.shape[0])
-    c0, c1 = curve[rows, idx - 1], curve[rows, idx]
-    frac = np.clip((level - c0) / np.maximum(c1 - c0, 1e-300), 0.0, 1.0)
-    out = theta[idx - 1] + frac * (theta[idx] - theta[idx - 1])
-    return np.where(reached & (curve[:, 0] < level), out, np.nan)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from dualfuel_ros.engine.curves import crossing_angle, interp_rows
 from dualfuel_ros.engine.thermo import X_O2_AIR
 
 ASSANIS_A_MS = 2.4
@@ -95,7 +96,6 @@ def livengood_wu_soc(theta, p_bar, t_k, soi, speed_rpm, phi_di, phi_ng, x_o2, de
     dt_ms = np.diff(theta)[None, :] / (6.0 * np.asarray(speed_rpm, dtype=float)[:, None]) * 1e3
     pm = 0.5 * (p_bar[:, 1:] + p_bar[:, :-1])
     tm = 0.5 * (t_k[:, 1:] + t_k[:, :-1])
-    mid = 0.5 * (theta[1:] + theta[:-1])[None, :]
     soi = np.asarray(soi, dtype=float)[:, None]
     rate_ng = 1.0 / ng_ignition_delay_ms(pm, tm, np.asarray(x_o2)[:, None])
     tau_df = pilot_ignition_delay_ms(pm, tm, np.asarray(phi_di)[:, None], np.asarray(phi_ng)[:, None],
@@ -105,19 +105,5 @@ def livengood_wu_soc(theta, p_bar, t_k, soi, speed_rpm, phi_di, phi_ng, x_o2, de
     after = np.clip((hi - np.maximum(lo, soi)) / (hi - lo), 0.0, 1.0)
     increments = dt_ms * ((1.0 - after) * rate_ng + after / tau_df)
     cum = np.concatenate([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)], axis=1)
-    ng_share = _interp_rows(soi[:, 0], theta, cum)
-    reached = cum[:, -1] >= 1.0
-    idx = np.argmax(cum >= 1.0, axis=1)
-    idx = np.clip(idx, 1, len(theta) - 1)
-    rows = np.arange(cum.shape[0])
-    c0, c1 = cum[rows, idx - 1], cum[rows, idx]
-    soc = theta[idx - 1] + (1.0 - c0) / np.maximum(c1 - c0, 1e-300) * (theta[idx] - theta[idx - 1])
-    return np.where(reached, soc, np.nan), ng_share
+    return crossing_angle(theta, cum, 1.0), interp_rows(soi[:, 0], theta, cum)
 
-
-def _interp_rows(x, grid, values):
-    """Row-wise linear interpolation of values (M, K) on a shared grid at x (M,)."""
-    i = np.clip(np.searchsorted(grid, x) - 1, 0, len(grid) - 2)
-    w = (x - grid[i]) / (grid[i + 1] - grid[i])
-    rows = np.arange(values.shape[0])
-    return values[rows, i] * (1.0 - w) + values[rows, i + 1] * w

@@ -17,7 +17,7 @@ from scipy.optimize import least_squares
 
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.model import combustion as cm
-from dualfuel_ros.model.coefficients import COEFFICIENT_NAMES, ModelCoefficients
+from dualfuel_ros.model.coefficients import ModelCoefficients
 
 DATA_COLUMNS = {
     "speed_rpm": "engine speed N, rpm",

@@ -67,27 +67,23 @@ class AdaptiveNode(SoiControllerNode):
         y = named.pop("ca50")
         u_applied = named.pop("soi_applied", None)
         u_ff = named.pop("soi_ff", None)
-        event = ""
         if y is not None and self.law.pending:
             valid = self.guard.check("ca50", y).ok
-            event = self.supervisor.feedback(valid)
-            if event == "returned":
+            if self.supervisor.feedback(valid) == "returned":
                 self._realign = True  # align to the applied SOI once this cycle's inputs are known
                 self.law.observe(math.nan)
             elif not self.law.observe(y if valid else math.nan, u_applied):
                 notes.append(f"no valid CA50 for cycle {k - 1} ({y!r}): no adaptation")
-        result = self._command(k, named, notes, u_ff, event)
+        result = self._command(k, named, notes, u_ff)
         self.pub_alpha.publish(Float64(data=self.law.alpha_bar))
         self.pub_beta.publish(Float64(data=self.law.beta_bar))
         return result
 
-    def _command(self, k, named, notes, u_ff=None, event=""):
-        if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
-            return self.soi, "ok", f"cycle {k}: motored, holding SOI"
-        x, problems = self.guarded(named)
+    def _command(self, k, named, notes, u_ff=None):
+        x, problems, hold = self.usable_inputs(k, named)
+        if hold:
+            return hold
         notes += problems
-        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
-            return self.soi, "warn", f"cycle {k}: no valid input yet: holding SOI"
         phi_ng = max(x["phi_ng"], 1e-6)
         if self._realign:
             self._realign = False

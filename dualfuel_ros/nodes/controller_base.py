@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
@@ -57,14 +59,24 @@ class SoiControllerNode(Node):
         """(signal name -> topic, topic -> lag) of the cycle this controller assembles."""
         return dict(self.INPUTS), dict(self.LAGS)
 
-    def guarded(self, named: dict, kinds: dict | None = None) -> tuple[dict, list[str]]:
-        """Inputs after the plausibility guard, and the reasons for any rejection."""
-        out, problems = {}, []
+    def usable_inputs(self, k: int, named: dict):
+        """The cycle's inputs after the plausibility guard: (inputs, problems, hold).
+
+        ``hold`` is None, or the (soi, level, message) to answer with instead of computing: the
+        engine is motored (no fuel), or an input has had no valid value yet. Rejected values are
+        replaced by their last good value and named in ``problems``.
+        """
+        if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
+            return {}, [], (self.soi, "ok", f"cycle {k}: motored, holding SOI")
+        x, problems = {}, []
         for name, value in named.items():
             if value is None:
                 continue
-            res = self.guard.check(name, value, (kinds or {}).get(name))
-            out[name] = res.value
+            res = self.guard.check(name, value)
+            x[name] = res.value
             if not res.ok:
                 problems.append(res.reason)
-        return out, problems
+        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
+            return x, problems, (self.soi, "warn",
+                                 f"cycle {k}: no valid input yet ({'; '.join(problems)}): holding SOI")
+        return x, problems, None

@@ -6,8 +6,6 @@ and the reference CA50.
 
 from __future__ import annotations
 
-import math
-
 from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import run_node
@@ -25,11 +23,9 @@ class FeedforwardNode(SoiControllerNode):
         self.law = FeedforwardController(self.coeffs, self.actuator, soi_initial=self.soi_initial)
 
     def compute(self, k, named):
-        if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
-            return self.soi, "ok", f"cycle {k}: motored, holding SOI"
-        x, problems = self.guarded(named)
-        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
-            return self.soi, "warn", f"cycle {k}: no valid input yet ({'; '.join(problems)}): holding SOI"
+        x, problems, hold = self.usable_inputs(k, named)
+        if hold:
+            return hold
         phi_ng = max(x["phi_ng"], 1e-6)
         try:
             soi, saturated = self.law.command(x["ca50_ref"], x["speed"], phi_ng, x["phi_di"], x["egr"],

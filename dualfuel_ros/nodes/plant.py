@@ -24,7 +24,7 @@ from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, D
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
+from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, float_param,
                                        int_param, run_node, steady_clock, str_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
@@ -84,6 +84,10 @@ class PlantNode(Node):
                     for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP,
                               topics.SOI_APPLIED)}
         self.pub_pressure = self.create_publisher(Float64MultiArray, topics.CYLINDER_PRESSURE, CYCLE_PUB_QOS)
+        theta = self.engine.theta
+        self._pressure_dim = MultiArrayDimension(
+            label=f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) CAD aTDC; bar",
+            size=theta.size, stride=theta.size)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
         self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, COMMAND_SUB_QOS)
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
@@ -199,10 +203,7 @@ class PlantNode(Node):
                              (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
             self.pub[topic].publish(Float64(data=float(value)))
         arr = Float64MultiArray()
-        arr.layout.dim = [MultiArrayDimension(
-            label=f"crank_angle: linspace({self.engine.theta[0]:g}, {self.engine.theta[-1]:g}, "
-                  f"{self.engine.theta.size}) CAD aTDC; bar", size=self.engine.theta.size,
-            stride=self.engine.theta.size)]
+        arr.layout.dim = [self._pressure_dim]
         arr.data = out.pressure.tolist()
         self.pub_pressure.publish(arr)
         if out.soi_lost:
