@@ -7,14 +7,10 @@ status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 from pathlib import Path
 
-
-def _terminate(signum, frame):
-    raise KeyboardInterrupt
-
+from dualfuel_ros import interrupts
 
 try:
     from rclpy.executors import ExternalShutdownException
@@ -169,9 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    # SIGTERM ends a run like Ctrl-C: nodes stopped, bags closed (rclpy may install its own
-    # handler later, which shuts the graph down the same way)
-    signal.signal(signal.SIGTERM, _terminate)
+    # SIGTERM ends a run like Ctrl-C: nodes stopped, bags closed; neither interrupts a callback
+    previous = interrupts.install()
     try:
         return args.func(args)
     except (UserError, ValueError) as exc:
@@ -180,6 +175,8 @@ def main(argv=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         print(f"dualfuel {args.command}: interrupted; every node stopped, bags closed", file=sys.stderr)
         return 130
+    finally:
+        interrupts.restore(previous)
 
 
 if __name__ == "__main__":

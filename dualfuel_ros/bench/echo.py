@@ -12,6 +12,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dualfuel_ros import interrupts
 from dualfuel_ros.bench.recording import message_class
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -59,7 +60,7 @@ def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None) 
                 print(f"dualfuel echo: topic {topic} not found within {wait:g} s "
                       f"(is the graph running on ROS_DOMAIN_ID the same as here?)", file=sys.stderr)
                 return 2
-            executor.spin_once(timeout_sec=0.05)
+            interrupts.spin_once(executor, 0.05)
         pytype = message_class(msgtype)
         shown = [0]
 
@@ -72,7 +73,7 @@ def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None) 
 
         node.create_subscription(pytype, topic, on_msg, ECHO_QOS)
         while count is None or shown[0] < count:
-            executor.spin_once(timeout_sec=0.1)
+            interrupts.spin_once(executor, 0.1)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

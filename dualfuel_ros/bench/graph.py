@@ -24,6 +24,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
+from dualfuel_ros import interrupts
 from dualfuel_ros.bench.cases import Case
 from dualfuel_ros.bench.recording import BagRecorder
 from dualfuel_ros.bench.ros_context import shared_context
@@ -195,7 +196,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                 exe.add_node(node)
         last, spawned = 0.0, time.monotonic()
         while not monitor.finished():
-            exe.spin_once(timeout_sec=0.05)
+            interrupts.spin_once(exe, 0.05)
             for name, (proc, log) in children.items():
                 if proc.poll() is not None:
                     log.flush()
@@ -248,7 +249,7 @@ def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: floa
         if time.monotonic() > deadline:
             counts = ", ".join(f"{t} {recorder.counts.get(t, 0)}" for t in short)
             raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: {counts}")
-        exe.spin_once(timeout_sec=0.02)
+        interrupts.spin_once(exe, 0.02)
 
 
 def _stop_children(children: dict, grace: float = 5.0):

@@ -16,6 +16,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from dualfuel_ros import interrupts
 from dualfuel_ros.bench.recording import BagRecorder
 
 
@@ -43,7 +44,7 @@ def record(output=None, topics=None, duration=None, stream=None) -> int:
         print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream, flush=True)
         t0 = time.monotonic()
         while duration is None or time.monotonic() - t0 < duration:
-            executor.spin_once(timeout_sec=0.05)
+            interrupts.spin_once(executor, 0.05)
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0

@@ -15,6 +15,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from dualfuel_ros import interrupts
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients, load_coefficients
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.resources import config_path
@@ -143,6 +144,9 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     A parameter outside its declared range or of the wrong type, or any other invalid
     configuration, ends the node with one line on stderr and exit status 2.
     """
+    # Ctrl-C / SIGTERM: rclpy's handler (chained to this one) shuts the context down and spin
+    # returns between callbacks, never with an interrupt raised inside one
+    interrupts.install(always_defer=True)
     try:
         rclpy.init(args=args)
     except RCLError as exc:  # e.g. a --params-file that is not valid YAML
@@ -150,10 +154,14 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
         return 2
     node = None
     try:
-        node = factory()
-        rclpy.spin(node)
+        if not interrupts.requested():
+            node = factory()
+            rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RCLError:
+        if not interrupts.requested():  # the context was shut down while the node was being built
+            raise
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         return 2
