@@ -38,17 +38,19 @@ def wait_running(log):
     assert wait_for(lambda: re.search(r"adaptive: cycle [1-9]", log.read_text()), timeout=60), log.read_text()
 
 
-@pytest.mark.parametrize("how, expect", [
-    (signal.SIGKILL, "node egr_estimator exited with status -9 during the run"),
-    (signal.SIGSTOP, "node egr_estimator stopped responding"),
+@pytest.mark.parametrize("how, when, expect", [
+    (signal.SIGKILL, "running", "node egr_estimator exited with status -9 during the run"),
+    (signal.SIGSTOP, "running", "node egr_estimator stopped responding"),
+    # hung while it starts, before its first heartbeat, while the plant and the other nodes run
+    (signal.SIGSTOP, "starting", "node egr_estimator stopped responding"),
 ])
-def test_crashed_or_hung_node_stops_the_run_and_is_named(tmp_path, how, expect):
+def test_crashed_or_hung_node_stops_the_run_and_is_named(tmp_path, how, when, expect):
     proc, log = start_run(tmp_path)
     try:
-        wait_running(log)
-        pid = child_pid(proc.pid, "dualfuel_ros.nodes.egr_estimator")
-        assert pid
-        os.kill(pid, how)
+        if when == "running":
+            wait_running(log)
+        assert wait_for(lambda: child_pid(proc.pid, "dualfuel_ros.nodes.egr_estimator"), timeout=30)
+        os.kill(child_pid(proc.pid, "dualfuel_ros.nodes.egr_estimator"), how)
         proc.wait(timeout=60)
     finally:
         if proc.poll() is None:

@@ -119,6 +119,10 @@ in its own process counts as hung."""
 STARTUP_TIMEOUT = 30.0
 """Seconds a node process may take to send its first heartbeat."""
 
+UNHEARD_WHILE_RUNNING = 10.0
+"""Seconds after the plant began to cycle by which every node must have sent its first heartbeat
+(a node stopped before it sent one, while the others run)."""
+
 
 class Monitor(Node):
     """Watches /diagnostics: the plant's status and every node's heartbeat."""
@@ -127,6 +131,7 @@ class Monitor(Node):
         super().__init__("dualfuel_monitor", **kwargs)
         self.status: dict[str, dict] = {}
         self.heard: dict[str, float] = {}
+        self.running_since: float | None = None
         self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on, 100)
 
     def _on(self, msg):
@@ -135,13 +140,19 @@ class Monitor(Node):
             self.heard[s.name] = now
             self.status[s.name] = {"level": s.level[0] if isinstance(s.level, bytes) else s.level,
                                    "message": s.message, **{kv.key: kv.value for kv in s.values}}
+        if self.running_since is None and self.plant.get("state") in ("running", "finished"):
+            self.running_since = now
 
     def silent(self, names, timeout: float, started: float, startup: float = STARTUP_TIMEOUT) -> list[str]:
-        """Nodes (by name) not heard within ``timeout`` s, or never heard ``startup`` s after
-        ``started`` (monotonic time)."""
+        """Nodes (by name) not heard within ``timeout`` s; or never heard, ``startup`` s after
+        ``started`` (monotonic time) or :data:`UNHEARD_WHILE_RUNNING` s after the plant began
+        to cycle, whichever comes first."""
         now = time.monotonic()
+        give_up = started + startup
+        if self.running_since is not None:
+            give_up = min(give_up, self.running_since + UNHEARD_WHILE_RUNNING)
         return [n for n in names
-                if (now - self.heard[f"/{n}"] > timeout if f"/{n}" in self.heard else now - started > startup)]
+                if (now - self.heard[f"/{n}"] > timeout if f"/{n}" in self.heard else now > give_up)]
 
     @property
     def plant(self) -> dict:
@@ -197,16 +208,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
         last, spawned = 0.0, time.monotonic()
         while not monitor.finished():
             interrupts.spin_once(exe, 0.05)
-            for name, (proc, log) in children.items():
-                if proc.poll() is not None:
-                    log.flush()
-                    err = Path(log.name).read_text().strip().splitlines()
-                    raise RunError(f"node {name} exited with status {proc.returncode} during the run"
-                                   + (f": {err[-1]}" if err else "") + f" (log: {log.name})")
-            hung = monitor.silent(children, HANG_TIMEOUT, spawned)
-            if hung:
-                raise RunError(f"node {hung[0]} stopped responding: no /diagnostics heartbeat for "
-                               f"{HANG_TIMEOUT:g} s (log: {children[hung[0]][1].name})")
+            _check_children(children, monitor, spawned)
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
                 last = elapsed
@@ -217,7 +219,8 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                 raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
         cycles = int(monitor.plant.get("cycles", 0))
         if recorder is not None:
-            _drain(exe, recorder, cycles, expected_topics(names, controller))
+            _drain(exe, recorder, cycles, expected_topics(names, controller),
+                   check=lambda: _check_children(children, monitor, spawned))
         if progress:
             progress(cycles, monitor.plant)
         return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0, dict(monitor.plant))
@@ -234,12 +237,26 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
             recorder.destroy_node()
 
 
-def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: float = 15.0):
+def _check_children(children: dict, monitor: Monitor, spawned: float) -> None:
+    """Raise a :class:`RunError` naming a node process that exited or stopped sending heartbeats."""
+    for name, (proc, log) in children.items():
+        if proc.poll() is not None:
+            log.flush()
+            err = Path(log.name).read_text().strip().splitlines()
+            raise RunError(f"node {name} exited with status {proc.returncode} during the run"
+                           + (f": {err[-1]}" if err else "") + f" (log: {log.name})")
+    hung = monitor.silent(children, HANG_TIMEOUT, spawned)
+    if hung:
+        raise RunError(f"node {hung[0]} stopped responding: no /diagnostics heartbeat for "
+                       f"{HANG_TIMEOUT:g} s (log: {children[hung[0]][1].name})")
+
+
+def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: float = 15.0, check=None):
     """Spin until the recorder holds ``cycles`` messages of every expected per-cycle topic.
 
     The publishers are transient-local, so a writer the recorder matched late still delivers its
     whole history: wait for it (the nodes are still running), and fail rather than leave an
-    incomplete bag.
+    incomplete bag. ``check`` (if given) is called on every pass, to stop at a dead node at once.
     """
     deadline = time.monotonic() + wait
     while True:
@@ -250,6 +267,8 @@ def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: floa
             counts = ", ".join(f"{t} {recorder.counts.get(t, 0)}" for t in short)
             raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: {counts}")
         interrupts.spin_once(exe, 0.02)
+        if check is not None:
+            check()
 
 
 def _stop_children(children: dict, grace: float = 5.0):
