@@ -81,8 +81,14 @@ def test_parameters_set_at_run_time_are_refused(graph_node):
     try:
         client = AsyncParameterClient(node, "feedforward_controller")
         assert client.wait_for_services(timeout_sec=30.0)
-        future = client.set_parameters([Parameter("soi_min", value=-20.0), Parameter("c5", value=-1.0)])
-        exe.spin_until_future_complete(future, timeout_sec=30.0)
+        # wait_for_services only sees the request reader; a request sent before the server's
+        # response writer has matched this client can go unanswered (the DDS service race of
+        # ros2/rclcpp#1152, ros2/rmw_cyclonedds#74): ask again, 5 s apart
+        for _ in range(6):
+            future = client.set_parameters([Parameter("soi_min", value=-20.0), Parameter("c5", value=-1.0)])
+            exe.spin_until_future_complete(future, timeout_sec=5.0)
+            if future.done():
+                break
         results = future.result().results
         assert [r.successful for r in results] == [False, False]
         assert all("read-only" in r.reason for r in results), [r.reason for r in results]
