@@ -3,7 +3,6 @@ dualfuel record in their own processes against a running graph."""
 
 import signal
 import subprocess
-import time
 
 import pytest
 from rclpy.executors import SingleThreadedExecutor
@@ -105,7 +104,12 @@ class SoiResponder(Node):
     def __init__(self, **kwargs):
         super().__init__("responder", **kwargs)
         self.pub = self.create_publisher(Float64, T.SOI_CMD, 10)
-        self.create_subscription(Float64, T.P_IVC, lambda _: self.pub.publish(Float64(data=-5.0)), 10)
+        self.cycles = 0
+        self.create_subscription(Float64, T.P_IVC, self._answer, 10)
+
+    def _answer(self, _):
+        self.cycles += 1
+        self.pub.publish(Float64(data=-5.0))
 
 
 def test_echo_prints_a_plant_topic(graph_node):
@@ -130,8 +134,9 @@ def test_echo_reports_a_missing_topic():
     assert rc == 2 and "topic /no/such/topic not found" in out
 
 
-def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node):
-    """As from a second terminal: record a running graph, Ctrl-C, and read the bag back."""
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node, sig):
+    """As from a second terminal: record a running graph, Ctrl-C (or kill), and read the bag back."""
     node, exe = graph_node
     responder = SoiResponder(context=node.context)
     exe.add_node(responder)
@@ -144,9 +149,10 @@ def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node):
         spin = lambda: exe.spin_once(timeout_sec=0.05)  # noqa: E731
         assert wait_for(lambda: "subscribed to /engine/ca50" in log.read_text(), timeout=60, spin=spin), \
             log.read_text()
-        t0 = time.monotonic()
-        wait_for(lambda: time.monotonic() - t0 > 1.5, timeout=5, spin=spin)  # about 15 cycles at 1200 rpm
-        rec.send_signal(signal.SIGINT)
+        # the plant cycles once it has discovered the responder: wait for 15 cycles (1.5 s at 1200 rpm)
+        first = responder.cycles
+        assert wait_for(lambda: responder.cycles >= first + 15, timeout=60, spin=spin), log.read_text()
+        rec.send_signal(sig)
         rec.wait(timeout=30)
     finally:
         if rec.poll() is None:
@@ -155,7 +161,7 @@ def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node):
         exe.remove_node(responder)
         responder.destroy_node()
     out = log.read_text()
-    assert rec.returncode == 0 and "wrote" in out, out
+    assert rec.returncode == 0 and "wrote" in out and "Traceback" not in out, out
     data = read_bag(tmp_path / "recorded")
     ca50 = data[T.CA50]
     assert len(ca50) >= 5

@@ -5,7 +5,6 @@ import os
 import re
 import signal
 import subprocess
-import time
 
 import pytest
 
@@ -33,9 +32,15 @@ def node_children(parent):
                           capture_output=True, text=True).stdout.split()
 
 
-def wait_running(log):
-    """Until cycles flow (the progress line counts recorded cycles)."""
-    assert wait_for(lambda: re.search(r"adaptive: cycle [1-9]", log.read_text()), timeout=60), log.read_text()
+def recorded_cycles(log) -> int:
+    """The latest cycle count of the run's progress line (cycles recorded so far)."""
+    counts = re.findall(r"adaptive: cycle (\d+)", log.read_text())
+    return int(counts[-1]) if counts else 0
+
+
+def wait_running(log, cycles=1):
+    """Until ``cycles`` cycles have been recorded."""
+    assert wait_for(lambda: recorded_cycles(log) >= cycles, timeout=60), log.read_text()
 
 
 @pytest.mark.parametrize("how, when, expect", [
@@ -64,8 +69,7 @@ def test_crashed_or_hung_node_stops_the_run_and_is_named(tmp_path, how, when, ex
 def test_interrupted_run_stops_every_node_and_leaves_a_readable_bag(tmp_path, sig):
     proc, log = start_run(tmp_path)
     try:
-        wait_running(log)
-        time.sleep(1.0)
+        wait_running(log, cycles=15)
         children = node_children(proc.pid)
         assert len(children) == 5
         proc.send_signal(sig)
