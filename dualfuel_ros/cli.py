@@ -24,8 +24,8 @@ class UserError(Exception):
 
 
 def _cmd_calibrate(args) -> int:
-    from dualfuel_ros.bench import calibrate
-    from dualfuel_ros.bench.progress import Progress
+    from dualfuel_ros.orchestration import calibrate
+    from dualfuel_ros.orchestration.progress import Progress
     progress = Progress("calibrate")
     summary = calibrate.run(args.out, data_csv=args.data, n_points=args.points, seed=args.seed,
                             holdout=args.holdout, params_out=args.params_out, method=args.method,
@@ -38,10 +38,10 @@ def _cmd_calibrate(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from dualfuel_ros.bench.cases import CaseError
-    from dualfuel_ros.bench.graph import RunError
-    from dualfuel_ros.bench.progress import Progress
-    from dualfuel_ros.bench.run import run_case, summary_lines
+    from dualfuel_ros.cases import CaseError
+    from dualfuel_ros.orchestration.graph import RunError
+    from dualfuel_ros.orchestration.progress import Progress
+    from dualfuel_ros.orchestration.run import run_case, summary_lines
     progress = Progress("run")
     out = args.out or f"out/{Path(args.case).stem}"
     try:
@@ -54,8 +54,8 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from dualfuel_ros.bench import report
-    from dualfuel_ros.bench.progress import Progress
+    from dualfuel_ros.orchestration import report
+    from dualfuel_ros.orchestration.progress import Progress
     progress = Progress("report")
     path = report.run(args.out, quick=args.quick, progress=progress)
     print(f"wrote {path} and its figures in {progress.elapsed():.0f} s")
@@ -63,8 +63,8 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from dualfuel_ros.bench import benchmark
-    from dualfuel_ros.bench.progress import Progress
+    from dualfuel_ros.orchestration import benchmark
+    from dualfuel_ros.orchestration.progress import Progress
     progress = Progress("bench")
     results = benchmark.run(args.out, quick=args.quick, realtime_cycles=args.realtime_cycles, progress=progress)
     print(benchmark.table(results))
@@ -73,12 +73,12 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_echo(args) -> int:
-    from dualfuel_ros.bench.echo import echo
+    from dualfuel_ros.orchestration.echo import echo
     return echo(args.topic, count=1 if args.once else args.n, wait=args.wait)
 
 
 def _cmd_record(args) -> int:
-    from dualfuel_ros.bench.record import record
+    from dualfuel_ros.orchestration.record import record
     if not args.all and not args.topics:
         raise UserError("name the topics to record, or --all")
     return record(args.output, None if args.all else args.topics, duration=args.duration)

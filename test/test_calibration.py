@@ -6,7 +6,7 @@ import json
 import numpy as np
 import pytest
 
-from dualfuel_ros.bench import calibrate
+from dualfuel_ros.orchestration import calibrate
 from dualfuel_ros.cli import main
 from dualfuel_ros.model import calibration as cal
 from dualfuel_ros.model.coefficients import PAPER_TABLE3, ModelCoefficients, load_coefficients

@@ -4,8 +4,8 @@
 import numpy as np
 import pytest
 
-from dualfuel_ros.bench.recording import read_bag
-from dualfuel_ros.bench.run import run_case, traces_from_bag
+from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.resources import config_path
 
@@ -85,7 +85,7 @@ def test_soi_command_loss_holds_the_previous_soi_without_wind_up(tmp_path):
     ("faults: [{type: bias, sensor: ca50, start: 1, end: 2}]", "faults\\[0\\].value=None: missing"),
 ])
 def test_bad_fault_entries_are_refused(tmp_path, text, match):
-    from dualfuel_ros.bench.cases import CaseError, load_case
+    from dualfuel_ros.cases import CaseError, load_case
     src = config_path("cases", "case1.yaml").read_text().replace("changes:", text + "\nchanges:")
     path = tmp_path / "bad.yaml"
     path.write_text(src)
@@ -97,7 +97,7 @@ def test_soak_drive_stays_finite_and_bounded(tmp_path):
     """The first minute of the soak drive (random ramps of every input), adaptive control."""
     import dataclasses
 
-    from dualfuel_ros.bench.cases import load_case
+    from dualfuel_ros.cases import load_case
     case = load_case(config_path("cases", "soak.yaml"))
     short = dataclasses.replace(case, duration=60.0, controllers=("adaptive",), shadow=False,
                                 changes=tuple(ch for ch in case.changes if ch.at + ch.ramp < 59.0))

@@ -9,11 +9,11 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
-from dualfuel_ros.bench.cases import load_case
-from dualfuel_ros.bench.graph import run_graph
-from dualfuel_ros.bench.recording import read_bag
-from dualfuel_ros.bench.ros_context import shared_context
-from dualfuel_ros.bench.run import run_case, traces_from_bag
+from dualfuel_ros.cases import load_case
+from dualfuel_ros.orchestration.graph import run_graph
+from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.orchestration.ros_context import shared_context
+from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.plant import PlantNode
 

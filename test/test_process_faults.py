@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.orchestration.recording import read_bag
 from dualfuel_ros.nodes import topics as T
 
 from graph_helpers import BIN, wait_for

@@ -14,7 +14,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from dualfuel_ros.bench.cases import load_case
+from dualfuel_ros.cases import load_case
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, run_node, str_param
@@ -32,7 +32,7 @@ def resolve_case(path: str) -> Path:
     raise ValueError(f"case_file {path!r} not found (looked in the current folder and {config_path('cases')})")
 
 
-class TestBenchNode(Node):
+class EngineTestBenchNode(Node):
     def __init__(self, **kwargs):
         super().__init__("test_bench", **kwargs)
         name = str_param(self, "case_file", "case1.yaml", "case file to play (path, or a name in "
@@ -61,7 +61,7 @@ class TestBenchNode(Node):
 
 
 def main(args=None):
-    return run_node(TestBenchNode, "test_bench", args)
+    return run_node(EngineTestBenchNode, "test_bench", args)
 
 
 if __name__ == "__main__":

@@ -89,7 +89,7 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     Both methods are fitted with both objectives (:data:`cal.OBJECTIVES`) for the comparison
     table; the parameter file gets the fit of ``method`` with ``objective``.
     """
-    from dualfuel_ros.bench import plots
+    from dualfuel_ros.orchestration import plots
 
     if method not in FIT_METHODS:
         raise ValueError(f"method={method!r} must be one of {', '.join(FIT_METHODS)}")

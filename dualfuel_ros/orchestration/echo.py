@@ -13,7 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dualfuel_ros import interrupts
-from dualfuel_ros.bench.recording import message_class
+from dualfuel_ros.orchestration.recording import message_class
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.BEST_AVAILABLE, durability=DurabilityPolicy.VOLATILE)

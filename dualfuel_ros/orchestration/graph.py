@@ -25,9 +25,9 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from dualfuel_ros import interrupts
-from dualfuel_ros.bench.cases import Case
-from dualfuel_ros.bench.recording import BagRecorder
-from dualfuel_ros.bench.ros_context import shared_context
+from dualfuel_ros.cases import Case
+from dualfuel_ros.orchestration.recording import BagRecorder
+from dualfuel_ros.orchestration.ros_context import shared_context
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics as T
 
@@ -36,7 +36,7 @@ NODES = {
     "egr_estimator": ("dualfuel_ros.nodes.egr_estimator", "EgrEstimatorNode"),
     "adaptive_controller": ("dualfuel_ros.nodes.adaptive_controller", "AdaptiveNode"),
     "feedforward_controller": ("dualfuel_ros.nodes.feedforward_controller", "FeedforwardNode"),
-    "test_bench": ("dualfuel_ros.nodes.test_bench", "TestBenchNode"),
+    "test_bench": ("dualfuel_ros.nodes.test_bench", "EngineTestBenchNode"),
 }
 CONTROLLER_NODE = {"adaptive": "adaptive_controller", "feedforward": "feedforward_controller"}
 EXECUTORS = ("events", "single")

@@ -17,7 +17,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from dualfuel_ros import interrupts
-from dualfuel_ros.bench.recording import BagRecorder
+from dualfuel_ros.orchestration.recording import BagRecorder
 
 
 def default_bag_name() -> str:

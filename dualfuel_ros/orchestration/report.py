@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dualfuel_ros.bench import calibrate, plots
-from dualfuel_ros.bench.cases import load_case
-from dualfuel_ros.bench.run import run_case, traces_from_bag
+from dualfuel_ros.orchestration import calibrate, plots
+from dualfuel_ros.cases import load_case
+from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.model import combustion as cm
 from dualfuel_ros.model.coefficients import load_coefficients
 from dualfuel_ros.resources import config_path

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dualfuel_ros.bench.cases import load_case, materialise
-from dualfuel_ros.bench.graph import run_graph
+from dualfuel_ros.cases import load_case, materialise
+from dualfuel_ros.orchestration.graph import run_graph
 from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
@@ -138,7 +138,7 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
     results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0), realtime=True)
     say("calibration: data set and fits for 1054 points")
-    from dualfuel_ros.bench import calibrate
+    from dualfuel_ros.orchestration import calibrate
     from dualfuel_ros.model import calibration as cal
     from dualfuel_ros.model.coefficients import PAPER_TABLE3
     t0 = time.perf_counter()

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from dualfuel_ros.bench import plots
-from dualfuel_ros.bench.cases import Case, load_case, materialise
-from dualfuel_ros.bench.graph import run_graph
-from dualfuel_ros.bench.metrics import run_metrics
-from dualfuel_ros.bench.recording import read_bag
+from dualfuel_ros.orchestration import plots
+from dualfuel_ros.cases import Case, load_case, materialise
+from dualfuel_ros.orchestration.graph import run_graph
+from dualfuel_ros.orchestration.metrics import run_metrics
+from dualfuel_ros.orchestration.recording import read_bag
 from dualfuel_ros.nodes import topics as T
 
 TRACE_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
