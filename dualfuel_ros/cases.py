@@ -64,6 +64,9 @@ PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sen
 SENSOR_KEYS = {"noise", "bias", "lag"}
 CHANGE_KEYS = {"at", "ramp", "set"}
 FAULT_KEYS = {"type", "sensor", "start", "end", "value"}
+SENSOR_LIMITS = {"noise": (0.0, 1e3), "bias": (-1e3, 1e3), "lag": (0.0, 1e3)}
+"""Ranges of a sensor's noise, bias (signal units) and lag (s): those the plant node declares for
+its ``sensors.<sensor>.<key>`` parameters, so a case file the parser accepts also starts."""
 
 
 class CaseError(ValueError):
@@ -221,7 +224,7 @@ def parse_case(doc, path: str = "<case>") -> Case:
         if not isinstance(spec, dict):
             raise _err(path, f"plant.sensors.{sname}", spec, "must be a mapping of noise, bias, lag")
         _unknown(path, f"plant.sensors.{sname}.", spec, SENSOR_KEYS)
-        sens_out[sname] = {k: _number(path, f"plant.sensors.{sname}.{k}", v, 0.0 if k != "bias" else -math.inf)
+        sens_out[sname] = {k: _number(path, f"plant.sensors.{sname}.{k}", v, *SENSOR_LIMITS[k])
                            for k, v in spec.items()}
     if sens_out:
         plant_out["sensors"] = sens_out

@@ -147,7 +147,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
-    p.add_argument("topic")
+    p.add_argument("topic", help="topic name, e.g. /engine/ca50")
     p.add_argument("--once", action="store_true", help="print one message and exit")
     p.add_argument("-n", type=_positive_int, default=None, help="print N messages and exit")
     p.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the topic to appear")

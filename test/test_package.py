@@ -78,3 +78,33 @@ def test_package_xml_declares_format3_and_depends():
     assert {"rclpy", "std_msgs", "rosgraph_msgs", "diagnostic_msgs"} <= deps
     assert root.find("export/build_type").text == "ament_python"
     assert (ROOT / "resource" / "dualfuel_ros").is_file()
+
+
+def repository_files():
+    """The repository's files: tracked and untracked-but-not-ignored (git), else every file
+    outside the build and environment folders."""
+    try:
+        out = subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=ROOT, capture_output=True, text=True, check=True, timeout=60).stdout
+        return [ROOT / f for f in out.split("\0") if f and (ROOT / f).is_file()]
+    except (OSError, subprocess.SubprocessError):
+        skip = {".git", ".venv", "build", "install", "log", "out", "__pycache__"}
+        return [p for p in ROOT.rglob("*")
+                if p.is_file() and not skip & set(p.relative_to(ROOT).parts)]
+
+
+def test_no_file_refers_to_a_document_outside_the_repository():
+    # the needles are built from pieces so that this file does not match itself
+    needles = ["DESIGN" + ".md", ".." + "/shared", "/work" + "/shared"]
+    hits = []
+    for path in repository_files():
+        try:
+            text = path.read_text(errors="ignore")
+        except OSError:
+            continue
+        for n in needles:
+            for i, line in enumerate(text.splitlines(), 1):
+                if n in line:
+                    hits.append(f"{path.relative_to(ROOT)}:{i}: {n}")
+    assert not hits, "\n".join(hits)

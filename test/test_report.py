@@ -1,6 +1,7 @@
 """dualfuel report: a shortened report end to end, and the paper's numbers file."""
 
 import json
+import os
 import re
 from pathlib import Path
 
@@ -67,9 +68,11 @@ def test_paper_numbers_each_appear_in_their_sentence():
 
 
 def test_paper_sentences_are_quoted_verbatim():
-    paper = Path(__file__).resolve().parents[2] / "shared" / "paper.md"
-    if not paper.is_file():
-        pytest.skip("the paper (../shared/paper.md) is not beside this checkout")
+    """Each sentence of config/paper/results.yaml is in the paper's text, which the repository
+    does not ship: point DUALFUEL_PAPER at a Markdown or text copy of the paper to run this."""
+    paper = Path(os.environ.get("DUALFUEL_PAPER", ""))
+    if not os.environ.get("DUALFUEL_PAPER") or not paper.is_file():
+        pytest.skip("the paper's text is not available: set DUALFUEL_PAPER to a text copy of it")
     text = paper.read_text()
     for e in report.load_paper_results():
         assert e["sentence"] in text, e["sentence"]

@@ -1,7 +1,7 @@
 """Assembling engine cycles from per-cycle topics (no ROS needed).
 
 Every per-cycle topic carries exactly one message per cycle, so cycle k is the k-th message of
-each topic, whatever order the topics' messages arrive in (DESIGN.md section 4). A topic may be
+each topic, whatever order the topics' messages arrive in (docs/topics.md). A topic may be
 declared with a lag: with lag 1 its k-th message belongs to cycle k + 1 (the adaptive controller
 needs the CA50 of the previous cycle before it commands the next one); for the first ``lag``
 cycles such a topic contributes None.

@@ -1,4 +1,4 @@
-"""Topic names (the contract of DESIGN.md section 4) and the test bench's demand topics."""
+"""Topic names (the contract documented in docs/topics.md) and the test bench's demand topics."""
 
 CLOCK = "/clock"
 SPEED = "/engine/speed"

@@ -1,4 +1,4 @@
-"""The metrics of DESIGN.md section 6, per controller and operating condition of a case.
+"""The metrics of docs/metrics.md, per controller and operating condition of a case.
 
 With e(k) = CA50(k) - CA50_ref(k):
 - steady-state error: min and max (and mean) of e over the last 1 s before the condition ends;

@@ -156,8 +156,9 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
              "read from.", "",
              "Our plant is the virtual engine of `dualfuel_ros.engine`, not the authors' GT-ISE model, so the "
              "numbers are expected to differ in detail; the sections below say where and why, from the "
-             "recorded data. Metrics follow DESIGN.md section 6: settling is counted from the start of a "
-             "change (or the first fired cycle), inside +-0.1 CAD of the final steady-state error; the "
+             "recorded data. Metrics follow the package's `docs/metrics.md`: settling is counted "
+             "from the start of a change (or the first fired cycle), inside +-0.1 CAD of the final "
+             "steady-state error; the "
              "steady-state error is over the last 1 s of a condition (adaptive: min .. max; feedforward: mean).",
              "", "## Calibration (Fig. 4 and Table 4)", "",
              "![Fig. 4a](figures/fig4a_soc_parity.png) ![Fig. 4b](figures/fig4b_ca50_parity.png)", ""]

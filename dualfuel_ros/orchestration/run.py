@@ -1,5 +1,5 @@
 """``dualfuel run CASE.yaml``: each of the case's controllers through the ROS graph, a bag per
-run, metrics (DESIGN.md section 6) and a Fig. 7-style figure."""
+run, metrics (docs/metrics.md) and a Fig. 7-style figure."""
 
 from __future__ import annotations
 
