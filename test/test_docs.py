@@ -21,6 +21,11 @@ def read(name):
     return (DOCS / name).read_text()
 
 
+def example_case():
+    """The YAML document of the example in docs/case_files.md."""
+    return yaml.safe_load(re.search(r"```yaml\n(.*?)```", read("case_files.md"), re.S).group(1))
+
+
 def table_rows(text):
     """Cells of every Markdown table row of ``text`` (header and rule rows included)."""
     return [[c.strip() for c in re.split(r"(?<!\\)\|", line.strip())[1:-1]]
@@ -95,8 +100,7 @@ def test_every_case_key_is_documented():
 
 
 def test_case_file_example_is_valid_and_uses_every_key():
-    block = re.search(r"```yaml\n(.*?)```", read("case_files.md"), re.S).group(1)
-    doc = yaml.safe_load(block)
+    doc = example_case()
     case = cases.parse_case(doc, "docs/case_files.md")
     assert set(doc) == cases.TOP_KEYS
     assert set(doc["plant"]) == cases.PLANT_KEYS
@@ -111,7 +115,7 @@ def test_case_sensor_limits_are_the_plant_parameters_ranges():
     for sensor in cases.SENSOR_NAMES:
         for key, (lo, hi) in cases.SENSOR_LIMITS.items():
             assert rows[f"sensors.{sensor}.{key}"]["range"] == f"{lo:g} … {hi:g}"
-    doc = yaml.safe_load(re.search(r"```yaml\n(.*?)```", read("case_files.md"), re.S).group(1))
+    doc = example_case()
     doc["plant"]["sensors"] = {"ca50": {"noise": 2000.0}}
     with pytest.raises(cases.CaseError, match=r"plant\.sensors\.ca50\.noise=2000"):
         cases.parse_case(doc, "x.yaml")
@@ -121,8 +125,7 @@ def test_metric_definitions_match_the_code():
     text = read("metrics.md")
     assert f"±{metrics.SETTLING_BAND:g} CAD (`SETTLING_BAND`)" in text
     assert f"(`STEADY_WINDOW` = {metrics.STEADY_WINDOW} s" in text
-    case = cases.parse_case(yaml.safe_load(re.search(r"```yaml\n(.*?)```", read("case_files.md"),
-                                                      re.S).group(1)), "x.yaml")
+    case = cases.parse_case(example_case(), "x.yaml")
     time = np.arange(120) * 0.1
     ca50 = np.where(np.arange(120) < 2, np.nan, 8.0 + np.exp(-time))
     ref = np.array([case.value("ca50_ref", t) for t in time])
