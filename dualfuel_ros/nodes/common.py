@@ -8,7 +8,6 @@ from typing import Callable
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
@@ -149,7 +148,9 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     interrupts.install(always_defer=True)
     try:
         rclpy.init(args=args)
-    except RCLError as exc:  # e.g. a --params-file that is not valid YAML
+    # rcl failures arrive as RCLError, which rclpy does not export; its base class RuntimeError
+    # is public (rclpy's Context.init raises RuntimeError itself for other start-up errors)
+    except RuntimeError as exc:  # e.g. a --params-file that is not valid YAML
         print(f"{name}: error: cannot start: {exc}", file=sys.stderr)
         return 2
     node = None
@@ -159,7 +160,7 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except RCLError:
+    except RuntimeError:  # rcl's RCLError among them
         if not interrupts.requested():  # the context was shut down while the node was being built
             raise
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
