@@ -1,6 +1,9 @@
-"""Calibration of the CA50 model (Eqn 22) on steady-state data: batch gradient descent on the
-CA50 RMSE (the paper's Fig. 3) and Levenberg-Marquardt (scipy.optimize.least_squares) for
-comparison. numpy/scipy only.
+"""Calibration of the CA50 model (Eqn 22) on steady-state data.
+
+Batch gradient descent on the CA50 RMSE (the paper's Fig. 3) and Levenberg-Marquardt
+(scipy.optimize.least_squares) for comparison; numpy/scipy only. Reference: W. Sui, J. Pulpeiro
+González and C. M. Hall, "Modelling and Control of Combustion Phasing in Dual-Fuel Compression
+Ignition Engines", Eqns 21-22, Fig. 3, Tables 3-4.
 
 A data set is a mapping of equal-length arrays with the columns of :data:`DATA_COLUMNS`.
 """
@@ -35,7 +38,24 @@ DATA_COLUMNS = {
 
 
 def read_dataset(path) -> dict[str, np.ndarray]:
-    """Read a calibration CSV with (at least) the :data:`DATA_COLUMNS`; ValueError on bad data."""
+    """Read a calibration CSV with (at least) the :data:`DATA_COLUMNS`.
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        CSV file with a header row; one row per steady-state operating point.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        One float array per column of :data:`DATA_COLUMNS` (units as listed there).
+
+    Raises
+    ------
+    ValueError
+        Naming file, line and column, if the file cannot be read, a column is missing or a
+        value is not a finite number.
+    """
     path = Path(path)
     try:
         with path.open(newline="") as fh:
@@ -65,6 +85,20 @@ def read_dataset(path) -> dict[str, np.ndarray]:
 
 
 def write_dataset(data: dict, path) -> Path:
+    """Write the :data:`DATA_COLUMNS` of ``data`` as a CSV that :func:`read_dataset` reads.
+
+    Parameters
+    ----------
+    data : dict of str to array_like
+        Equal-length columns, at least those of :data:`DATA_COLUMNS`.
+    path : str or os.PathLike
+        Output file; parent directories are created. Values keep 6 significant digits.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w", newline="") as fh:
@@ -76,7 +110,27 @@ def write_dataset(data: dict, path) -> Path:
 
 
 def predict(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1):
-    """(SOC by Eqn 21, CA50 by Eqn 22) for every row of ``data``."""
+    """Predict SOC (Eqn 21) and CA50 (Eqn 22) for every row of a data set.
+
+    Parameters
+    ----------
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS` (``soc_cad`` and ``ca50_cad`` are not used).
+    coeffs : ModelCoefficients
+        Coefficient set.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    soc, ca50 : numpy.ndarray
+        Predicted SOC and CA50, CAD aTDC.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 21-22.
+    """
     soc = cm.soc_simplified(data["soi_cad"], data["p_ivc_bar"], data["t_ivc_k"], data["speed_rpm"],
                             data["egr"], data["phi_ng"], data["phi_di"], coeffs, geometry)
     ca50 = cm.ca50_from_soc(soc, data["egr"], data["x_r"], data["phi_ng"], data["phi_di"], coeffs)
@@ -84,9 +138,31 @@ def predict(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1):
 
 
 def model_and_jacobian(vector, data, geometry: EngineGeometry = TABLE1):
-    """SOC (Eqn 21), CA50 (Eqn 22) and their derivatives with respect to the coefficients in
-    :data:`COEFFICIENT_NAMES` order: (M,), (M,), (M, 11), (M, 11). Analytic, so the fits need no
-    differencing."""
+    """SOC (Eqn 21), CA50 (Eqn 22) and their analytic derivatives by the coefficients.
+
+    Analytic, so the fits need no differencing.
+
+    Parameters
+    ----------
+    vector : sequence of float
+        The 11 fitted coefficients in :data:`COEFFICIENT_NAMES` order.
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS`, M rows.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    soc, ca50 : numpy.ndarray
+        (M,) predictions, CAD aTDC.
+    jac_soc, jac_ca50 : numpy.ndarray
+        (M, 11) derivatives of SOC and CA50 by each coefficient.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 19-22.
+    """
     c1, c2, c3, c4, c5, c6, c8, c9, c10, c11, k_c = vector
     soi, n, egr = data["soi_cad"], data["speed_rpm"], data["egr"]
     png, pdi = data["phi_ng"], data["phi_di"]
@@ -138,6 +214,24 @@ def _check_objective(objective):
 
 @dataclass
 class FitResult:
+    """Outcome of a calibration.
+
+    Attributes
+    ----------
+    method : str
+        "gradient descent" or "Levenberg-Marquardt".
+    objective : str
+        One of :data:`OBJECTIVES`.
+    coeffs : ModelCoefficients
+        The fitted set (``x_r_mean`` copied from the initial guess).
+    rmse : float
+        RMSE of the objective's residuals at the end, CAD.
+    iterations : int
+        Iterations (gradient descent) or function evaluations (Levenberg-Marquardt).
+    history : list of float
+        RMSE after each accepted gradient step (empty for Levenberg-Marquardt).
+    """
+
     method: str
     objective: str
     coeffs: ModelCoefficients
@@ -151,8 +245,11 @@ def _rmse(residual):
 
 
 def _scales(initial, data, objective, geometry):
-    """Diagonal preconditioner: each coefficient scaled so that a unit change of the scaled
-    coordinate moves the residual vector by one unit (Jacobian column norms at the start)."""
+    """Diagonal preconditioner of the fits.
+
+    Each coefficient is scaled so that a unit change of the scaled coordinate moves the residual
+    vector by one unit (Jacobian column norms at the start).
+    """
     _, jac = _residuals(np.array(initial.as_vector()), data, objective, geometry)
     norms = np.sqrt(np.mean(jac ** 2, axis=0))
     base = np.abs(np.array(initial.as_vector()))
@@ -171,6 +268,37 @@ def fit_gradient_descent(data, initial: ModelCoefficients, objective: str = "soc
     length adapts (x1.2 after an accepted step, halved until the RMSE decreases). It stops when the
     RMSE can no longer be decreased (relative gain below ``tol`` over 50 iterations) or after
     ``max_iter`` iterations.
+
+    Parameters
+    ----------
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS`.
+    initial : ModelCoefficients
+        Initial guess.
+    objective : str, optional
+        One of :data:`OBJECTIVES` (default "soc+ca50").
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+    max_iter : int, optional
+        Largest number of iterations.
+    tol : float, optional
+        Relative RMSE gain over 50 iterations below which the descent stops.
+    progress : callable, optional
+        Called as ``progress(iteration, rmse)`` every 1000 iterations.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    ValueError
+        If ``objective`` is not one of :data:`OBJECTIVES`.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqn 22 and Fig. 3.
     """
     _check_objective(objective)
     scale = _scales(initial, data, objective, geometry)
@@ -208,8 +336,25 @@ def fit_gradient_descent(data, initial: ModelCoefficients, objective: str = "soc
 
 def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "soc+ca50",
                             geometry: EngineGeometry = TABLE1) -> FitResult:
-    """Levenberg-Marquardt on the same residuals (scipy.optimize.least_squares, method 'lm'),
-    with the analytic Jacobian, in the same preconditioned coordinates as the gradient descent."""
+    """Levenberg-Marquardt on the residuals of :func:`fit_gradient_descent`.
+
+    scipy.optimize.least_squares (method 'lm') with the analytic Jacobian, in the same
+    preconditioned coordinates as the gradient descent.
+
+    Parameters
+    ----------
+    data, initial, objective, geometry
+        As in :func:`fit_gradient_descent`.
+
+    Returns
+    -------
+    FitResult
+
+    Raises
+    ------
+    ValueError
+        If ``objective`` is not one of :data:`OBJECTIVES`.
+    """
     _check_objective(objective)
     scale = _scales(initial, data, objective, geometry)
 
@@ -226,7 +371,23 @@ def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "
 
 
 def prediction_errors(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1) -> dict:
-    """SD and max |.| of the SOC (Eqn 21) and CA50 (Eqn 22) prediction errors (predicted - data), CAD."""
+    """Statistics of the SOC (Eqn 21) and CA50 (Eqn 22) prediction errors (predicted - data).
+
+    Parameters
+    ----------
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS`.
+    coeffs : ModelCoefficients
+        Coefficient set.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    dict of str to float
+        ``soc_sd``, ``soc_max``, ``soc_mean``, ``ca50_sd``, ``ca50_max``, ``ca50_mean`` and
+        ``ca50_rmse``, CAD (``_max`` is the largest absolute error; cf. the paper's Fig. 4).
+    """
     soc, ca50 = predict(data, coeffs, geometry)
     e_soc, e_ca50 = soc - data["soc_cad"], ca50 - data["ca50_cad"]
     return {"soc_sd": float(np.std(e_soc)), "soc_max": float(np.max(np.abs(e_soc))),
@@ -236,7 +397,27 @@ def prediction_errors(data, coeffs: ModelCoefficients, geometry: EngineGeometry 
 
 
 def split_holdout(n: int, share: float, seed: int):
-    """Indices (train, test) with ``share`` of the n points held out, drawn with ``seed``."""
+    """Split n points at random into training and held-out indices.
+
+    Parameters
+    ----------
+    n : int
+        Number of points.
+    share : float
+        Fraction held out, in [0, 1).
+    seed : int
+        Seed of the random permutation.
+
+    Returns
+    -------
+    train, test : numpy.ndarray
+        Sorted index arrays; ``test`` holds round(share n) indices.
+
+    Raises
+    ------
+    ValueError
+        If ``share`` is outside [0, 1).
+    """
     if not 0.0 <= share < 1.0:
         raise ValueError(f"holdout={share} must be in [0, 1)")
     order = np.random.default_rng(seed).permutation(n)
@@ -245,6 +426,7 @@ def split_holdout(n: int, share: float, seed: int):
 
 
 def subset(data, idx):
+    """Return the rows ``idx`` (index array or mask) of every column of ``data``."""
     return {k: np.asarray(v)[idx] for k, v in data.items()}
 
 
@@ -263,7 +445,24 @@ relative error would be no error at all). The equivalence ratios' +-10 % are rel
 
 
 def perturb(data, column: str, kind: str, value: float):
-    """A copy of ``data`` with one model input perturbed (clipped to the model's domain)."""
+    """Return a copy of ``data`` with one model input perturbed (a Table 4 error source).
+
+    Parameters
+    ----------
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS`.
+    column : str
+        Column to perturb.
+    kind : str
+        "add" (absolute error, the column's unit) or "scale" (relative error, x (1 + value)).
+    value : float
+        The error.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        The perturbed copy; ``egr`` and ``x_r`` are clipped to [0, 0.99].
+    """
     out = dict(data)
     x = np.asarray(data[column], dtype=float)
     x = x + value if kind == "add" else x * (1.0 + value)
@@ -275,7 +474,30 @@ def perturb(data, column: str, kind: str, value: float):
 
 def measurement_error_study(data, coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1,
                             errors=MEASUREMENT_ERRORS) -> list[dict]:
-    """Table 4: SD and max |.| of the CA50 prediction error with one input error at a time."""
+    """Table 4: CA50 prediction error statistics with one input error at a time.
+
+    Parameters
+    ----------
+    data : dict of str to numpy.ndarray
+        Columns of :data:`DATA_COLUMNS` (the truth).
+    coeffs : ModelCoefficients
+        Coefficient set.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+    errors : sequence of tuple, optional
+        (label, column, kind, value) error sources (default: :data:`MEASUREMENT_ERRORS`).
+
+    Returns
+    -------
+    list of dict
+        One row per error source, the first without error: ``source``, ``error`` (text),
+        ``sd`` and ``max`` (largest absolute error) of predicted - true CA50, CAD.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Table 4.
+    """
     rows = [dict(source="No error", error="-", **_ca50_stats(data, coeffs, geometry))]
     for label, column, kind, value in errors:
         text = (f"{value:+g} bar" if column == "p_ivc_bar" else f"{value:+g} K" if column == "t_ivc_k"

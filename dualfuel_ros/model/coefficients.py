@@ -28,7 +28,46 @@ COEFFICIENT_NAMES = ("c1", "c2", "c3", "c4", "c5", "c6", "c8", "c9", "c10", "c11
 
 @dataclass(frozen=True)
 class ModelCoefficients:
-    """One coefficient set of Eqn 22. Defaults are the paper's Table 3."""
+    """One coefficient set of the CA50 model, Eqn 22; the defaults are the paper's Table 3.
+
+    Units follow the model's inputs: pressure in bar, temperature in K, speed in rpm, EGR and
+    X_r as fractions 0-1, angles in CAD.
+
+    Parameters
+    ----------
+    c1, c2 : float
+        EGR dependence of the ignition-delay prefactor (c1 EGR + c2), Eqns 4 and 21.
+    c3, c4 : float
+        Exponents of phi_NG and phi_DI in the ignition delay, Eqns 4 and 21.
+    c5, c6 : float
+        Arrhenius exponent c5 P^c6 / T (c5 in K bar^-c6), Eqns 4 and 21.
+    c8 : float
+        Dilution exponent of the burn duration, Eqn 9.
+    c9, c10 : float
+        Exponents of phi_NG and phi_DI in the burn duration, Eqn 9.
+    c11 : float
+        Burn term (ln 2 / a)^(1/b) c7, CAD, Eqn 16.
+    k_c : float
+        Polytropic exponent of Eqns 19-20, > 1.
+    x_r_mean : float
+        Mean residual fraction used by the feedforward law in place of X_r, in [0, 1)
+        (the paper: 0.0329, Eqn 71).
+
+    Raises
+    ------
+    ValueError
+        If a value is not a finite number, ``k_c <= 1`` or ``x_r_mean`` is outside [0, 1).
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 16, 19-22 and 71, Table 3.
+
+    Examples
+    --------
+    >>> ModelCoefficients().c5
+    9591.9
+    """
 
     c1: float = 1.0504e-4
     c2: float = 1.4958e-4
@@ -54,14 +93,15 @@ class ModelCoefficients:
             raise ValueError(f"model coefficient x_r_mean={self.x_r_mean!r} must be in [0, 1)")
 
     def as_vector(self) -> list[float]:
-        """The fitted coefficients in :data:`COEFFICIENT_NAMES` order."""
+        """Return the fitted coefficients in :data:`COEFFICIENT_NAMES` order."""
         return [getattr(self, n) for n in COEFFICIENT_NAMES]
 
     def with_vector(self, vector) -> "ModelCoefficients":
-        """A copy with the fitted coefficients replaced by ``vector``."""
+        """Return a copy with the fitted coefficients replaced by ``vector``."""
         return dataclasses.replace(self, **{n: float(v) for n, v in zip(COEFFICIENT_NAMES, vector)})
 
     def as_dict(self) -> dict[str, float]:
+        """Every field (fitted coefficients and ``x_r_mean``) by name."""
         return dataclasses.asdict(self)
 
 
@@ -74,8 +114,23 @@ PARAMETER_NAMES = tuple(f.name for f in dataclasses.fields(ModelCoefficients))
 def coefficients_from_mapping(values: dict, source: str = "parameters") -> ModelCoefficients:
     """Build a set from a mapping holding every name in :data:`PARAMETER_NAMES`.
 
-    Extra keys are ignored (a node's parameter file holds other parameters too); missing ones
-    raise ValueError naming ``source``.
+    Extra keys are ignored (a node's parameter file holds other parameters too).
+
+    Parameters
+    ----------
+    values : dict
+        Mapping of coefficient name to number.
+    source : str, optional
+        What ``values`` came from, for error messages (a file name, "parameters").
+
+    Returns
+    -------
+    ModelCoefficients
+
+    Raises
+    ------
+    ValueError
+        Naming ``source``, if a name is missing or a value is not a valid number.
     """
     missing = [n for n in PARAMETER_NAMES if n not in values]
     if missing:
@@ -93,7 +148,22 @@ def coefficients_from_mapping(values: dict, source: str = "parameters") -> Model
 
 
 def load_coefficients(path) -> ModelCoefficients:
-    """Read a coefficient set from a ROS 2 parameter file (``/**: ros__parameters: ...``)."""
+    """Read a coefficient set from a ROS 2 parameter file (``/**: ros__parameters: ...``).
+
+    Parameters
+    ----------
+    path : str or os.PathLike
+        The parameter file; the first node section with ``ros__parameters`` is used.
+
+    Returns
+    -------
+    ModelCoefficients
+
+    Raises
+    ------
+    ValueError
+        Naming the file, if it cannot be read, is not a parameter file or lacks a coefficient.
+    """
     path = Path(path)
     try:
         doc = yaml.safe_load(path.read_text())
@@ -108,7 +178,22 @@ def load_coefficients(path) -> ModelCoefficients:
 
 
 def save_coefficients(coeffs: ModelCoefficients, path, comment: str = "") -> Path:
-    """Write ``coeffs`` as a ROS 2 parameter file that applies to every node (``/**``)."""
+    """Write ``coeffs`` as a ROS 2 parameter file that applies to every node (``/**``).
+
+    Parameters
+    ----------
+    coeffs : ModelCoefficients
+        The set to write (7 significant digits).
+    path : str or os.PathLike
+        Output file; parent directories are created.
+    comment : str, optional
+        Text written as ``#`` comment lines at the top.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     lines = []
