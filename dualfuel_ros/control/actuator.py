@@ -11,7 +11,27 @@ class SoiActuator:
     """Saturation to [soi_min, soi_max] CAD aTDC, then quantisation to ``resolution`` CAD.
 
     The defaults bracket the SOI that reaches CA50 = 8 CAD aTDC at every Table A point
-    (-25 ... +5 CAD aTDC) and use the paper's 0.1-CAD precision.
+    (-25 ... +5 CAD aTDC) and use the paper's 0.1-CAD SOI precision (section "Simulation and
+    Analysis").
+
+    Parameters
+    ----------
+    soi_min, soi_max : float
+        SOI limits, CAD aTDC, finite, ``soi_min < soi_max``.
+    resolution : float
+        Command resolution, CAD, >= 0 (0: no quantisation).
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite, the limits are not ordered or ``resolution`` is negative.
+
+    Examples
+    --------
+    >>> SoiActuator().apply(-12.34)
+    (-12.3, False)
+    >>> SoiActuator().apply(-40.0)
+    (-25.0, True)
     """
 
     soi_min: float = -25.0
@@ -29,17 +49,36 @@ class SoiActuator:
             raise ValueError(f"resolution={self.resolution} CAD must be >= 0 (0 = no quantisation)")
 
     def saturate(self, soi: float) -> float:
+        """Clip ``soi`` (CAD aTDC) to [soi_min, soi_max]."""
         return min(max(soi, self.soi_min), self.soi_max)
 
     def quantise(self, soi: float) -> float:
+        """Round ``soi`` (CAD aTDC) to the nearest multiple of ``resolution``."""
         if self.resolution == 0.0:
             return soi
         steps = round(soi / self.resolution)
         return round(steps * self.resolution, 10)
 
     def apply(self, soi: float) -> tuple[float, bool]:
-        """Return (command, saturated): the quantised SOI inside the limits and whether the request
-        was outside them. NaN is refused with ValueError."""
+        """Limit and quantise a requested SOI.
+
+        Parameters
+        ----------
+        soi : float
+            Requested SOI, CAD aTDC.
+
+        Returns
+        -------
+        command : float
+            The quantised SOI inside the limits, CAD aTDC.
+        saturated : bool
+            Whether the request was outside the limits.
+
+        Raises
+        ------
+        ValueError
+            If ``soi`` is not finite.
+        """
         if not math.isfinite(soi):
             raise ValueError(f"requested soi={soi!r} is not finite")
         sat = self.saturate(soi)

@@ -24,21 +24,40 @@ as much O2 as air (no fuel burned, e.g. a motored cycle) and the EGR fraction is
 def egr_from_o2(x_o2_amb, x_o2_int, x_o2_exh):
     """EGR mass fraction from ambient, intake and exhaust O2 mass fractions, Eqn 69 (corrected).
 
+    EGR = (x_O2,amb - x_O2,int) / (x_O2,amb - x_O2,exh), the O2 mass balance of mixing air
+    with exhaust gas; the paper prints the fraction inverted and in percent (see the module
+    docstring).
+
     Parameters
     ----------
-    x_o2_amb, x_o2_int, x_o2_exh : float or array, mass fractions in [0, 1]
-        Oxygen mass fractions of ambient air (0.2314 for dry air), of the intake manifold
-        (air + EGR, upstream of the gas injectors) and of the exhaust manifold.
+    x_o2_amb, x_o2_int, x_o2_exh : float or array_like
+        Oxygen mass fractions, each in [0, 1], of ambient air (0.2314 for dry air), of the intake
+        manifold (air + EGR, upstream of the gas injectors) and of the exhaust manifold.
 
     Returns
     -------
-    EGR mass fraction, unclipped: sensor errors can push it slightly outside [0, 1).
+    numpy.ndarray or numpy.float64
+        EGR mass fraction, unclipped: sensor errors can push it slightly outside [0, 1).
 
     Raises
     ------
     ValueError
         If an input is not finite or outside [0, 1], or x_amb - x_exh < MIN_O2_DIFFERENCE (the
-        denominator of Eqn 69 is zero or negative: no combustion, or exhaust richer in O2 than air).
+        denominator of Eqn 69 is zero or negative: no combustion, or exhaust richer in O2 than
+        air).
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqn 69.
+
+    Examples
+    --------
+    Intake gas of 25 % exhaust (x_O2 0.12) in air (0.2314):
+
+    >>> x_int = 0.75 * 0.2314 + 0.25 * 0.12
+    >>> round(float(egr_from_o2(0.2314, x_int, 0.12)), 6)
+    0.25
     """
     amb = check_range("x_o2_amb", x_o2_amb, 0.0, 1.0)
     intake = check_range("x_o2_int", x_o2_int, 0.0, 1.0)
@@ -53,15 +72,56 @@ def egr_from_o2(x_o2_amb, x_o2_int, x_o2_exh):
 
 
 class EgrEstimator:
-    """Eqn 69 with a defined fallback: estimates outside [0, egr_max] are clipped, and when the
-    equation is undefined (motored cycle, bad sensor) the last good estimate is held."""
+    """EGR estimate by Eqn 69 with a defined fallback.
+
+    Estimates outside [0, egr_max] are clipped, and when the equation is undefined (motored
+    cycle, bad sensor) the last good estimate is held.
+
+    Parameters
+    ----------
+    egr_initial : float, optional
+        Estimate held until the first valid update, in [0, egr_max] (default 0).
+    egr_max : float, optional
+        Upper clip, in (0, 1) (default 0.95).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is not finite or outside its range.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqn 69.
+
+    Examples
+    --------
+    >>> est = EgrEstimator()
+    >>> est.update(0.2314, 0.2314, 0.2314)[1][:52]  # motored: exhaust O2 = air, Eqn 69 undefined
+    'held: x_o2_amb - x_o2_exh = 0 makes Eqn 69 divide by'
+    >>> round(est.update(0.2314, 0.20355, 0.12)[0], 6), est.update(0.2314, 0.20355, 0.12)[1]
+    (0.25, 'ok')
+    """
 
     def __init__(self, egr_initial: float = 0.0, egr_max: float = 0.95):
         self.egr_max = float(check_range("egr_max", egr_max, 0.0, 1.0, lo_open=True, hi_open=True))
         self.estimate = float(check_range("egr_initial", egr_initial, 0.0, self.egr_max))
 
     def update(self, x_o2_amb: float, x_o2_int: float, x_o2_exh: float) -> tuple[float, str]:
-        """Return (estimate, status); status is "ok", "clipped" or "held: <reason>"."""
+        """Update the estimate from one set of O2 readings (Eqn 69).
+
+        Parameters
+        ----------
+        x_o2_amb, x_o2_int, x_o2_exh : float
+            Ambient, intake-manifold and exhaust O2 mass fractions.
+
+        Returns
+        -------
+        estimate : float
+            EGR mass fraction in [0, egr_max].
+        status : str
+            "ok", "clipped" or "held: <reason>" (the previous estimate is returned).
+        """
         try:
             raw = float(egr_from_o2(x_o2_amb, x_o2_int, x_o2_exh))
         except ValueError as exc:

@@ -1,4 +1,4 @@
-"""Model-based feedforward SOI, Eqn 71.
+"""Model-based feedforward SOI, Eqn 71 of Sui, Pulpeiro González and Hall.
 
 SOI = CA50_ref - (c1 EGR + c2) N (phi_NG^c3 + phi_DI^c4) exp(c5 P_SOI^c6 / T_SOI)
       - c11 (1 + EGR + x_r_mean)^c8 (phi_NG^c9 + phi_DI^c10),
@@ -19,9 +19,57 @@ from dualfuel_ros.validation import check_range
 
 def feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, soi_prev,
                     coeffs: ModelCoefficients, geometry: EngineGeometry = TABLE1):
-    """The SOI of Eqn 71, CAD aTDC (unlimited, unquantised). Vectorised over operating points.
+    """Feedforward SOI of the model-based open-loop law, Eqn 71.
 
-    ``soi_prev`` is the SOI of the previous cycle, at which V_SOI is evaluated.
+    SOI = CA50_ref - (c1 EGR + c2) N (phi_NG^c3 + phi_DI^c4) exp(c5 P_SOI^c6 / T_SOI)
+    - c11 (1 + EGR + x_r_mean)^c8 (phi_NG^c9 + phi_DI^c10), with P_SOI, T_SOI by Eqns 19-20
+    at V_SOI of the previous cycle's SOI. Vectorised over operating points.
+
+    Parameters
+    ----------
+    ca50_ref : float or array_like
+        Reference CA50, CAD aTDC, in [-60, 90].
+    n : float or array_like
+        Engine speed, rpm, in [300, 4000].
+    phi_ng, phi_di : float or array_like
+        Natural-gas and diesel equivalence ratios (Eqns 5-6), each in (0, 2].
+    egr : float or array_like
+        EGR mass fraction (e.g. by Eqn 69), in [0, 1).
+    p_ivc : float or array_like
+        Pressure at IVC, bar (absolute), in (0, 20].
+    t_ivc : float or array_like
+        Temperature at IVC, K, in [200, 800].
+    soi_prev : float or array_like
+        SOI of the previous cycle, CAD aTDC, strictly between IVC and EVO: V_SOI is taken there.
+    coeffs : ModelCoefficients
+        Coefficient set, including ``x_r_mean`` (the paper's mean X_r, 0.0329).
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    numpy.ndarray or numpy.float64
+        SOI, CAD aTDC, unlimited and unquantised (see :class:`SoiActuator`).
+
+    Raises
+    ------
+    ValueError
+        If an input is not finite or outside its range.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 68-71.
+
+    Examples
+    --------
+    Case 1 of Table A (CA50_ref 8 CAD aTDC, 1200 rpm, phi 0.4/0.4, EGR 0.25) at P_IVC 3 bar,
+    T_IVC 380 K, previous SOI -10 CAD aTDC:
+
+    >>> from dualfuel_ros.model.coefficients import PAPER_TABLE3
+    >>> round(float(feedforward_soi(8.0, 1200.0, 0.4, 0.4, 0.25, 3.0, 380.0, -10.0,
+    ...                             PAPER_TABLE3)), 3)
+    -1.387
     """
     ca50_ref = check_range("ca50_ref", ca50_ref, -60.0, 90.0, unit="CAD aTDC")
     soc_minus_soi = cm.soc_simplified(soi_prev, p_ivc, t_ivc, n, egr, phi_ng, phi_di, coeffs,
@@ -31,7 +79,26 @@ def feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, soi_prev,
 
 
 class FeedforwardController:
-    """Eqn 71 with actuator limits and quantisation; remembers its own previous SOI for V_SOI."""
+    """Feedforward law (Eqn 71) with actuator limits and quantisation.
+
+    Remembers its own previous SOI, at which V_SOI is evaluated.
+
+    Parameters
+    ----------
+    coeffs : ModelCoefficients
+        Coefficient set.
+    actuator : SoiActuator, optional
+        SOI limits and resolution (default: ``SoiActuator()``).
+    soi_initial : float, optional
+        SOI assumed for the cycle before the first, CAD aTDC (default -10).
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqn 71.
+    """
 
     def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
                  soi_initial: float = -10.0, geometry: EngineGeometry = TABLE1):
@@ -42,7 +109,20 @@ class FeedforwardController:
                                           geometry.theta_evo, lo_open=True, hi_open=True))
 
     def command(self, ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc) -> tuple[float, bool]:
-        """SOI for a cycle, limited and quantised. Returns (soi, saturated)."""
+        """SOI for a cycle by Eqn 71, limited and quantised.
+
+        Parameters
+        ----------
+        ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc : float
+            As in :func:`feedforward_soi`.
+
+        Returns
+        -------
+        soi : float
+            The command, CAD aTDC (also the next cycle's ``soi_prev``).
+        saturated : bool
+            Whether Eqn 71 asked for an SOI outside the actuator limits.
+        """
         soi = float(feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, self.soi_prev,
                                     self.coeffs, self.geometry))
         cmd, saturated = self.actuator.apply(soi)

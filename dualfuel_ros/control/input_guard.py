@@ -1,5 +1,8 @@
-"""Plausibility checks on controller inputs: a value that is not finite or lies outside its
-physical range is rejected and the last good value is held (a defined fallback, never NaN)."""
+"""Plausibility checks on controller inputs.
+
+A value that is not finite or lies outside its physical range is rejected and the last good value
+is held (a defined fallback, never NaN).
+"""
 
 from __future__ import annotations
 
@@ -22,19 +25,58 @@ PLAUSIBLE = {
 
 @dataclass
 class GuardResult:
+    """Outcome of :meth:`InputGuard.check`.
+
+    Attributes
+    ----------
+    value : float
+        The accepted value, or the last good one (NaN if there was none).
+    ok : bool
+        Whether the checked value was accepted.
+    reason : str
+        Why it was rejected ("" when accepted).
+    """
+
     value: float
     ok: bool
     reason: str = ""
 
 
 class InputGuard:
-    """Holds the last good value of each signal."""
+    """Holds the last good value of each signal.
+
+    Parameters
+    ----------
+    initial : dict of str to float, optional
+        Values held until a signal's first plausible reading.
+
+    Examples
+    --------
+    >>> guard = InputGuard({"speed": 1200.0})
+    >>> guard.check("speed", float("nan"))
+    GuardResult(value=1200.0, ok=False, reason='speed=nan outside [300, 4000]: holding 1200')
+    """
 
     def __init__(self, initial: dict[str, float] | None = None):
         self.last = dict(initial or {})
         self.rejected = {}
 
     def check(self, signal: str, value, kind: str | None = None) -> GuardResult:
+        """Accept ``value`` if finite and inside the range of :data:`PLAUSIBLE`, else hold.
+
+        Parameters
+        ----------
+        signal : str
+            Name under which the last good value is kept.
+        value : object
+            The reading; anything ``float()`` cannot convert is rejected.
+        kind : str, optional
+            Key of :data:`PLAUSIBLE` giving the range (default: ``signal``).
+
+        Returns
+        -------
+        GuardResult
+        """
         lo, hi = PLAUSIBLE[kind or signal]
         try:
             v = float(value)

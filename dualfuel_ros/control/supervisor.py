@@ -1,5 +1,8 @@
-"""Supervision of the adaptive controller's CA50 feedback: bumpless handover to the feedforward
-SOI when the feedback is lost, and back when it returns. Pure Python, no ROS."""
+"""Supervision of the adaptive controller's CA50 feedback.
+
+Bumpless handover to the feedforward SOI when the feedback is lost, and back when it returns.
+Pure Python, no ROS.
+"""
 
 from __future__ import annotations
 
@@ -9,11 +12,25 @@ from dataclasses import dataclass
 
 @dataclass
 class FeedbackSupervisor:
-    """Counts cycles without a valid CA50. After ``loss_cycles`` of them the injector gets the
-    feedforward SOI plus an offset that starts at (last adaptive SOI - feedforward SOI) and decays
-    by ``decay`` per cycle, so the handover has no bump; when CA50 returns the adaptive law is
-    re-aligned to the SOI being applied (see AdaptiveController.align) and takes over, again
-    without a bump."""
+    """Counts cycles without a valid CA50 and hands the injector over to the feedforward law.
+
+    After ``loss_cycles`` of them the injector gets the feedforward SOI plus an offset that
+    starts at (last adaptive SOI - feedforward SOI) and decays by ``decay`` per cycle, so the
+    handover has no bump; when CA50 returns the adaptive law is re-aligned to the SOI being
+    applied (see AdaptiveController.align) and takes over, again without a bump.
+
+    Parameters
+    ----------
+    loss_cycles : int
+        Consecutive cycles without CA50 before the fallback, >= 1.
+    decay : float
+        Factor applied to the offset each fallback cycle, in [0, 1).
+
+    Raises
+    ------
+    ValueError
+        If a parameter is outside its range.
+    """
 
     loss_cycles: int = 3
     decay: float = 0.8
@@ -28,7 +45,18 @@ class FeedbackSupervisor:
         self.offset = 0.0
 
     def feedback(self, valid: bool) -> str:
-        """Report whether this cycle's CA50 was valid; returns "lost", "returned" or ""."""
+        """Report whether this cycle's CA50 was valid.
+
+        Parameters
+        ----------
+        valid : bool
+            Whether the cycle had a usable CA50.
+
+        Returns
+        -------
+        str
+            "lost" when the fallback starts, "returned" when it ends, else "".
+        """
         if valid:
             self.missing = 0
             if self.fallback:
@@ -43,7 +71,20 @@ class FeedbackSupervisor:
         return ""
 
     def command(self, u_adaptive: float, u_feedforward: float | None) -> float:
-        """The SOI for the injector this cycle."""
+        """Choose the SOI for the injector this cycle.
+
+        Parameters
+        ----------
+        u_adaptive : float
+            SOI of the adaptive law, CAD aTDC.
+        u_feedforward : float or None
+            SOI of the feedforward law, CAD aTDC (None or NaN: not available).
+
+        Returns
+        -------
+        float
+            ``u_adaptive`` normally; in fallback ``u_feedforward`` plus the decaying offset.
+        """
         if not self.fallback or u_feedforward is None or not math.isfinite(u_feedforward):
             return u_adaptive
         if math.isnan(self.offset):
