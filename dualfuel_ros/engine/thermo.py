@@ -49,13 +49,47 @@ def gamma_of_temperature(t):
 
     gamma(T) = 1.40 - 8.0e-5 (T - 300 K), bounded to [1.24, 1.40]: linear between dry air at
     300 K (1.40) and lean burned gas at 2000 K (about 1.26, JANAF-based property tables in
-    Heywood, Fig. 4-10/4-11). Temperature in K, valid 250-3000 K.
+    Heywood, Fig. 4-10/4-11).
+
+    Parameters
+    ----------
+    t : float or array_like
+        Temperature, K, valid 250-3000 K.
+
+    Returns
+    -------
+    numpy.ndarray
+        gamma, dimensionless, in [1.24, 1.40].
+
+    References
+    ----------
+    .. [1] J. B. Heywood, Internal Combustion Engine Fundamentals, McGraw-Hill, 1988, Ch. 4.
+
+    Examples
+    --------
+    >>> gamma_of_temperature([300.0, 2000.0])
+    array([1.4  , 1.264])
     """
     return np.clip(1.40 - 8.0e-5 * (np.asarray(t, dtype=float) - 300.0), 1.24, 1.40)
 
 
 def charge_gas_constant(mass_frac_ng, mass_frac_burned):
-    """Mass-weighted specific gas constant of air + methane + burned gas (EGR and residuals), J/(kg K)."""
+    """Mass-weighted specific gas constant of air + methane + burned gas (EGR and residuals).
+
+    R = (1 - y_NG - y_b) R_air + y_NG R_CH4 + y_b R_b.
+
+    Parameters
+    ----------
+    mass_frac_ng : float or array_like
+        Methane mass fraction of the charge, in [0, 1].
+    mass_frac_burned : float or array_like
+        Burned-gas (EGR + residual) mass fraction, in [0, 1 - mass_frac_ng].
+
+    Returns
+    -------
+    numpy.ndarray
+        R, J/(kg K).
+    """
     ng = np.asarray(mass_frac_ng, dtype=float)
     burned = np.asarray(mass_frac_burned, dtype=float)
     return (1.0 - ng - burned) * R_AIR + ng * R_CH4 + burned * R_BURNED
