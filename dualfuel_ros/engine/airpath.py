@@ -23,8 +23,24 @@ MANIFOLD_TIME_CONSTANT = 0.15
 
 
 class DelayLine:
-    """Value of a signal ``delay`` seconds ago, from samples pushed at increasing times
-    (zero-order hold between samples; the initial value before the first sample)."""
+    """Value of a signal ``delay`` seconds ago, from samples pushed at increasing times.
+
+    Zero-order hold between samples; the initial value before the first sample.
+
+    Parameters
+    ----------
+    delay : float
+        Transport delay, s, >= 0.
+    initial : float
+        Value before the first sample.
+
+    Examples
+    --------
+    >>> line = DelayLine(0.1, 0.0)
+    >>> line.push(0.0, 1.0)
+    >>> line.value_at(0.05), line.value_at(0.1)
+    (0.0, 1.0)
+    """
 
     def __init__(self, delay: float, initial: float):
         self.delay = float(delay)
@@ -32,9 +48,11 @@ class DelayLine:
         self._initial = float(initial)
 
     def push(self, t: float, value: float) -> None:
+        """Record ``value`` at time ``t`` (s, not before the previous sample)."""
         self._samples.append((t, float(value)))
 
     def value_at(self, t: float) -> float:
+        """Return the value of time ``t - delay``; ``t`` must not decrease between calls."""
         target = t - self.delay
         value = self._initial
         while self._samples and self._samples[0][0] <= target:
@@ -48,6 +66,17 @@ class EgrPath:
     State: ``egr`` (mass fraction of EGR in the manifold's air + EGR) and ``x_o2_intake`` (its O2
     mass fraction). ``x_o2_egr`` is the O2 of the recirculated gas entering now (the exhaust O2 of
     one transport delay ago).
+
+    Parameters
+    ----------
+    egr_cmd : float
+        Initial EGR command (and state), mass fraction.
+    x_o2_exhaust : float
+        Initial exhaust O2 mass fraction.
+    delay : float, optional
+        EGR transport delay, s (default :data:`EGR_TRANSPORT_DELAY`).
+    time_constant : float, optional
+        Manifold mixing time constant, s (default :data:`MANIFOLD_TIME_CONSTANT`; 0: none).
     """
 
     def __init__(self, egr_cmd: float, x_o2_exhaust: float, delay: float = EGR_TRANSPORT_DELAY,
@@ -60,8 +89,19 @@ class EgrPath:
         self.x_o2_intake = (1.0 - self.egr) * X_O2_AIR + self.egr * self.x_o2_egr
 
     def advance(self, t: float, dt: float, egr_cmd: float, x_o2_exhaust: float) -> None:
-        """Move the manifold state from time t - dt to t. ``egr_cmd`` is the valve's command and
-        ``x_o2_exhaust`` the O2 of the exhaust leaving the cylinder, both as of t - dt."""
+        """Move the manifold state from time t - dt to t.
+
+        Parameters
+        ----------
+        t : float
+            New time, s.
+        dt : float
+            Step, s (one engine cycle), > 0.
+        egr_cmd : float
+            The valve's EGR command as of t - dt, mass fraction.
+        x_o2_exhaust : float
+            O2 mass fraction of the exhaust leaving the cylinder as of t - dt.
+        """
         self._cmd.push(t - dt, egr_cmd)
         self._exh.push(t - dt, x_o2_exhaust)
         egr_in = self._cmd.value_at(t)

@@ -42,7 +42,21 @@ charge only burns near the pilot plumes (80 % at phi_NG 0.2), a richer one burns
 
 @dataclass
 class Composition:
-    """The trapped charge of M cycles and its bookkeeping (every field an (M,) array, kg or 0-1)."""
+    """The trapped charge of M cycles and its bookkeeping (every field an (M,) array).
+
+    Attributes
+    ----------
+    charge : Charge
+        The state at IVC for the closed cycle.
+    m_air, m_egr, m_ng, m_diesel, m_residual : numpy.ndarray
+        Masses, kg.
+    x_r : numpy.ndarray
+        Residual fraction of Eqn 11.
+    combustion_efficiency : numpy.ndarray
+        Released over injected fuel energy, 0-1.
+    x_o2_intake, x_o2_exhaust, fuel_energy : numpy.ndarray
+        See the field comments.
+    """
 
     charge: Charge
     m_air: np.ndarray
@@ -58,18 +72,68 @@ class Composition:
 
 
 def ng_combustion_efficiency(phi_ng):
-    """Combustion efficiency of the premixed natural gas (see NG_SLIP_*)."""
+    """Combustion efficiency of the premixed natural gas.
+
+    eta_NG = 1 - 0.2 exp(-(phi_NG - 0.2) / 0.15) (see :data:`NG_SLIP_DECAY`).
+
+    Parameters
+    ----------
+    phi_ng : float or array_like
+        Natural-gas equivalence ratio, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        eta_NG, < 1.
+
+    Examples
+    --------
+    >>> ng_combustion_efficiency([0.2, 0.7]).round(3)
+    array([0.8  , 0.993])
+    """
     phi = np.asarray(phi_ng, dtype=float)
     return 1.0 - NG_SLIP_AT_LEAN_LIMIT * np.exp(-(phi - 0.2) / NG_SLIP_DECAY)
 
 
 def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,
                    fired, geometry: EngineGeometry = TABLE1) -> Composition:
-    """Compose the trapped charge at IVC from the IVC state and the mixture (all (M,) or scalars).
+    """Compose the trapped charge at IVC from the IVC state and the mixture.
 
-    p_ivc bar, t_ivc K, speed rpm; ``x_o2_egr`` the O2 mass fraction of the recirculated gas;
-    ``m_residual`` kg and ``x_o2_residual`` of the gas kept from the previous cycle; ``fired``
-    False for a motored cycle (no fuel).
+    Bookkeeping of the module docstring: ideal-gas trapped mass, Eqns 5-6 for the fuels, Eqn 11
+    for X_r; the heat to be released is limited by the O2 available.
+
+    Parameters
+    ----------
+    p_ivc : float or array_like
+        Pressure at IVC, bar (absolute).
+    t_ivc : float or array_like
+        Temperature at IVC, K.
+    speed : float or array_like
+        Engine speed, rpm.
+    phi_di, phi_ng : float or array_like
+        Diesel and natural-gas equivalence ratios (Eqns 5-6).
+    egr : float or array_like
+        EGR mass fraction of air + EGR, in [0, 1).
+    x_o2_egr : float or array_like
+        O2 mass fraction of the recirculated gas.
+    m_residual : float or array_like
+        Residual gas mass kept from the previous cycle, kg.
+    x_o2_residual : float or array_like
+        O2 mass fraction of the residual gas.
+    fired : bool or array_like of bool
+        False for a motored cycle (no fuel).
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    Composition
+        (M,) arrays; scalar inputs give M = 1.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 5, 6 and 11.
     """
     p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual, fired = \
         np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in
@@ -107,11 +171,29 @@ def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residua
 
 
 def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
-    """Residual mass (kg) and temperature (K) kept at exhaust TDC.
+    """Residual mass and temperature kept at exhaust TDC.
 
     The burned gas expands isentropically from the EVO state to the exhaust pressure (blow-down),
     T_r = T_EVO (p_exh / p_EVO)^((gamma-1)/gamma), and fills the clearance volume at p_exh:
-    m_r = p_exh V_0 / (R_b T_r). All pressures in bar.
+    m_r = p_exh V_0 / (R_b T_r) (cf. Heywood 1988, Ch. 6).
+
+    Parameters
+    ----------
+    p_evo : float or array_like
+        Cylinder pressure at EVO, bar, > 0.
+    t_evo : float or array_like
+        Gas temperature at EVO, K.
+    p_exhaust : float or array_like
+        Exhaust manifold pressure, bar.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry giving V_0 (default: Table 1).
+
+    Returns
+    -------
+    m_r : numpy.ndarray
+        Residual mass, kg.
+    t_r : numpy.ndarray
+        Residual temperature, K.
     """
     gamma = gamma_of_temperature(t_evo)
     t_r = np.asarray(t_evo) * (np.asarray(p_exhaust) / np.asarray(p_evo)) ** ((gamma - 1.0) / gamma)
@@ -120,7 +202,29 @@ def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
 
 
 def ivc_temperature(t_intake, t_residual, residual_mass_fraction):
-    """T_IVC from adiabatic mixing (equal c_p) of the fresh charge, heated by the ports and walls,
-    with the residual gas: (1 - y_r)(T_im + INTAKE_WALL_HEATING) + y_r T_r."""
+    """T_IVC from adiabatic mixing (equal c_p) of the fresh charge with the residual gas.
+
+    T_IVC = (1 - y_r)(T_im + INTAKE_WALL_HEATING) + y_r T_r: the fresh charge is heated by the
+    ports and walls first.
+
+    Parameters
+    ----------
+    t_intake : float or array_like
+        Intake manifold temperature T_im, K.
+    t_residual : float or array_like
+        Residual gas temperature T_r, K.
+    residual_mass_fraction : float or array_like
+        Residual share y_r of the trapped mass, in [0, 1].
+
+    Returns
+    -------
+    numpy.ndarray
+        T_IVC, K.
+
+    Examples
+    --------
+    >>> float(ivc_temperature(300.0, 800.0, 0.05))
+    358.25
+    """
     y = np.asarray(residual_mass_fraction, dtype=float)
     return (1.0 - y) * (np.asarray(t_intake) + INTAKE_WALL_HEATING) + y * np.asarray(t_residual)

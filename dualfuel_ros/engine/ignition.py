@@ -1,5 +1,7 @@
-"""Ignition of the dual-fuel charge: ignition delays and the Livengood-Wu integral (Eqn 7's two
-phases, evaluated on the engine's actual p(theta), T(theta) trace rather than a polytropic one).
+"""Ignition of the dual-fuel charge: ignition delays and the Livengood-Wu integral.
+
+Eqn 7's two phases, evaluated on the engine's actual p(theta), T(theta) trace rather than a
+polytropic one (Livengood and Wu 1955; pilot delay after Assanis et al. 2003).
 
 Phase 1, IVC to SOI: only the premixed natural gas/air/EGR charge reacts (slowly).
 Phase 2, SOI to SOC: the diesel pilot in that charge ignites.
@@ -53,12 +55,42 @@ ignition correlations; far above the pilot's 2100 K, which is why Eqn 7's first 
 
 
 def pilot_ignition_delay_ms(p_bar, t_k, phi_di, phi_ng, x_o2):
-    """Ignition delay of the diesel pilot in the natural-gas charge, ms.
+    """Ignition delay of the diesel pilot in the natural-gas charge.
 
-    tau_df = 2.4 phi_DI^-0.2 p^-1.02 exp(2100/T) (x_O2 / x_O2,air)^-1 (1 + 0.6 phi_NG)
+    tau_df = 2.4 phi_DI^-0.2 p^-1.02 exp(2100/T) (x_O2 / x_O2,air)^-0.7 (1 + 1.5 phi_NG):
 
-    p in bar (> 0), T in K, phi_DI > 0, phi_NG >= 0, x_O2 the charge's O2 mass fraction (0-0.2314).
-    Vectorised; broadcasts its inputs.
+    the Assanis et al. (2003) correlation times the O2 (:data:`O2_EXPONENT`) and methane
+    (:data:`NG_INHIBITION`) factors. Vectorised; broadcasts its inputs; no range checks (the
+    plant calls it on its own traces).
+
+    Parameters
+    ----------
+    p_bar : float or array_like
+        Cylinder pressure, bar, > 0.
+    t_k : float or array_like
+        Gas temperature, K, > 0.
+    phi_di : float or array_like
+        Diesel equivalence ratio, > 0.
+    phi_ng : float or array_like
+        Natural-gas equivalence ratio, >= 0.
+    x_o2 : float or array_like
+        O2 mass fraction of the charge, in (0, 0.2314].
+
+    Returns
+    -------
+    numpy.ndarray
+        tau_df, ms.
+
+    References
+    ----------
+    .. [1] D. N. Assanis, Z. S. Filipi, S. B. Fiveland and M. Syrimis, "A predictive ignition delay
+       correlation under steady-state and transient operation of a direct injection diesel
+       engine", J. Eng. Gas Turbines Power 125 (2003) 450-457.
+
+    Examples
+    --------
+    >>> round(float(pilot_ignition_delay_ms(60.0, 900.0, 0.4, 0.4, 0.8 * 0.2314)), 4)
+    0.8539
     """
     p = np.asarray(p_bar, dtype=float)
     t = np.asarray(t_k, dtype=float)
@@ -68,9 +100,34 @@ def pilot_ignition_delay_ms(p_bar, t_k, phi_di, phi_ng, x_o2):
 
 
 def ng_ignition_delay_ms(p_bar, t_k, x_o2):
-    """Autoignition delay of the premixed methane charge alone (phase 1 of Eqn 7), ms.
+    """Autoignition delay of the premixed methane charge alone (phase 1 of Eqn 7).
 
-    tau_ng = 3.2e-9 p^-1 exp(23000/T) (x_O2 / x_O2,air)^-1, p in bar, T in K.
+    tau_ng = 4.1e-7 p^-1 exp(23000/T) (x_O2 / x_O2,air)^-1 (:data:`NG_A_MS`,
+    :data:`NG_T_ACT`), with 23000/T capped at 700 so that cold gas gives a huge finite delay.
+
+    Parameters
+    ----------
+    p_bar : float or array_like
+        Cylinder pressure, bar, > 0.
+    t_k : float or array_like
+        Gas temperature, K, > 0.
+    x_o2 : float or array_like
+        O2 mass fraction of the charge, > 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        tau_ng, ms.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqn 7.
+
+    Examples
+    --------
+    >>> round(float(ng_ignition_delay_ms(80.0, 1000.0, 0.2314)), 1)
+    49.9
     """
     p = np.asarray(p_bar, dtype=float)
     t = np.asarray(t_k, dtype=float)
@@ -92,6 +149,19 @@ def livengood_wu_soc(theta, p_bar, t_k, soi, speed_rpm, phi_di, phi_ng, x_o2, de
     -------
     soc : (M,) CAD aTDC, NaN where the integral does not reach 1 on the grid (no ignition).
     ng_share : (M,) the phase-1 integral at SOI (the part of Eqn 7 the model neglects).
+
+    Notes
+    -----
+    integral_IVC^SOI dt / tau_ng + integral_SOI^SOC dt / tau_df = 1 (Eqns 1 and 7 in time,
+    dt = dtheta / (6 N)), midpoint p and T on each grid step.
+
+    References
+    ----------
+    .. [1] J. C. Livengood and P. C. Wu, "Correlation of autoignition phenomena in internal
+       combustion engines and rapid compression machines", Fifth Symposium (International) on
+       Combustion, 1955.
+    .. [2] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 1 and 7.
     """
     dt_ms = np.diff(theta)[None, :] / (6.0 * np.asarray(speed_rpm, dtype=float)[:, None]) * 1e3
     pm = 0.5 * (p_bar[:, 1:] + p_bar[:, :-1])
