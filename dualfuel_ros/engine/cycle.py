@@ -43,10 +43,28 @@ bar) of the converged solution; the engine tests check it."""
 
 
 def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD) -> np.ndarray:
-    """The crank grid of every trace: IVC to EVO in equal steps no longer than ``max_step``.
+    """Return the crank grid of every trace: IVC to EVO in equal steps of at most ``max_step``.
 
     For Table 1: 1429 points from -148.5 to 137.0 CAD aTDC, step 0.19993 CAD. This is also the
     grid of the published ``/engine/cylinder_pressure`` trace.
+
+    Parameters
+    ----------
+    geometry : EngineGeometry, optional
+        Gives IVC and EVO (default: Table 1).
+    max_step : float, optional
+        Largest step, CAD, > 0 (default :data:`MAX_STEP_CAD`).
+
+    Returns
+    -------
+    numpy.ndarray
+        (K,) crank angles, CAD aTDC.
+
+    Examples
+    --------
+    >>> theta = crank_grid()
+    >>> theta.size, float(theta[0]), float(theta[-1])
+    (1429, -148.5, 137.0)
     """
     span = geometry.theta_evo - geometry.theta_ivc
     n = int(np.ceil(span / max_step - 1e-9))
@@ -54,7 +72,26 @@ def crank_grid(geometry: EngineGeometry = TABLE1, max_step: float = MAX_STEP_CAD
 
 
 class GridGeometry:
-    """Everything about the crank grid that does not depend on the charge, computed once."""
+    """Everything about the crank grid that does not depend on the charge, computed once.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray
+        (K,) crank grid, CAD aTDC, starting at IVC.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Attributes
+    ----------
+    volume : numpy.ndarray
+        (K,) V(theta), m^3.
+    dlnv, dv, area, dtheta : numpy.ndarray
+        (1, K-1) per step: d ln V, dV (m^3), mid-step wall area (m^2), step (CAD).
+    mid : numpy.ndarray
+        (K-1,) mid-step crank angles, CAD aTDC.
+    v_ivc : float
+        Volume at IVC, m^3.
+    """
 
     def __init__(self, theta: np.ndarray, geometry: EngineGeometry = TABLE1):
         self.theta = theta
@@ -72,7 +109,19 @@ _GRIDS: dict = {}
 
 
 def grid_geometry(theta=None, geometry: EngineGeometry = TABLE1) -> GridGeometry:
-    """The (cached) :class:`GridGeometry` of ``theta`` (default: :func:`crank_grid`)."""
+    """Return the (cached) :class:`GridGeometry` of a crank grid.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray, optional
+        (K,) crank grid, CAD aTDC (default: :func:`crank_grid` of ``geometry``).
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+
+    Returns
+    -------
+    GridGeometry
+    """
     theta = crank_grid(geometry) if theta is None else theta
     key = (geometry, theta.size, float(theta[0]), float(theta[-1]))
     grid = _GRIDS.get(key)
@@ -128,12 +177,43 @@ class CycleResult:
 
 def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=None,
                     geometry: EngineGeometry = TABLE1, passes: int = MOTORED_PASSES, t_guess=None):
-    """Temperature and pressure traces (M, K) and per-step wall heat (M, K-1) of the closed cycle.
+    """Temperature and pressure traces and per-step wall heat of the closed cycle.
 
-    ``dq_comb`` (M, K-1) is the heat released on each step, J (None: motored). ``p_motored`` and
-    ``soc`` switch Woschni's combustion term on after SOC. Each pass takes gamma and the wall heat
-    from the previous temperature trace, starting from ``t_guess`` (default: polytropic
-    compression with n = 1.35, close to the motored trace).
+    The single-zone first law of the module docstring, solved by its integrating factor; each
+    pass takes gamma and the wall heat (Woschni 1967) from the previous temperature trace,
+    starting from ``t_guess``.
+
+    Parameters
+    ----------
+    theta : numpy.ndarray or None
+        (K,) crank grid, CAD aTDC, from IVC (None: :func:`crank_grid`).
+    charge : Charge
+        Trapped charge of M cycles.
+    dq_comb : numpy.ndarray, optional
+        (M, K-1) heat released on each step, J (None: motored).
+    p_motored : numpy.ndarray, optional
+        (M, K) motored pressure, bar; with ``soc`` it switches Woschni's combustion term on.
+    soc : numpy.ndarray, optional
+        (M,) start of combustion, CAD aTDC (NaN: never).
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+    passes : int, optional
+        Picard passes (default :data:`MOTORED_PASSES`).
+    t_guess : numpy.ndarray, optional
+        (M, K) first temperature guess, K (default: polytropic compression with n = 1.35).
+
+    Returns
+    -------
+    t : numpy.ndarray
+        (M, K) temperature, K.
+    p : numpy.ndarray
+        (M, K) pressure, bar.
+    q_wall : numpy.ndarray
+        (M, K-1) wall heat loss on each step, J.
+
+    References
+    ----------
+    .. [1] J. B. Heywood, Internal Combustion Engine Fundamentals, McGraw-Hill, 1988, Ch. 12 (Woschni's correlation, Eqn 12.19).
     """
     grid = grid_geometry(theta, geometry)
     m_r = (charge.mass * charge.r_gas)[:, None]
@@ -174,9 +254,34 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
 
 def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=None,
                  delay_scale=1.0, burn_scale=1.0) -> CycleResult:
-    """Run M closed cycles. ``soi`` (M,) CAD aTDC; ``delay_scale``/``burn_scale`` multiply the
-    pilot ignition delay and the diffusion burn duration (cycle-to-cycle variability, 1 = none).
-    Cycles with ``q_fuel == 0`` are motored: no SOC, no CA50 (NaN)."""
+    """Run M closed cycles, IVC to EVO: motored trace, SOC, double-Wiebe burn, fired trace.
+
+    Parameters
+    ----------
+    charge : Charge
+        Trapped charge of M cycles; cycles with ``q_fuel == 0`` are motored (no SOC, no CA50).
+    soi : float or array_like
+        (M,) start of injection, CAD aTDC.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+    theta : numpy.ndarray, optional
+        (K,) crank grid (default: :func:`crank_grid`).
+    delay_scale, burn_scale : float or array_like, optional
+        Multipliers on the pilot ignition delay and the diffusion burn duration (cycle-to-cycle
+        variability; 1 = none).
+
+    Returns
+    -------
+    CycleResult
+        SOC from the two-phase Livengood-Wu integral (paper's Eqn 7, Livengood and Wu 1955) on
+        the motored trace, CA50 where the burned fraction reaches half its final value, NaN for
+        motored cycles or misfires.
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Eqns 1 and 7.
+    """
     grid = grid_geometry(theta, geometry)
     theta = grid.theta
     soi = np.broadcast_to(np.asarray(soi, dtype=float), charge.mass.shape)

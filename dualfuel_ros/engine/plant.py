@@ -50,8 +50,26 @@ where the correlations used stay meaningful)."""
 
 @dataclass(frozen=True)
 class Demand:
-    """Operating-point demand of one cycle: speed rpm, intake-manifold pressure (bar absolute) and
-    temperature (K), equivalence ratios (Eqns 5-6) and the EGR valve command (mass fraction)."""
+    """Operating-point demand of one cycle.
+
+    Parameters
+    ----------
+    speed : float
+        Engine speed, rpm.
+    p_im : float
+        Intake-manifold pressure, bar absolute (default: Table A's 2 bar read as gauge).
+    t_im : float
+        Intake-manifold temperature, K.
+    phi_di, phi_ng : float
+        Diesel and natural-gas equivalence ratios (the paper's Eqns 5-6).
+    egr : float
+        EGR valve command, mass fraction.
+
+    Raises
+    ------
+    ValueError
+        If a value is outside :data:`DEMAND_LIMITS`.
+    """
 
     speed: float = 1200.0
     p_im: float = 2.0 + ATMOSPHERE
@@ -106,8 +124,11 @@ class EngineConfig:
 
 @dataclass
 class CycleInputs:
-    """What the plant reports at IVC of a cycle, before injection. Measured values carry the
-    sensors' lag, bias and noise; ``egr`` and ``x_r`` are ground truth."""
+    """What the plant reports at IVC of a cycle, before injection.
+
+    Measured values (``p_ivc`` bar, ``t_ivc`` K, the ``o2_*`` mass fractions) carry the sensors'
+    lag, bias and noise; ``egr`` and ``x_r`` are ground truth.
+    """
 
     index: int
     time: float
@@ -144,7 +165,15 @@ class CycleOutputs:
 
 
 class Engine:
-    """The virtual engine, cycle by cycle (see module docstring)."""
+    """The virtual engine, cycle by cycle (see module docstring).
+
+    Parameters
+    ----------
+    demand : Demand, optional
+        Operating point of the first cycle (default: ``Demand()``, Table A case 1).
+    config : EngineConfig, optional
+        Plant configuration (default: ``EngineConfig()``).
+    """
 
     def __init__(self, demand: Demand | None = None, config: EngineConfig | None = None):
         self.config = config or EngineConfig()
@@ -203,7 +232,23 @@ class Engine:
 
     # -- the cycle ------------------------------------------------------------------------------
     def start_cycle(self, demand: Demand | None = None) -> CycleInputs:
-        """Advance to the next cycle's IVC with ``demand`` (default: the previous one)."""
+        """Advance to the next cycle's IVC.
+
+        Parameters
+        ----------
+        demand : Demand, optional
+            Operating point of the cycle (default: the previous one).
+
+        Returns
+        -------
+        CycleInputs
+            What the ECU can measure before injection.
+
+        Raises
+        ------
+        RuntimeError
+            If the previous cycle was not finished.
+        """
         if self._pending is not None:
             raise RuntimeError("start_cycle called twice: finish_cycle(soi) must come first")
         if demand is not None:
@@ -225,7 +270,25 @@ class Engine:
         return inputs
 
     def finish_cycle(self, soi: float) -> CycleOutputs:
-        """Run the closed cycle of the started cycle with injection at ``soi`` (CAD aTDC)."""
+        """Run the closed cycle of the started cycle with injection at ``soi``.
+
+        Parameters
+        ----------
+        soi : float
+            Commanded SOI, CAD aTDC; clamped to :data:`SOI_WINDOW` and rounded to
+            :data:`SOI_RESOLUTION`.
+
+        Returns
+        -------
+        CycleOutputs
+
+        Raises
+        ------
+        RuntimeError
+            If no cycle was started.
+        ValueError
+            If ``soi`` is not finite.
+        """
         if self._pending is None:
             raise RuntimeError("finish_cycle called before start_cycle")
         if not math.isfinite(soi):
@@ -262,7 +325,20 @@ class Engine:
         return out
 
     def run_cycle(self, soi: float, demand: Demand | None = None) -> tuple[CycleInputs, CycleOutputs]:
-        """start_cycle + finish_cycle with a SOI fixed in advance."""
+        """Run :meth:`start_cycle` then :meth:`finish_cycle` with a SOI fixed in advance.
+
+        Parameters
+        ----------
+        soi : float
+            SOI, CAD aTDC.
+        demand : Demand, optional
+            Operating point of the cycle (default: the previous one).
+
+        Returns
+        -------
+        inputs : CycleInputs
+        outputs : CycleOutputs
+        """
         inputs = self.start_cycle(demand)
         return inputs, self.finish_cycle(soi)
 
@@ -279,6 +355,25 @@ def steady_state(speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi, geometry: Engine
     fraction), soi CAD aTDC; outputs: a dict of (M,) arrays with those inputs and ``soc``,
     ``ca50``, ``x_r``, ``imep``, ``ignition_delay_ms``, ``ng_integral_at_soi``,
     ``combustion_efficiency``, ``x_o2_intake``, ``x_o2_exhaust``.
+
+    Parameters
+    ----------
+    speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi : float or array_like
+        Operating points (broadcast), units as above; Table 2 spans the paper's data.
+    geometry : EngineGeometry, optional
+        Slider-crank geometry (default: Table 1).
+    iterations : int, optional
+        Passes of the residual/EGR composition fixed point.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+        Keys of :data:`STEADY_COLUMNS` and the outputs above (CAD aTDC, bar, ms, fractions).
+
+    References
+    ----------
+    .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
+       Phasing in Dual-Fuel Compression Ignition Engines", Table 2.
     """
     cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(v, dtype=float))
                                  for v in (speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi)))

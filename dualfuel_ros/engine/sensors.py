@@ -10,8 +10,22 @@ import numpy as np
 
 @dataclass(frozen=True)
 class SensorSpec:
-    """noise: standard deviation of white noise (signal units); bias: constant offset; lag: first-
-    order time constant, s (0 = none). The defaults are a perfect sensor."""
+    """Error model of one sensor; the defaults are a perfect sensor.
+
+    Parameters
+    ----------
+    noise : float
+        Standard deviation of white noise, signal units, >= 0.
+    bias : float
+        Constant offset, signal units.
+    lag : float
+        First-order time constant, s, >= 0 (0: none).
+
+    Raises
+    ------
+    ValueError
+        If a value is not finite or ``noise``/``lag`` is negative.
+    """
 
     noise: float = 0.0
     bias: float = 0.0
@@ -27,7 +41,24 @@ class SensorSpec:
 
 
 class Sensor:
-    """One measured signal: y = lagged(x) + bias + noise."""
+    """One measured signal: y = lagged(x) + bias + noise.
+
+    Parameters
+    ----------
+    spec : SensorSpec
+        The error model.
+    rng : numpy.random.Generator
+        Source of the noise (the plant's seeded generator).
+    initial : float
+        Initial state of the lag.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> s = Sensor(SensorSpec(lag=0.1), np.random.default_rng(0), 0.0)
+    >>> round(s.read(1.0, 0.1), 4)  # one time constant: 1 - exp(-1)
+    0.6321
+    """
 
     def __init__(self, spec: SensorSpec, rng: np.random.Generator, initial: float):
         self.spec = spec
@@ -35,6 +66,10 @@ class Sensor:
         self._state = float(initial)
 
     def read(self, true_value: float, dt: float) -> float:
+        """Advance the lag by ``dt`` s towards ``true_value`` and return the reading.
+
+        A non-finite ``true_value`` (nothing to measure) is returned as it is.
+        """
         if not math.isfinite(true_value):
             return true_value  # nothing to measure (e.g. CA50 of a motored cycle)
         if self.spec.lag > 0.0:
@@ -73,11 +108,20 @@ class Fault:
             raise ValueError(f"fault value={self.value!r} must be finite")
 
     def active(self, t: float) -> bool:
+        """Whether the fault is active at simulated time ``t``, s."""
         return self.start - 1e-9 <= t < self.end - 1e-9
 
 
 class FaultySensor(Sensor):
-    """A :class:`Sensor` with faults applied to its reading at the cycle's time."""
+    """A :class:`Sensor` with faults applied to its reading at the cycle's time.
+
+    Parameters
+    ----------
+    spec, rng, initial
+        As for :class:`Sensor`.
+    faults : sequence of Fault, optional
+        Faults of this sensor.
+    """
 
     def __init__(self, spec: SensorSpec, rng: np.random.Generator, initial: float, faults=()):
         super().__init__(spec, rng, initial)
@@ -86,6 +130,7 @@ class FaultySensor(Sensor):
         self._last = initial
 
     def read_at(self, true_value: float, dt: float, t: float) -> float:
+        """Read as :meth:`Sensor.read`, then apply the faults active at time ``t`` (s)."""
         value = self.read(true_value, dt)
         for i, f in enumerate(self.faults):
             if not f.active(t):
