@@ -49,11 +49,31 @@ class SoiActuator:
             raise ValueError(f"resolution={self.resolution} CAD must be >= 0 (0 = no quantisation)")
 
     def saturate(self, soi: float) -> float:
-        """Clip ``soi`` (CAD aTDC) to [soi_min, soi_max]."""
+        """Clip a SOI to [soi_min, soi_max].
+
+        Parameters
+        ----------
+        soi : float
+            SOI, CAD aTDC.
+
+        Returns
+        -------
+        float
+        """
         return min(max(soi, self.soi_min), self.soi_max)
 
     def quantise(self, soi: float) -> float:
-        """Round ``soi`` (CAD aTDC) to the nearest multiple of ``resolution``."""
+        """Round a SOI to the nearest multiple of ``resolution``.
+
+        Parameters
+        ----------
+        soi : float
+            SOI, CAD aTDC.
+
+        Returns
+        -------
+        float
+        """
         if self.resolution == 0.0:
             return soi
         steps = round(soi / self.resolution)

@@ -48,11 +48,29 @@ class DelayLine:
         self._initial = float(initial)
 
     def push(self, t: float, value: float) -> None:
-        """Record ``value`` at time ``t`` (s, not before the previous sample)."""
+        """Record a sample.
+
+        Parameters
+        ----------
+        t : float
+            Time of the sample, s, not before the previous one.
+        value : float
+            The signal's value.
+        """
         self._samples.append((t, float(value)))
 
     def value_at(self, t: float) -> float:
-        """Return the value of time ``t - delay``; ``t`` must not decrease between calls."""
+        """Return the signal's value at time ``t - delay``.
+
+        Parameters
+        ----------
+        t : float
+            Time, s; must not decrease between calls.
+
+        Returns
+        -------
+        float
+        """
         target = t - self.delay
         value = self._initial
         while self._samples and self._samples[0][0] <= target:

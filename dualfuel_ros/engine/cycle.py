@@ -134,11 +134,28 @@ def grid_geometry(theta=None, geometry: EngineGeometry = TABLE1) -> GridGeometry
 class Charge:
     """The trapped charge of M cycles at IVC (every field an (M,) array).
 
-    p_ivc bar, t_ivc K, mass kg (everything trapped: air, EGR, residual, gas; the diesel is added
-    at SOI and neglected in the mass), r_gas J/(kg K), speed rpm, phi_di, phi_ng, x_o2 (O2 mass
-    fraction of the trapped charge), q_fuel J (chemical energy that will be released: fuel energy
-    times combustion efficiency; 0 for a motored cycle), diesel_share (diesel's part of the fuel
-    energy).
+    Parameters
+    ----------
+    p_ivc : numpy.ndarray
+        Pressure at IVC, bar.
+    t_ivc : numpy.ndarray
+        Temperature at IVC, K.
+    mass : numpy.ndarray
+        Everything trapped (air, EGR, residual, gas), kg; the diesel is added at SOI and
+        neglected in the mass.
+    r_gas : numpy.ndarray
+        Specific gas constant of the charge, J/(kg K).
+    speed : numpy.ndarray
+        Engine speed, rpm.
+    phi_di, phi_ng : numpy.ndarray
+        Diesel and natural-gas equivalence ratios.
+    x_o2 : numpy.ndarray
+        O2 mass fraction of the trapped charge.
+    q_fuel : numpy.ndarray
+        Chemical energy that will be released (fuel energy times combustion efficiency), J;
+        0 for a motored cycle.
+    diesel_share : numpy.ndarray
+        Diesel's part of the fuel energy, 0-1.
     """
 
     p_ivc: np.ndarray
@@ -155,7 +172,20 @@ class Charge:
 
 @dataclass
 class CycleResult:
-    """Closed-cycle results of M cycles. Traces are (M, K) on :attr:`theta`; angles CAD aTDC."""
+    """Closed-cycle results of M cycles.
+
+    Traces are (M, K) on :attr:`theta`, the other fields (M,); angles in CAD aTDC, units in the
+    field comments.
+
+    Attributes
+    ----------
+    soc, ca50 : numpy.ndarray
+        Start of combustion and crank angle of 50 % burned, CAD aTDC; NaN without ignition.
+    ignition_delay_ms : numpy.ndarray
+        SOC - SOI, ms.
+    premixed_fraction, burn_duration_diffusion : numpy.ndarray
+        Double-Wiebe parameters used (0-1, CAD).
+    """
 
     theta: np.ndarray
     pressure: np.ndarray          # bar

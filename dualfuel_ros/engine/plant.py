@@ -90,10 +90,31 @@ SENSOR_NAMES = ("p_ivc", "t_ivc", "o2_ambient", "o2_intake", "o2_exhaust", "ca50
 class EngineConfig:
     """Everything about the plant that is not the operating point.
 
-    ``initial_soi``: the SOI at which the warm engine ran before the run (sets the initial air-path
-    and residual state). ``ignition_variability`` / ``burn_variability``: standard deviation of the log of a per-cycle
-    multiplier on the pilot ignition delay / diffusion burn duration (0 = deterministic, as the
-    paper's GT-ISE plant). ``sensors`` maps names of :data:`SENSOR_NAMES` to :class:`SensorSpec`.
+    Parameters
+    ----------
+    geometry : EngineGeometry
+        Slider-crank geometry (default: Table 1).
+    motored_cycles : int
+        Cycles without fuel at the start of a run, >= 0.
+    initial_soi : float
+        SOI at which the warm engine ran before the run, CAD aTDC (sets the initial air-path
+        and residual state).
+    seed : int
+        Seed of the generator behind noise and variability.
+    ignition_variability, burn_variability : float
+        Standard deviation of the log of a per-cycle multiplier on the pilot ignition delay /
+        diffusion burn duration, in [0, 10] (0 = deterministic, as the paper's GT-ISE plant).
+    egr_delay, manifold_time_constant : float
+        EGR transport delay and manifold mixing time constant, s, in [0, 10].
+    sensors : dict
+        Maps names of :data:`SENSOR_NAMES` to :class:`SensorSpec` (default: perfect sensors).
+    faults : tuple of Fault
+        Faults injected during the run.
+
+    Raises
+    ------
+    ValueError
+        If a sensor name is unknown or a value is outside its range.
     """
 
     geometry: EngineGeometry = TABLE1
@@ -128,6 +149,19 @@ class CycleInputs:
 
     Measured values (``p_ivc`` bar, ``t_ivc`` K, the ``o2_*`` mass fractions) carry the sensors'
     lag, bias and noise; ``egr`` and ``x_r`` are ground truth.
+
+    Attributes
+    ----------
+    index : int
+        Cycle number from 0.
+    time : float
+        Simulated time at IVC, s.
+    speed : float
+        Engine speed, rpm.
+    phi_di, phi_ng : float
+        Equivalence ratios (0 for a motored cycle).
+    fired : bool
+        Whether fuel is injected this cycle.
     """
 
     index: int
@@ -147,7 +181,19 @@ class CycleInputs:
 
 @dataclass
 class CycleOutputs:
-    """Results of a finished cycle (NaN CA50/SOC for a motored cycle or misfire)."""
+    """Results of a finished cycle (NaN CA50/SOC for a motored cycle or misfire).
+
+    Attributes
+    ----------
+    soi : float
+        SOI applied, CAD aTDC (after clamping and rounding).
+    soc, ca50, ca50_measured : float
+        CAD aTDC.
+    imep : float
+        Gross closed-cycle IMEP, bar.
+    pressure : numpy.ndarray
+        Cylinder pressure on :func:`~dualfuel_ros.engine.cycle.crank_grid`, bar.
+    """
 
     index: int
     time: float

@@ -66,9 +66,19 @@ class Sensor:
         self._state = float(initial)
 
     def read(self, true_value: float, dt: float) -> float:
-        """Advance the lag by ``dt`` s towards ``true_value`` and return the reading.
+        """Advance the lag by ``dt`` towards ``true_value`` and return the reading.
 
-        A non-finite ``true_value`` (nothing to measure) is returned as it is.
+        Parameters
+        ----------
+        true_value : float
+            The measured quantity; a non-finite value (nothing to measure) is returned as it is.
+        dt : float
+            Time since the previous reading, s.
+
+        Returns
+        -------
+        float
+            lagged value + bias + noise.
         """
         if not math.isfinite(true_value):
             return true_value  # nothing to measure (e.g. CA50 of a motored cycle)
@@ -89,7 +99,24 @@ the injector (the previous SOI is held)."""
 
 @dataclass(frozen=True)
 class Fault:
-    """A fault active from ``start`` to ``end`` (s of simulated time, end exclusive)."""
+    """A fault active from ``start`` to ``end`` (s of simulated time, end exclusive).
+
+    Parameters
+    ----------
+    type : str
+        One of :data:`FAULT_TYPES`.
+    start, end : float
+        Window, s, finite, ``start < end``.
+    sensor : str
+        Affected sensor (required except for "soi_loss").
+    value : float
+        Offset of a "bias" fault, signal units.
+
+    Raises
+    ------
+    ValueError
+        If the type is unknown, the window is invalid or the sensor is missing.
+    """
 
     type: str
     start: float
@@ -108,7 +135,17 @@ class Fault:
             raise ValueError(f"fault value={self.value!r} must be finite")
 
     def active(self, t: float) -> bool:
-        """Whether the fault is active at simulated time ``t``, s."""
+        """Whether the fault is active at a time.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time, s.
+
+        Returns
+        -------
+        bool
+        """
         return self.start - 1e-9 <= t < self.end - 1e-9
 
 
@@ -130,7 +167,22 @@ class FaultySensor(Sensor):
         self._last = initial
 
     def read_at(self, true_value: float, dt: float, t: float) -> float:
-        """Read as :meth:`Sensor.read`, then apply the faults active at time ``t`` (s)."""
+        """Read as :meth:`Sensor.read`, then apply the faults active at time ``t``.
+
+        Parameters
+        ----------
+        true_value : float
+            The measured quantity.
+        dt : float
+            Time since the previous reading, s.
+        t : float
+            Simulated time of the reading, s.
+
+        Returns
+        -------
+        float
+            The reading (NaN or inf under such a fault).
+        """
         value = self.read(true_value, dt)
         for i, f in enumerate(self.faults):
             if not f.active(t):

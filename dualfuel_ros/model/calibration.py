@@ -426,7 +426,19 @@ def split_holdout(n: int, share: float, seed: int):
 
 
 def subset(data, idx):
-    """Return the rows ``idx`` (index array or mask) of every column of ``data``."""
+    """Return some rows of every column of a data set.
+
+    Parameters
+    ----------
+    data : dict of str to array_like
+        Equal-length columns.
+    idx : array_like
+        Index array or boolean mask.
+
+    Returns
+    -------
+    dict of str to numpy.ndarray
+    """
     return {k: np.asarray(v)[idx] for k, v in data.items()}
 
 

@@ -93,15 +93,35 @@ class ModelCoefficients:
             raise ValueError(f"model coefficient x_r_mean={self.x_r_mean!r} must be in [0, 1)")
 
     def as_vector(self) -> list[float]:
-        """Return the fitted coefficients in :data:`COEFFICIENT_NAMES` order."""
+        """Return the fitted coefficients in :data:`COEFFICIENT_NAMES` order.
+
+        Returns
+        -------
+        list of float
+        """
         return [getattr(self, n) for n in COEFFICIENT_NAMES]
 
     def with_vector(self, vector) -> "ModelCoefficients":
-        """Return a copy with the fitted coefficients replaced by ``vector``."""
+        """Return a copy with the fitted coefficients replaced.
+
+        Parameters
+        ----------
+        vector : sequence of float
+            The 11 fitted coefficients in :data:`COEFFICIENT_NAMES` order.
+
+        Returns
+        -------
+        ModelCoefficients
+        """
         return dataclasses.replace(self, **{n: float(v) for n, v in zip(COEFFICIENT_NAMES, vector)})
 
     def as_dict(self) -> dict[str, float]:
-        """Every field (fitted coefficients and ``x_r_mean``) by name."""
+        """Return every field (fitted coefficients and ``x_r_mean``) by name.
+
+        Returns
+        -------
+        dict of str to float
+        """
         return dataclasses.asdict(self)
 
 

@@ -707,13 +707,46 @@ class Ca50Model:
         self.geometry = geometry
 
     def soc(self, soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di):
-        """SOC by Eqn 21; see :func:`soc_simplified` for units and ranges."""
+        """SOC by Eqn 21.
+
+        Parameters
+        ----------
+        soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di
+            As in :func:`soc_simplified`.
+
+        Returns
+        -------
+        numpy.ndarray or numpy.float64
+            SOC, CAD aTDC.
+        """
         return soc_simplified(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs, self.geometry)
 
     def soc_integral(self, soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, **kwargs):
-        """SOC by Eqn 8 solved numerically; see :func:`soc_integral`."""
+        """SOC by Eqn 8 solved numerically.
+
+        Parameters
+        ----------
+        soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, **kwargs
+            As in :func:`soc_integral`.
+
+        Returns
+        -------
+        numpy.ndarray
+            SOC, CAD aTDC (NaN: no ignition).
+        """
         return soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs, self.geometry, **kwargs)
 
     def ca50(self, soi, p_ivc, t_ivc, n, egr, x_r, phi_ng, phi_di):
-        """CA50 by Eqn 22; see :func:`ca50` for units and ranges."""
+        """CA50 by Eqn 22.
+
+        Parameters
+        ----------
+        soi, p_ivc, t_ivc, n, egr, x_r, phi_ng, phi_di
+            As in :func:`ca50`.
+
+        Returns
+        -------
+        numpy.ndarray or numpy.float64
+            CA50, CAD aTDC.
+        """
         return ca50(soi, p_ivc, t_ivc, n, egr, x_r, phi_ng, phi_di, self.coeffs, self.geometry)
