@@ -34,8 +34,10 @@ def _on_signal(signum, frame):
 
 
 def install(always_defer: bool = False) -> dict:
-    """Handle SIGINT and SIGTERM as described above (main thread only); returns the handlers
-    replaced, for :func:`restore`."""
+    """Handle SIGINT and SIGTERM as described above (main thread only).
+
+    Returns the handlers replaced, for :func:`restore`.
+    """
     _state["always"] = always_defer
     _pending.clear()
     return {s: signal.signal(s, _on_signal) for s in SIGNALS}
@@ -49,7 +51,7 @@ def restore(previous: dict) -> None:
 
 
 def requested() -> bool:
-    """True once a SIGINT or SIGTERM has been noted and not yet raised."""
+    """Tell whether a SIGINT or SIGTERM has been noted and not yet raised."""
     return bool(_pending)
 
 

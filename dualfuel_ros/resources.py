@@ -1,5 +1,8 @@
-"""Where the package's shipped files (config/) live: the ament share directory after a colcon
-install, or the source tree in a development (pip -e) install."""
+"""Where the package's shipped files (config/) live.
+
+The ament share directory after a colcon install, or the source tree in a development (pip -e)
+install.
+"""
 
 from __future__ import annotations
 

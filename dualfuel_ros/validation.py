@@ -41,9 +41,11 @@ def check_range(name: str, value, lo: float = -np.inf, hi: float = np.inf, *,
         If any element is NaN, infinite or outside the range. The message names the input, the
         first offending value and the allowed range.
     """
-    if type(value) in (float, int, np.float64):  # scalar fast path (controllers call this every cycle)
+    # scalar fast path (controllers call this every cycle)
+    if type(value) in (float, int, np.float64):
         v = float(value)
-        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
+        ok = (math.isfinite(v) and (v > lo if lo_open else v >= lo)
+              and (v < hi if hi_open else v <= hi))
         if ok:
             return np.float64(v)
     arr = np.asarray(value, dtype=float)

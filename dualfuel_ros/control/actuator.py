@@ -46,7 +46,8 @@ class SoiActuator:
         if not self.soi_min < self.soi_max:
             raise ValueError(f"soi_min={self.soi_min} must be below soi_max={self.soi_max}")
         if self.resolution < 0.0:
-            raise ValueError(f"resolution={self.resolution} CAD must be >= 0 (0 = no quantisation)")
+            raise ValueError(
+                f"resolution={self.resolution} CAD must be >= 0 (0 = no quantisation)")
 
     def saturate(self, soi: float) -> float:
         """Clip a SOI to [soi_min, soi_max].

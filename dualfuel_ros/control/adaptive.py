@@ -14,8 +14,8 @@ import math
 import numpy as np
 
 from dualfuel_ros.control.actuator import SoiActuator
-from dualfuel_ros.model.coefficients import ModelCoefficients
 from dualfuel_ros.model import combustion as cm
+from dualfuel_ros.model.coefficients import ModelCoefficients
 from dualfuel_ros.validation import check_range
 
 
@@ -428,6 +428,7 @@ class AdaptiveController:
             error = y - self.predicted_output()
         else:
             error = y - y_d
-        self.alpha_bar, self.beta_bar = observer_update(self.alpha_bar, self.beta_bar, x1, x2, error)
+        self.alpha_bar, self.beta_bar = observer_update(self.alpha_bar, self.beta_bar, x1, x2,
+                                                        error)
         self._pending = None
         return True

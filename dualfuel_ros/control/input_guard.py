@@ -87,4 +87,5 @@ class InputGuard:
             return GuardResult(v, True)
         self.rejected[signal] = self.rejected.get(signal, 0) + 1
         held = self.last.get(signal, math.nan)
-        return GuardResult(held, False, f"{signal}={v!r} outside [{lo:g}, {hi:g}]: holding {held:.4g}")
+        return GuardResult(held, False,
+                           f"{signal}={v!r} outside [{lo:g}, {hi:g}]: holding {held:.4g}")

@@ -131,7 +131,7 @@ class EgrPath:
 
     @property
     def x_o2_of_egr_in_manifold(self) -> float:
-        """O2 mass fraction of the recirculated part of the manifold gas (what the cylinder gets)."""
+        """O2 mass fraction of the recirculated part of the manifold gas (what cylinders get)."""
         if self.egr <= 1e-9:
             return self.x_o2_egr
         return (self.x_o2_intake - (1.0 - self.egr) * X_O2_AIR) / self.egr

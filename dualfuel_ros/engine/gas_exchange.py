@@ -3,8 +3,9 @@
 Mass bookkeeping per cylinder and cycle (kg):
     trapped at IVC  m = P_IVC V_IVC / (R T_IVC) = m_air + m_EGR + m_NG + m_r
     EGR fraction    EGR = m_EGR / (m_air + m_EGR)          (the quantity of Eqn 69)
-    fuels           m_NG = phi_NG m_air / AFR_st,NG,  m_diesel = phi_DI m_air / AFR_st,DI  (Eqns 5-6)
-    residual        X_r = m_r / (m_air + m_NG + m_diesel + m_EGR)                          (Eqn 11)
+    fuels           m_NG = phi_NG m_air / AFR_st,NG,  m_diesel = phi_DI m_air / AFR_st,DI
+                                                                                   (Eqns 5-6)
+    residual        X_r = m_r / (m_air + m_NG + m_diesel + m_EGR)                  (Eqn 11)
 The residual is what the cylinder keeps at exhaust TDC: the clearance volume filled with burned
 gas at exhaust back-pressure, at the temperature the gas reaches expanding from EVO to it.
 """
@@ -17,9 +18,18 @@ import numpy as np
 
 from dualfuel_ros.engine.cycle import Charge
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
-from dualfuel_ros.engine.thermo import (AFR_ST_DIESEL, AFR_ST_NG, LHV_DIESEL, LHV_NG, O2_PER_DIESEL,
-                                        O2_PER_NG, R_BURNED, X_O2_AIR, charge_gas_constant,
-                                        gamma_of_temperature)
+from dualfuel_ros.engine.thermo import (
+    AFR_ST_DIESEL,
+    AFR_ST_NG,
+    LHV_DIESEL,
+    LHV_NG,
+    O2_PER_DIESEL,
+    O2_PER_NG,
+    R_BURNED,
+    X_O2_AIR,
+    charge_gas_constant,
+    gamma_of_temperature,
+)
 
 BACKPRESSURE_RATIO = 1.1
 """Exhaust manifold over intake manifold pressure. A high-pressure EGR loop needs the exhaust
@@ -163,7 +173,9 @@ def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residua
     o2_left = o2 - o2_limit * o2_needed
     charge = Charge(p_ivc=p_ivc, t_ivc=t_ivc, mass=m, r_gas=r_gas, speed=speed, phi_di=phi_di,
                     phi_ng=phi_ng, x_o2=o2 / m, q_fuel=q_fuel,
-                    diesel_share=np.where(fuel_energy > 0, m_diesel * LHV_DIESEL / np.maximum(fuel_energy, 1e-30), 1.0))
+                    diesel_share=np.where(fuel_energy > 0,
+                                          m_diesel * LHV_DIESEL / np.maximum(fuel_energy, 1e-30),
+                                          1.0))
     return Composition(charge=charge, m_air=m_air, m_egr=m_egr, m_ng=m_ng, m_diesel=m_diesel,
                        m_residual=m_residual, x_r=m_residual / (m_air + m_ng + m_diesel + m_egr),
                        combustion_efficiency=eta, x_o2_intake=x_o2_intake,
@@ -196,7 +208,8 @@ def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
         Residual temperature, K.
     """
     gamma = gamma_of_temperature(t_evo)
-    t_r = np.asarray(t_evo) * (np.asarray(p_exhaust) / np.asarray(p_evo)) ** ((gamma - 1.0) / gamma)
+    t_r = (np.asarray(t_evo)
+           * (np.asarray(p_exhaust) / np.asarray(p_evo)) ** ((gamma - 1.0) / gamma))
     m_r = np.asarray(p_exhaust) * 1e5 * geometry.clearance_volume / (R_BURNED * t_r)
     return m_r, t_r
 

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 import numpy as np
 
 
-
 @dataclass(frozen=True)
 class EngineGeometry:
     """Table 1 of the paper: 12.4 L six-cylinder, bore 126 mm, stroke 166 mm, rod 251 mm, CR 17.
@@ -88,8 +87,8 @@ class EngineGeometry:
             x, m, in [0, S].
         """
         th = np.deg2rad(np.asarray(theta, dtype=float))
-        a, l = self.crank_radius, self.rod
-        return a * (1.0 - np.cos(th)) + l - np.sqrt(l ** 2 - (a * np.sin(th)) ** 2)
+        a, rod = self.crank_radius, self.rod
+        return a * (1.0 - np.cos(th)) + rod - np.sqrt(rod ** 2 - (a * np.sin(th)) ** 2)
 
     def volume(self, theta):
         """Slider-crank cylinder volume V(theta).
@@ -136,9 +135,9 @@ class EngineGeometry:
             dV/dtheta, m^3 per CAD.
         """
         th = np.deg2rad(np.asarray(theta, dtype=float))
-        a, l = self.crank_radius, self.rod
+        a, rod = self.crank_radius, self.rod
         s = np.sin(th)
-        dx = a * s + (a ** 2 * s * np.cos(th)) / np.sqrt(l ** 2 - (a * s) ** 2)
+        dx = a * s + (a ** 2 * s * np.cos(th)) / np.sqrt(rod ** 2 - (a * s) ** 2)
         return self.piston_area * dx * np.pi / 180.0
 
     def wall_area(self, theta):

@@ -25,7 +25,8 @@ WATSON_A, WATSON_B, WATSON_C = 0.926, 0.37, 0.26
 tau_id in ms, phi the (pilot) equivalence ratio."""
 
 PREMIXED_DURATION = 8.0
-"""Duration of the premixed phase at 1200 rpm, CAD (premixed spikes of 5-10 CAD, Heywood Ch. 10)."""
+"""Duration of the premixed phase at 1200 rpm, CAD (premixed spikes of 5-10 CAD, Heywood
+Ch. 10)."""
 
 PREMIXED_SHAPE = 2.0
 """Wiebe exponent m of the premixed phase (fast, peaked)."""
@@ -85,7 +86,8 @@ def premixed_fraction(ignition_delay_ms, phi_di, diesel_energy_share):
     """
     tau = np.maximum(np.asarray(ignition_delay_ms, dtype=float), 1e-3)
     beta = 1.0 - WATSON_A * np.asarray(phi_di, dtype=float) ** WATSON_B / tau ** WATSON_C
-    return np.clip(np.clip(beta, 0.0, 1.0) * np.asarray(diesel_energy_share, dtype=float), 0.02, 0.9)
+    return np.clip(np.clip(beta, 0.0, 1.0) * np.asarray(diesel_energy_share, dtype=float),
+                   0.02, 0.9)
 
 
 def burn_durations(speed_rpm, x_o2, phi_di, phi_ng):
@@ -115,7 +117,8 @@ def burn_durations(speed_rpm, x_o2, phi_di, phi_ng):
     """
     speed = (np.asarray(speed_rpm, dtype=float) / 1200.0) ** SPEED_EXPONENT
     dth_p = PREMIXED_DURATION * speed
-    dth_d = (DIFFUSION_DURATION * speed * (np.asarray(x_o2, dtype=float) / X_O2_AIR) ** -O2_EXPONENT
+    dth_d = (DIFFUSION_DURATION * speed
+             * (np.asarray(x_o2, dtype=float) / X_O2_AIR) ** -O2_EXPONENT
              * (np.asarray(phi_di, dtype=float) / 0.35) ** PILOT_EXPONENT
              * (np.asarray(phi_ng, dtype=float) / 0.45) ** NG_EXPONENT)
     return dth_p, dth_d
@@ -148,7 +151,8 @@ def double_wiebe(theta, soc, beta_p, dth_p, dth_d):
     .. [1] J. B. Heywood, Internal Combustion Engine Fundamentals, McGraw-Hill, 1988, Ch. 9-10.
     """
     soc = np.asarray(soc, dtype=float)[:, None]
-    z = np.where(np.isfinite(soc), np.clip(theta[None, :] - np.nan_to_num(soc, nan=1e9), 0.0, None), 0.0)
+    z = np.where(np.isfinite(soc),
+                 np.clip(theta[None, :] - np.nan_to_num(soc, nan=1e9), 0.0, None), 0.0)
     wp = 1.0 - np.exp(-WIEBE_A * (z / np.asarray(dth_p)[:, None]) ** (PREMIXED_SHAPE + 1.0))
     wd = 1.0 - np.exp(-WIEBE_A * (z / np.asarray(dth_d)[:, None]) ** (DIFFUSION_SHAPE + 1.0))
     beta = np.asarray(beta_p)[:, None]

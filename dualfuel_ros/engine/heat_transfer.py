@@ -14,12 +14,12 @@ WOSCHNI_COEFF = 3.26
 WOSCHNI_C1 = 2.28
 WOSCHNI_C2_COMBUSTION = 3.24e-3
 T_WALL = 450.0
-"""Mean combustion-chamber wall temperature, K: 400-500 K for liner, head and piston of a heavy-duty
-diesel at part load (Heywood Ch. 12)."""
+"""Mean combustion-chamber wall temperature, K: 400-500 K for liner, head and piston of a
+heavy-duty diesel at part load (Heywood Ch. 12)."""
 
 
-def woschni_coefficient(p_bar, t_k, bore, mean_piston_speed, p_motored_bar, v_d_over_v_r_t_r_over_p_r,
-                        combustion):
+def woschni_coefficient(p_bar, t_k, bore, mean_piston_speed, p_motored_bar,
+                        v_d_over_v_r_t_r_over_p_r, combustion):
     """Woschni heat-transfer coefficient (see the module docstring for the equation).
 
     Parameters

@@ -131,7 +131,8 @@ def ng_ignition_delay_ms(p_bar, t_k, x_o2):
     """
     p = np.asarray(p_bar, dtype=float)
     t = np.asarray(t_k, dtype=float)
-    return NG_A_MS / p * np.exp(np.minimum(NG_T_ACT / t, 700.0)) * (np.asarray(x_o2) / X_O2_AIR) ** -1.0
+    return (NG_A_MS / p * np.exp(np.minimum(NG_T_ACT / t, 700.0))
+            * (np.asarray(x_o2) / X_O2_AIR) ** -1.0)
 
 
 def livengood_wu_soc(theta, p_bar, t_k, soi, speed_rpm, phi_di, phi_ng, x_o2, delay_scale=1.0):
@@ -168,12 +169,14 @@ def livengood_wu_soc(theta, p_bar, t_k, soi, speed_rpm, phi_di, phi_ng, x_o2, de
     tm = 0.5 * (t_k[:, 1:] + t_k[:, :-1])
     soi = np.asarray(soi, dtype=float)[:, None]
     rate_ng = 1.0 / ng_ignition_delay_ms(pm, tm, np.asarray(x_o2)[:, None])
-    tau_df = pilot_ignition_delay_ms(pm, tm, np.asarray(phi_di)[:, None], np.asarray(phi_ng)[:, None],
-                                     np.asarray(x_o2)[:, None]) * np.asarray(delay_scale)[..., None]
+    tau_df = pilot_ignition_delay_ms(pm, tm, np.asarray(phi_di)[:, None],
+                                     np.asarray(phi_ng)[:, None], np.asarray(x_o2)[:, None])
+    tau_df = tau_df * np.asarray(delay_scale)[..., None]
     # interval weights: the part of each interval before and after SOI
     lo, hi = theta[:-1][None, :], theta[1:][None, :]
     after = np.clip((hi - np.maximum(lo, soi)) / (hi - lo), 0.0, 1.0)
     increments = dt_ms * ((1.0 - after) * rate_ng + after / tau_df)
-    cum = np.concatenate([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)], axis=1)
+    cum = np.concatenate([np.zeros((increments.shape[0], 1)), np.cumsum(increments, axis=1)],
+                         axis=1)
     return crossing_angle(theta, cum, 1.0), interp_rows(soi[:, 0], theta, cum)
 

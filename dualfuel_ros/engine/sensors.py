@@ -128,7 +128,8 @@ class Fault:
         if self.type not in FAULT_TYPES:
             raise ValueError(f"fault type {self.type!r} must be one of {', '.join(FAULT_TYPES)}")
         if not (math.isfinite(self.start) and math.isfinite(self.end) and self.start < self.end):
-            raise ValueError(f"fault window start={self.start} end={self.end}: need start < end, both finite")
+            raise ValueError(f"fault window start={self.start} end={self.end}: "
+                             "need start < end, both finite")
         if self.type != "soi_loss" and not self.sensor:
             raise ValueError(f"a {self.type} fault needs a sensor")
         if not math.isfinite(self.value):
@@ -196,6 +197,7 @@ class FaultySensor(Sensor):
                 value = value + f.value
             elif f.type == "stuck":
                 value = self._stuck.setdefault(i, self._last)
-        if math.isfinite(value) and not any(f.active(t) and f.type == "stuck" for f in self.faults):
+        if math.isfinite(value) and not any(f.active(t) and f.type == "stuck"
+                                            for f in self.faults):
             self._last = value
         return value

@@ -19,7 +19,8 @@ R_AIR = 287.05
 """Specific gas constant of dry air, J/(kg K) (8.3145 / 0.028965)."""
 
 R_CH4 = 518.3
-"""Specific gas constant of methane, J/(kg K) (8.3145 / 0.016043). Natural gas is taken as methane."""
+"""Specific gas constant of methane, J/(kg K) (8.3145 / 0.016043). Natural gas is taken as
+methane."""
 
 R_BURNED = 289.0
 """Specific gas constant of lean diesel/methane combustion products, J/(kg K): products of

@@ -76,7 +76,8 @@ def read_dataset(path) -> dict[str, np.ndarray]:
             try:
                 values.append(float(row[col]))
             except (TypeError, ValueError):
-                raise ValueError(f"{path}:{line}: column {col}={row[col]!r} is not a number") from None
+                raise ValueError(
+                    f"{path}:{line}: column {col}={row[col]!r} is not a number") from None
         data[col] = np.array(values)
         if not np.all(np.isfinite(data[col])):
             line = int(np.argmax(~np.isfinite(data[col]))) + 2
@@ -331,7 +332,8 @@ def fit_gradient_descent(data, initial: ModelCoefficients, objective: str = "soc
             progress(it, rmse)
         if it > 50 and (history[-51] - rmse) / rmse < tol:
             break
-    return FitResult("gradient descent", objective, initial.with_vector(z * scale), rmse, it, history)
+    return FitResult("gradient descent", objective, initial.with_vector(z * scale), rmse, it,
+                     history)
 
 
 def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "soc+ca50",
@@ -365,7 +367,8 @@ def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "
         return _residuals(zv * scale, data, objective, geometry)[1] * scale
 
     z0 = np.array(initial.as_vector()) / scale
-    sol = least_squares(residual, z0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12, max_nfev=5000)
+    sol = least_squares(residual, z0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12,
+                        max_nfev=5000)
     coeffs = initial.with_vector(sol.x * scale)
     return FitResult("Levenberg-Marquardt", objective, coeffs, _rmse(sol.fun), int(sol.nfev), [])
 
@@ -512,11 +515,13 @@ def measurement_error_study(data, coeffs: ModelCoefficients, geometry: EngineGeo
     """
     rows = [dict(source="No error", error="-", **_ca50_stats(data, coeffs, geometry))]
     for label, column, kind, value in errors:
-        text = (f"{value:+g} bar" if column == "p_ivc_bar" else f"{value:+g} K" if column == "t_ivc_k"
+        text = (f"{value:+g} bar" if column == "p_ivc_bar"
+                else f"{value:+g} K" if column == "t_ivc_k"
                 else f"{value * 100:+g} %" if kind == "scale" else
                 f"{value * 100:+g} % (points)" if column == "egr" else f"{value:+g}")
         rows.append(dict(source=label, error=text,
-                         **_ca50_stats(perturb(data, column, kind, value), coeffs, geometry, data)))
+                         **_ca50_stats(perturb(data, column, kind, value), coeffs, geometry,
+                                       data)))
     return rows
 
 

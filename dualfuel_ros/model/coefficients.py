@@ -88,7 +88,8 @@ class ModelCoefficients:
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
                 raise ValueError(f"model coefficient {f.name}={v!r} must be a finite number")
         if self.k_c <= 1.0:
-            raise ValueError(f"model coefficient k_c={self.k_c!r} must be > 1 (polytropic exponent)")
+            raise ValueError(
+                f"model coefficient k_c={self.k_c!r} must be > 1 (polytropic exponent)")
         if not 0.0 <= self.x_r_mean < 1.0:
             raise ValueError(f"model coefficient x_r_mean={self.x_r_mean!r} must be in [0, 1)")
 
@@ -113,7 +114,8 @@ class ModelCoefficients:
         -------
         ModelCoefficients
         """
-        return dataclasses.replace(self, **{n: float(v) for n, v in zip(COEFFICIENT_NAMES, vector)})
+        values = {n: float(v) for n, v in zip(COEFFICIENT_NAMES, vector)}
+        return dataclasses.replace(self, **values)
 
     def as_dict(self) -> dict[str, float]:
         """Return every field (fitted coefficients and ``x_r_mean``) by name.

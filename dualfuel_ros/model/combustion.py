@@ -269,7 +269,8 @@ def soc_simplified(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, coeffs: ModelCoeff
     soi = _soi(soi, geometry)
     ps = p_soi(p_ivc, soi, coeffs.k_c, geometry)
     ts = t_soi(t_ivc, soi, coeffs.k_c, geometry)
-    return soi + kim_prefactor(egr, n, phi_ng, phi_di, coeffs) * np.exp(arrhenius_exponent(ps, ts, coeffs))
+    return soi + (kim_prefactor(egr, n, phi_ng, phi_di, coeffs)
+                  * np.exp(arrhenius_exponent(ps, ts, coeffs)))
 
 
 def soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, coeffs: ModelCoefficients,
@@ -328,7 +329,8 @@ def soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, coeffs: ModelCoeffic
     v_ivc = geometry.volume(geometry.theta_ivc)
     soc = np.full(soi.shape, np.nan)
     acc = np.zeros(soi.shape)
-    block = np.arange(0.0, 10.0 + step / 2, step)  # 10-CAD blocks, first node repeats last of previous
+    # 10-CAD blocks, the first node repeats the last of the previous block
+    block = np.arange(0.0, 10.0 + step / 2, step)
     start = 0.0
     while start < max_delay:
         todo = np.isnan(soc)
@@ -342,7 +344,8 @@ def soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, coeffs: ModelCoeffic
                                           coeffs)) / pre[todo, None]
         rate = np.where(valid, rate, 0.0)
         cum = acc[todo, None] + np.concatenate(
-            [np.zeros((rate.shape[0], 1)), np.cumsum(0.5 * (rate[:, 1:] + rate[:, :-1]) * step, axis=1)],
+            [np.zeros((rate.shape[0], 1)),
+             np.cumsum(0.5 * (rate[:, 1:] + rate[:, :-1]) * step, axis=1)],
             axis=1)
         crossed = cum[:, -1] >= 1.0
         idx = np.argmax(cum >= 1.0, axis=1)
@@ -622,7 +625,8 @@ def ca50_from_soc(soc, egr, x_r, phi_ng, phi_di, coeffs: ModelCoefficients):
     .. [1] W. Sui, J. Pulpeiro González and C. M. Hall, "Modelling and Control of Combustion
        Phasing in Dual-Fuel Compression Ignition Engines", Eqn 15.
     """
-    return np.asarray(soc, dtype=float) + combustion_duration_term(egr, x_r, phi_ng, phi_di, coeffs)
+    return (np.asarray(soc, dtype=float)
+            + combustion_duration_term(egr, x_r, phi_ng, phi_di, coeffs))
 
 
 def ca50(soi, p_ivc, t_ivc, n, egr, x_r, phi_ng, phi_di, coeffs: ModelCoefficients,
@@ -719,7 +723,8 @@ class Ca50Model:
         numpy.ndarray or numpy.float64
             SOC, CAD aTDC.
         """
-        return soc_simplified(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs, self.geometry)
+        return soc_simplified(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs,
+                              self.geometry)
 
     def soc_integral(self, soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, **kwargs):
         """SOC by Eqn 8 solved numerically.
@@ -734,7 +739,8 @@ class Ca50Model:
         numpy.ndarray
             SOC, CAD aTDC (NaN: no ignition).
         """
-        return soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs, self.geometry, **kwargs)
+        return soc_integral(soi, p_ivc, t_ivc, n, egr, phi_ng, phi_di, self.coeffs,
+                            self.geometry, **kwargs)
 
     def ca50(self, soi, p_ivc, t_ivc, n, egr, x_r, phi_ng, phi_di):
         """CA50 by Eqn 22.
