@@ -46,7 +46,8 @@ def _cmd_run(args) -> int:
     out = args.out or f"out/{Path(args.case).stem}"
     try:
         results = run_case(args.case, out, processes=args.processes, realtime=args.realtime,
-                           executor=args.executor, progress=lambda text: progress.step_text(text))
+                           executor=args.executor, progress=lambda text: progress.step_text(text),
+                           namespace=args.namespace)
     except (CaseError, RunError) as exc:
         raise UserError(str(exc)) from None
     print("\n".join(summary_lines(results)))
@@ -74,14 +75,15 @@ def _cmd_bench(args) -> int:
 
 def _cmd_echo(args) -> int:
     from dualfuel_ros.orchestration.echo import echo
-    return echo(args.topic, count=1 if args.once else args.n, wait=args.wait)
+    return echo(args.topic, count=1 if args.once else args.n, wait=args.wait, namespace=args.namespace)
 
 
 def _cmd_record(args) -> int:
     from dualfuel_ros.orchestration.record import record
     if not args.all and not args.topics:
         raise UserError("name the topics to record, or --all")
-    return record(args.output, None if args.all else args.topics, duration=args.duration)
+    return record(args.output, None if args.all else args.topics, duration=args.duration,
+                  namespace=args.namespace)
 
 
 def _positive_int(text: str) -> int:
@@ -92,6 +94,16 @@ def _positive_int(text: str) -> int:
     if value <= 0:
         raise argparse.ArgumentTypeError(f"{value} must be positive")
     return value
+
+
+def _namespace(text: str) -> str:
+    """A ROS namespace given on the command line ("rig2", "/rig2", "a/b"), without leading slash."""
+    ns = text.strip("/")
+    if ns and not all(part and (part[0].isalpha() or part[0] == "_")
+                      and all(c.isalnum() or c == "_" for c in part) for part in ns.split("/")):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (letters, digits, _ and /, "
+                                         "each part starting with a letter or _)")
+    return ns
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,6 +138,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
     p.add_argument("--executor", choices=["events", "single"], default="events",
                    help="executor of the in-process graph (default: rclpy's EventsExecutor)")
+    p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
+                   help="run the whole graph under /NS (its topics /NS/engine/..., its clock /NS/clock), "
+                   "e.g. to run two graphs in one ROS domain")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("report", help="reproduce the paper: calibration, all cases, noise test, REPORT.md",
@@ -151,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--once", action="store_true", help="print one message and exit")
     p.add_argument("-n", type=_positive_int, default=None, help="print N messages and exit")
     p.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the topic to appear")
+    p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
+                   help="resolve relative topic names (engine/ca50) and /clock as a graph run with "
+                   "dualfuel run --namespace NS names them")
     p.set_defaults(func=_cmd_echo)
 
     p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")
@@ -158,6 +176,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-a", "--all", action="store_true", help="record every topic")
     p.add_argument("-o", "--output", default=None, help="bag folder (default rosbag2_<date>_<time>)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
+                   help="resolve relative topic names (engine/ca50) and /clock as a graph run with "
+                   "dualfuel run --namespace NS names them")
     p.set_defaults(func=_cmd_record)
     return parser
 

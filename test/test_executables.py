@@ -163,16 +163,16 @@ def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node, sig):
     out = log.read_text()
     assert rec.returncode == 0 and "wrote" in out and "Traceback" not in out, out
     data = read_bag(tmp_path / "recorded")
-    ca50 = data[T.CA50]
+    ca50 = data[T.resolve(T.CA50)]
     assert len(ca50) >= 5
     stamps = [s for s, _ in ca50]
     assert stamps == sorted(stamps)
     # stamps are simulated time at arrival (the latest /clock), as ros2 bag record stamps them
-    clock = [s for s, _ in data[T.CLOCK]]
+    clock = [s for s, _ in data[T.resolve(T.CLOCK)]]
     assert clock[0] <= stamps[0] and stamps[-1] <= clock[-1]
     assert stamps[-1] - stamps[0] >= 300_000_000
     assert abs(len(clock) - len(ca50)) <= 2
-    assert T.CYLINDER_PRESSURE in data and T.CLOCK in data
+    assert T.resolve(T.CYLINDER_PRESSURE) in data and T.CLOCK in data
 
 
 def test_record_refuses_an_existing_bag(tmp_path):

@@ -47,15 +47,15 @@ def test_bag_holds_one_message_per_cycle_with_increasing_stamps(short_run):
     for controller in ("adaptive", "feedforward"):
         data = read_bag(out / "result" / "bag" / controller)
         cycles = results["runs"][controller]["cycles"]
-        for topic in T.PER_CYCLE:
+        for topic in map(T.resolve, T.PER_CYCLE):
             assert topic in data, f"{topic} missing from the {controller} bag"
             stamps = [s for s, _ in data[topic]]
             assert len(stamps) == cycles, f"{topic}: {len(stamps)} messages for {cycles} cycles"
             assert all(b > a for a, b in zip(stamps, stamps[1:])), f"{topic} stamps not increasing"
-        clock = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in data[T.CLOCK]]
-        assert [s for s, _ in data[T.CA50]] == clock  # sim-time stamps: cycle k at its /clock time
-        assert len(data[T.CYLINDER_PRESSURE][5][1].data) == 1429
-        assert T.DIAGNOSTICS in data
+        clock = [m.clock.sec * 10**9 + m.clock.nanosec for _, m in data[T.resolve(T.CLOCK)]]
+        assert [s for s, _ in data[T.resolve(T.CA50)]] == clock  # sim-time stamps: cycle k at its /clock time
+        assert len(data[T.resolve(T.CYLINDER_PRESSURE)][5][1].data) == 1429
+        assert T.resolve(T.DIAGNOSTICS) in data
 
 
 def test_shadow_controller_publishes_without_driving(short_run):

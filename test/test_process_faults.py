@@ -82,8 +82,8 @@ def test_interrupted_run_stops_every_node_and_leaves_a_readable_bag(tmp_path, si
     for pid in children:
         assert not os.path.exists(f"/proc/{pid}") or "zombie" in open(f"/proc/{pid}/status").read().lower()
     data = read_bag(tmp_path / "out" / "bag" / "adaptive")
-    cycles = len(data[T.CLOCK])
+    cycles = len(data[T.resolve(T.CLOCK)])
     assert 10 <= cycles < 100
-    assert len(data[T.CA50]) >= cycles - 1   # complete up to the cycle in flight at the signal
-    stamps = [s for s, _ in data[T.CA50]]
+    assert len(data[T.resolve(T.CA50)]) >= cycles - 1   # complete up to the cycle in flight at the signal
+    stamps = [s for s, _ in data[T.resolve(T.CA50)]]
     assert stamps == sorted(stamps)

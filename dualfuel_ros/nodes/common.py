@@ -10,10 +10,11 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients, load_coefficients
@@ -31,14 +32,91 @@ CYCLE_PUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
 CYCLE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
                            reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
-"""Per-cycle subscriptions between the package's nodes: reliable and transient-local, so no cycle is
-lost while the graph is still connecting. A node of yours that replaces one of ours publishes
-with :data:`CYCLE_PUB_QOS` (reliable, transient-local); one that only listens may use any QoS."""
+"""Per-cycle subscriptions, first half: reliable and transient-local, so a subscription matched
+late (a node in another process still starting, a recorder) receives every cycle of the
+package's own transient-local publishers from the first. See :class:`CycleSubscription`."""
+
+VOLATILE_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=HISTORY_DEPTH,
+                              reliability=ReliabilityPolicy.RELIABLE,
+                              durability=DurabilityPolicy.VOLATILE)
+"""Per-cycle subscriptions, second half: the subscription :class:`CycleSubscription` adds when
+a volatile publisher (rclpy's default QoS: reliable, volatile, depth 10) appears on its topic."""
 
 COMMAND_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                             reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
-"""The plant's /engine/soi_cmd input: reliable and volatile, so that any controller, including one
-publishing with rclpy's default QoS, can drive the injector."""
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+"""The plant's engine/soi_cmd input: reliable and volatile, so that any controller, including
+one publishing with rclpy's default QoS, can drive the injector (the plant waits for a SOI
+publisher before its first cycle and every SOI answers a cycle, so no history is needed)."""
+
+
+class CycleSubscription:
+    """A per-cycle input that accepts every reliable publisher and still gets the history of
+    transient-local ones.
+
+    Why not one subscription: a transient-local subscription does not match a volatile
+    publisher (DDS refuses the pair: "offering incompatible QoS"), and a volatile one does not
+    receive the history a transient-local publisher keeps for late joiners. Jazzy's
+    ``DurabilityPolicy.BEST_AVAILABLE`` resolves the durability once, when the subscription is
+    created, from the publishers discovered at that moment (none discovered: transient-local).
+    Measured here (Fast DDS, a transient-local publisher of depth 1000 or an rclpy-default
+    publisher, 5 messages published before and 5 after the match; same result in one process
+    and across processes; ``test/test_qos_namespaces.py::test_best_available_durability``
+    repeats it)::
+
+        publisher          subscription created   matched   received
+        transient-local    before the publisher   yes       all 10
+        transient-local    after the publisher    yes       all 10
+        default (volatile) before the publisher   NO        none
+        default (volatile) after the publisher    yes       the 5 published after the match
+
+    So BEST_AVAILABLE would refuse a user's publisher started after our node, the common case
+    (``ros2 topic pub`` while the graph runs). Chosen instead: a transient-local subscription
+    (:data:`CYCLE_SUB_QOS`) whose "requested incompatible QoS" event creates, the first time a
+    volatile publisher is discovered, a second, volatile subscription (:data:`VOLATILE_SUB_QOS`)
+    on the same topic. A node with only the package's publishers has one subscription per
+    topic, as before. The volatile one also matches the transient-local publishers, so while a
+    transient-local publisher is matched its messages are taken from the transient-local
+    subscription only and the volatile one's are dropped: every message is delivered once (a
+    topic with two publishers at once breaks the one-message-per-cycle contract anyway).
+    """
+
+    def __init__(self, node: Node, msg_type, topic: str, callback: Callable, raw: bool = False):
+        self.node, self.msg_type, self.callback, self.raw = node, msg_type, callback, raw
+        self.durable = node.create_subscription(
+            msg_type, topic, callback, CYCLE_SUB_QOS, raw=raw,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible))
+        self.volatile = None
+
+    @property
+    def topic_name(self) -> str:
+        """The subscription's fully resolved topic name."""
+        return self.durable.topic_name
+
+    def _on_incompatible(self, event) -> None:
+        if self.volatile is not None or int(event.last_policy_kind) != int(QoSPolicyKind.DURABILITY):
+            return
+        self.node.get_logger().info(f"a volatile publisher appeared on {self.topic_name}: "
+                                    "subscribing with volatile durability as well")
+        self.volatile = self.node.create_subscription(self.msg_type, self.topic_name, self._on_volatile,
+                                                      VOLATILE_SUB_QOS, raw=self.raw)
+
+    def _on_volatile(self, msg) -> None:
+        if self.durable.get_publisher_count() == 0:
+            self.callback(msg)
+
+    def get_publisher_count(self) -> int:
+        """Publishers matched (the volatile subscription, once it exists, matches all of them)."""
+        if self.volatile is not None:
+            return self.volatile.get_publisher_count()
+        return self.durable.get_publisher_count()
+
+    def destroy(self) -> None:
+        """Destroy both subscriptions."""
+        for sub in (self.durable, self.volatile):
+            if sub is not None:
+                self.node.destroy_subscription(sub)
+
 
 DIAGNOSTICS_PERIOD = 1.0
 """Seconds (wall clock) between routine /diagnostics reports; changes are reported at once."""

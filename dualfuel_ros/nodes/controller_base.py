@@ -10,7 +10,7 @@ from std_msgs.msg import Float64
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.control.input_guard import InputGuard
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param,
+from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CycleSubscription, Health, bool_param,
                                        declare_model_coefficients, float_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
@@ -29,8 +29,8 @@ class SoiControllerNode(Node):
             soi_min=float_param(self, "soi_min", -25.0, "earliest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
             soi_max=float_param(self, "soi_max", 5.0, "latest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
             resolution=float_param(self, "soi_resolution", 0.1, "SOI command resolution (0 = none)", 0.0, 1.0, "CAD"))
-        self.drive = bool_param(self, "drive_injector", True, "publish on /engine/soi_cmd; false = shadow "
-                                "mode, only /control/<name>/soi")
+        self.drive = bool_param(self, "drive_injector", True, "publish on engine/soi_cmd; false = shadow "
+                                "mode, only control/<name>/soi")
         self.soi_initial = float_param(self, "soi_initial", -5.0, "SOI sent while the engine is motored "
                                        "and before the first computed command", -45.0, 25.0, "CAD aTDC")
         self.soi = self.soi_initial
@@ -39,10 +39,10 @@ class SoiControllerNode(Node):
         self.pub_cmd = self.create_publisher(Float64, topics.SOI_CMD, CYCLE_PUB_QOS) if self.drive else None
         self.input_topics, lags = self.inputs()
         self.cycles = CycleAssembler(list(self.input_topics.values()), lags)
-        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data), CYCLE_SUB_QOS)
+        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
                      for t in self.input_topics.values()]
         self.health = Health(self)
-        self.health.set("ok", f"waiting for {', '.join(self.input_topics.values())}",
+        self.health.set("ok", f"waiting for {', '.join(s.topic_name for s in self.subs)}",
                         mode="driving injector" if self.drive else "shadow")
 
     def _on(self, topic, value):

@@ -10,7 +10,7 @@ from std_msgs.msg import Float64
 
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, float_param, run_node
+from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CycleSubscription, Health, float_param, run_node
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
 INPUTS = (topics.O2_AMBIENT, topics.O2_INTAKE, topics.O2_EXHAUST)
@@ -25,7 +25,7 @@ class EgrEstimatorNode(Node):
             egr_max=float_param(self, "egr_max", 0.9, "estimates are clipped to [0, egr_max]", 0.01, 0.95))
         self.pub = self.create_publisher(Float64, topics.EGR_ESTIMATE, CYCLE_PUB_QOS)
         self.cycles = CycleAssembler(INPUTS)
-        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data), CYCLE_SUB_QOS)
+        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
                      for t in INPUTS]
         self.health = Health(self)
         self.health.set("ok", "waiting for O2 sensors")

@@ -24,7 +24,7 @@ from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, D
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, float_param,
+from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CycleSubscription, Health, float_param,
                                        int_param, run_node, steady_clock, str_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
@@ -43,7 +43,7 @@ class PlantNode(Node):
         self.duration = float_param(self, "duration", 0.0, "simulated time after which the plant stops "
                                     "(0 = run until shut down)", 0.0, 1e6, "s")
         self.demand_source = str_param(self, "demand_source", "auto", "where the operating point comes "
-                                       "from: the test bench's /bench/demand/* topics, the parameters "
+                                       "from: the test bench's bench/demand/* topics, the parameters "
                                        "below, or auto (the bench if one is publishing)", DEMAND_SOURCES)
         params = {}
         for name, default, desc in (("speed", 1200.0, "engine speed"),
@@ -92,8 +92,8 @@ class PlantNode(Node):
         self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, COMMAND_SUB_QOS)
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
-        self.sub_demand = [self.create_subscription(Float64, t, lambda m, t=t: self._on_demand(t, m.data),
-                                                    CYCLE_SUB_QOS) for t in topics.DEMAND.values()]
+        self.sub_demand = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on_demand(t, m.data))
+                           for t in topics.DEMAND.values()]
         self.health = Health(self)
         self.bench = False
         self.state = "waiting"  # waiting -> need_demand -> need_soi -> ... -> finished
@@ -104,7 +104,7 @@ class PlantNode(Node):
         self._published_at = 0.0
         self._started_at = 0.0
         self.timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady_clock())
-        self.health.set("ok", "waiting for a SOI publisher on /engine/soi_cmd", state=self.state)
+        self.health.set("ok", f"waiting for a SOI publisher on {self.sub_soi.topic_name}", state=self.state)
 
     # -- start ----------------------------------------------------------------------------------
     def _use_bench(self) -> bool:

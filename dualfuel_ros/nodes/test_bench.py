@@ -17,7 +17,7 @@ from std_msgs.msg import Float64
 from dualfuel_ros.cases import load_case
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, run_node, str_param
+from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CycleSubscription, Health, run_node, str_param
 from dualfuel_ros.resources import config_path
 
 
@@ -40,7 +40,7 @@ class EngineTestBenchNode(Node):
         self.case = load_case(resolve_case(name))
         self.pub_ref = self.create_publisher(Float64, topics.CA50_REF, CYCLE_PUB_QOS)
         self.pub = {k: self.create_publisher(Float64, t, CYCLE_PUB_QOS) for k, t in topics.DEMAND.items()}
-        self.sub = self.create_subscription(Clock, topics.CLOCK, self._on_clock, CYCLE_SUB_QOS)
+        self.sub = CycleSubscription(self, Clock, topics.CLOCK, self._on_clock)
         self.cycle = 0
         self.health = Health(self)
         self.health.set("ok", f"playing {self.case.name}: {self.case.description}", case=self.case.name)

@@ -1,39 +1,50 @@
-"""Topic names (the contract documented in docs/topics.md) and the test bench's demand topics."""
+"""Topic names of the graph, relative to the node's namespace, and the test bench's demand topics.
+
+Inside the nodes every name is relative ("engine/ca50"), so that in the default namespace the
+names are the contract's (``/engine/ca50``) and ``--ros-args -r __ns:=/rig2`` or a remapping
+(``-r engine/speed:=/engine/speed``) places a node, or a whole graph, elsewhere. Two names stay
+absolute, as ROS convention expects: ``/clock`` (rclpy's time source subscribes to the absolute
+``/clock`` whatever the node's namespace; a relative "clock" would resolve to ``/<ns>/clock``,
+which ``use_sim_time`` never reads) and ``/diagnostics`` (one aggregated topic per ROS graph).
+The contract, with types and units, is docs/topics.md.
+A namespaced graph of ``dualfuel run --namespace X`` remaps ``/clock`` to ``/X/clock`` (see
+:func:`resolve`), so that two simulated clocks in one domain do not mix.
+"""
 
 CLOCK = "/clock"
-SPEED = "/engine/speed"
-PHI_NG = "/engine/phi_ng"
-PHI_DI = "/engine/phi_di"
-P_IVC = "/engine/p_ivc"
-T_IVC = "/engine/t_ivc"
-O2_AMBIENT = "/engine/o2/ambient"
-O2_INTAKE = "/engine/o2/intake"
-O2_EXHAUST = "/engine/o2/exhaust"
-EGR_ESTIMATE = "/engine/egr_estimate"
-CA50_MEASURED = "/engine/ca50_measured"
-CA50 = "/engine/ca50"
-SOC = "/engine/soc"
-EGR = "/engine/egr"
-X_R = "/engine/x_r"
-IMEP = "/engine/imep"
-CYLINDER_PRESSURE = "/engine/cylinder_pressure"
-CA50_REF = "/control/ca50_ref"
-ADAPTIVE_SOI = "/control/adaptive/soi"
-FEEDFORWARD_SOI = "/control/feedforward/soi"
-SOI_CMD = "/engine/soi_cmd"
-SOI_APPLIED = "/engine/soi_applied"  # the SOI the injector actually used (after limits, quantisation, faults)
-ADAPTIVE_ALPHA = "/control/adaptive/alpha"
-ADAPTIVE_BETA = "/control/adaptive/beta"
+SPEED = "engine/speed"
+PHI_NG = "engine/phi_ng"
+PHI_DI = "engine/phi_di"
+P_IVC = "engine/p_ivc"
+T_IVC = "engine/t_ivc"
+O2_AMBIENT = "engine/o2/ambient"
+O2_INTAKE = "engine/o2/intake"
+O2_EXHAUST = "engine/o2/exhaust"
+EGR_ESTIMATE = "engine/egr_estimate"
+CA50_MEASURED = "engine/ca50_measured"
+CA50 = "engine/ca50"
+SOC = "engine/soc"
+EGR = "engine/egr"
+X_R = "engine/x_r"
+IMEP = "engine/imep"
+CYLINDER_PRESSURE = "engine/cylinder_pressure"
+CA50_REF = "control/ca50_ref"
+ADAPTIVE_SOI = "control/adaptive/soi"
+FEEDFORWARD_SOI = "control/feedforward/soi"
+SOI_CMD = "engine/soi_cmd"
+SOI_APPLIED = "engine/soi_applied"  # the SOI the injector used (after limits, resolution, faults)
+ADAPTIVE_ALPHA = "control/adaptive/alpha"
+ADAPTIVE_BETA = "control/adaptive/beta"
 DIAGNOSTICS = "/diagnostics"
 
 # the test bench's operating-point demands to the plant (one message per cycle each)
 DEMAND = {
-    "speed": "/bench/demand/speed",        # rpm
-    "p_im": "/bench/demand/p_im",          # intake-manifold pressure, bar absolute
-    "t_im": "/bench/demand/t_im",          # intake-manifold temperature, K
-    "phi_di": "/bench/demand/phi_di",
-    "phi_ng": "/bench/demand/phi_ng",
-    "egr": "/bench/demand/egr",            # EGR valve command, mass fraction
+    "speed": "bench/demand/speed",        # rpm
+    "p_im": "bench/demand/p_im",          # intake-manifold pressure, bar absolute
+    "t_im": "bench/demand/t_im",          # intake-manifold temperature, K
+    "phi_di": "bench/demand/phi_di",
+    "phi_ng": "bench/demand/phi_ng",
+    "egr": "bench/demand/egr",            # EGR valve command, mass fraction
 }
 
 PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
@@ -50,3 +61,20 @@ TYPES = {t: "std_msgs/msg/Float64" for t in PER_CYCLE}
 TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
               DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"})
 """Message type of every topic of the graph."""
+
+
+def resolve(topic: str, namespace: str = "") -> str:
+    """The absolute name a node in ``namespace`` uses for ``topic`` in a ``dualfuel run`` graph.
+
+    Relative names are expanded as rcl expands them; ``/clock`` is remapped to ``/<ns>/clock``
+    in a namespaced graph (:data:`CLOCK`), other absolute names are unchanged.
+
+    >>> resolve(CA50), resolve(CA50, "rig2"), resolve(CLOCK, "/rig2"), resolve(DIAGNOSTICS, "rig2")
+    ('/engine/ca50', '/rig2/engine/ca50', '/rig2/clock', '/diagnostics')
+    """
+    ns = namespace.strip("/")
+    if topic == CLOCK:
+        return f"/{ns}/clock" if ns else CLOCK
+    if topic.startswith("/"):
+        return topic
+    return f"/{ns}/{topic}" if ns else f"/{topic}"

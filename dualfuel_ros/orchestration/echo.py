@@ -13,6 +13,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from dualfuel_ros import interrupts
+from dualfuel_ros.nodes.topics import resolve
 from dualfuel_ros.orchestration.recording import message_class
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -38,10 +39,13 @@ def to_yaml(msg) -> str:
     return yaml.safe_dump(to_plain(msg), default_flow_style=False, sort_keys=False, width=1000).rstrip("\n")
 
 
-def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None) -> int:
+def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None,
+         namespace: str = "") -> int:
     """Print messages on ``topic`` until ``count`` are shown or Ctrl-C. Waits up to ``wait`` s
-    for the topic to appear. Returns a process exit status."""
+    for the topic to appear. A relative ``topic`` (``engine/ca50``) is resolved in ``namespace``
+    as :func:`dualfuel_ros.nodes.topics.resolve` does. Returns a process exit status."""
     stream = stream or sys.stdout
+    topic = resolve(topic, namespace)
     ctx = Context()
     rclpy.init(context=ctx)
     node = executor = None

@@ -4,6 +4,13 @@ executor) or with every node in its own process (``--processes``), recording a b
 The graph: plant, egr_estimator, test_bench, the controller that drives the injector and, when
 the case asks for it, the other controller in shadow mode. The orchestrator adds a recorder and
 a monitor that watches /diagnostics for the plant's "finished".
+
+With a ``namespace`` the whole graph (nodes, recorder, monitor) runs under ``/<namespace>``:
+in-process nodes are created with ``namespace=``, node processes get ``-r __ns:=/<namespace>``,
+and every node gets ``-r /clock:=/<namespace>/clock`` so that two simulated clocks in one ROS
+domain do not mix (:func:`dualfuel_ros.nodes.topics.resolve`). :func:`create_node` and
+:func:`spawn_node` start one node under a namespace with extra remappings, e.g. a controller
+under ``/cyl1`` reading the engine-wide speed: ``remaps=[("engine/speed", "/engine/speed")]``.
 """
 
 from __future__ import annotations
@@ -129,6 +136,8 @@ class Monitor(Node):
 
     def __init__(self, **kwargs):
         super().__init__("dualfuel_monitor", **kwargs)
+        ns = self.get_namespace()
+        self.prefix = "" if ns == "/" else ns  # the graph's nodes are /<ns>/<name>
         self.status: dict[str, dict] = {}
         self.heard: dict[str, float] = {}
         self.running_since: float | None = None
@@ -152,57 +161,104 @@ class Monitor(Node):
         if self.running_since is not None:
             give_up = min(give_up, self.running_since + UNHEARD_WHILE_RUNNING)
         return [n for n in names
-                if (now - self.heard[f"/{n}"] > timeout if f"/{n}" in self.heard else now > give_up)]
+                if (now - self.heard[f"{self.prefix}/{n}"] > timeout if f"{self.prefix}/{n}" in self.heard
+                    else now > give_up)]
 
     @property
     def plant(self) -> dict:
-        return self.status.get("/plant", {})
+        return self.status.get(f"{self.prefix}/plant", {})
 
     def finished(self) -> bool:
         return self.plant.get("state") == "finished"
 
 
-def _ros_args(params: dict) -> list[str]:
-    args = ["--ros-args"]
+def remap_args(namespace: str = "", remaps=()) -> list[str]:
+    """``-r`` arguments placing a node under ``namespace`` with the ``(from, to)`` remappings.
+
+    A relative ``from`` is expanded in the node's namespace, as rcl does: under ``/cyl1``,
+    ``("engine/speed", "/engine/speed")`` sends ``/cyl1/engine/speed`` to ``/engine/speed``.
+    In a namespace, ``/clock`` is remapped to ``/<namespace>/clock`` as well.
+
+    >>> remap_args("rig2", [("engine/speed", "/engine/speed")])
+    ['-r', '__ns:=/rig2', '-r', '/clock:=/rig2/clock', '-r', 'engine/speed:=/engine/speed']
+    """
+    ns = namespace.strip("/")
+    return (["-r", f"__ns:=/{ns}"] if ns else []) + _remap_rules(ns, remaps)
+
+
+def _remap_rules(namespace: str, remaps) -> list[str]:
+    """The ``-r`` arguments of :func:`remap_args` without the namespace."""
+    rules = [(T.CLOCK, T.resolve(T.CLOCK, namespace))] if namespace.strip("/") else []
+    return [arg for src, dst in (*rules, *remaps) for arg in ("-r", f"{src}:={dst}")]
+
+
+def in_process_args(namespace: str = "", remaps=()) -> dict:
+    """Keyword arguments of ``rclpy.node.Node`` placing an in-process node as :func:`remap_args`
+    places a node process: ``namespace=`` and the remappings as the node's own arguments."""
+    rules = _remap_rules(namespace, remaps)
+    return {"namespace": f"/{namespace.strip('/')}", "cli_args": ["--ros-args", *rules] if rules else None}
+
+
+def _ros_args(params: dict, namespace: str = "", remaps=()) -> list[str]:
+    args = ["--ros-args", *remap_args(namespace, remaps)]
     for k, v in params.items():
         text = ("true" if v else "false") if isinstance(v, bool) else repr(v) if isinstance(v, float) else str(v)
         args += ["-p", f"{k}:={text}"]
     return args
 
 
+def create_node(name: str, context: Context, params: dict | None = None, namespace: str = "",
+                remaps=()) -> Node:
+    """Node ``name`` (a key of :data:`NODES`) in this process, under ``namespace``, with the
+    ``(from, to)`` remappings and the parameters ``params``."""
+    module, cls = NODES[name]
+    node_cls = getattr(importlib.import_module(module), cls)
+    return node_cls(context=context, **in_process_args(namespace, remaps),
+                    parameter_overrides=[Parameter(k, value=v) for k, v in (params or {}).items()])
+
+
+def spawn_node(name: str, log, params: dict | None = None, namespace: str = "",
+               remaps=()) -> subprocess.Popen:
+    """Node ``name`` (a key of :data:`NODES`) in its own process, under ``namespace``, with the
+    ``(from, to)`` remappings and the parameters ``params``; its output goes to ``log`` (a file).
+
+    The process has its own session: a Ctrl-C in the terminal reaches the orchestrator, which
+    then stops the nodes in order (and does not mistake their exit for a crash)."""
+    module, _ = NODES[name]
+    return subprocess.Popen([sys.executable, "-m", module, *_ros_args(params or {}, namespace, remaps)],
+                            stdout=log, stderr=subprocess.STDOUT, text=True,
+                            env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True)
+
+
 def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, realtime: bool = False,
               executor: str = "events", progress=None, timeout: float | None = None,
-              log_dir: Path | None = None, record: bool = True) -> GraphRun:
+              log_dir: Path | None = None, record: bool = True, namespace: str = "") -> GraphRun:
     """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``
     (``record=False``: no recorder, for measuring the graph alone). With ``processes``, each
-    node's output goes to ``log_dir/<controller>_<node>.log``."""
+    node's output goes to ``log_dir/<controller>_<node>.log``. With ``namespace``, the graph
+    runs (and is recorded) under ``/<namespace>``."""
     names = graph_nodes(case, controller)
     timeout = timeout if timeout is not None else 120.0 + (case.duration * 2.0 if realtime else 0.0)
     ctx = shared_context()
     nodes, children, exe, recorder, monitor = [], {}, None, None, None
     t0 = time.perf_counter()
     try:
-        monitor = Monitor(context=ctx)
+        ns_args = in_process_args(namespace)
+        monitor = Monitor(context=ctx, **ns_args)
         exe = make_executor(executor, ctx)
         exe.add_node(monitor)
         if record:
-            recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx)
+            recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx, **ns_args)
             exe.add_node(recorder)
         for name in names:
             params = node_parameters(case, controller, name, realtime)
-            module, cls = NODES[name]
             if processes:
                 logs = Path(log_dir) if log_dir else Path(bag).parent
                 logs.mkdir(parents=True, exist_ok=True)
                 log = open(logs / f"{controller}_{name}.log", "w")
-                # own session: a Ctrl-C in the terminal reaches the orchestrator, which then stops
-                # the nodes in order (and does not mistake their exit for a crash)
-                children[name] = (subprocess.Popen(
-                    [sys.executable, "-m", module, *_ros_args(params)], stdout=log, stderr=subprocess.STDOUT,
-                    text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True), log)
+                children[name] = (spawn_node(name, log, params, namespace), log)
             else:
-                node_cls = getattr(importlib.import_module(module), cls)
-                node = node_cls(context=ctx, parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
+                node = create_node(name, ctx, params, namespace)
                 nodes.append(node)
                 exe.add_node(node)
         last, spawned = 0.0, time.monotonic()
@@ -212,14 +268,14 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
                 last = elapsed
-                progress(recorder.counts.get(T.CA50, 0) if recorder else int(monitor.plant.get("cycles", 0)),
+                progress(recorder.counts.get(T.resolve(T.CA50, namespace), 0) if recorder else int(monitor.plant.get("cycles", 0)),
                          monitor.plant)
             if elapsed > timeout:
                 stuck = monitor.plant.get("message", "no status from the plant")
                 raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
         cycles = int(monitor.plant.get("cycles", 0))
         if recorder is not None:
-            _drain(exe, recorder, cycles, expected_topics(names, controller),
+            _drain(exe, recorder, cycles, {T.resolve(t, namespace) for t in expected_topics(names, controller)},
                    check=lambda: _check_children(children, monitor, spawned))
         if progress:
             progress(cycles, monitor.plant)

@@ -17,6 +17,7 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from dualfuel_ros import interrupts
+from dualfuel_ros.orchestration.graph import in_process_args
 from dualfuel_ros.orchestration.recording import BagRecorder
 
 
@@ -24,8 +25,11 @@ def default_bag_name() -> str:
     return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
 
 
-def record(output=None, topics=None, duration=None, stream=None) -> int:
-    """Record ``topics`` (None: every topic) to ``output``; returns an exit status."""
+def record(output=None, topics=None, duration=None, stream=None, namespace: str = "") -> int:
+    """Record ``topics`` (None: every topic) to ``output``; returns an exit status.
+
+    With ``namespace``, relative topic names are resolved in it (as
+    :func:`dualfuel_ros.nodes.topics.resolve` does) and only that graph's topics are recorded."""
     stream = stream or sys.stderr
     output = Path(output or default_bag_name())
     if output.exists():
@@ -36,7 +40,7 @@ def record(output=None, topics=None, duration=None, stream=None) -> int:
     recorder = executor = None
     try:
         t_start = time.monotonic()
-        recorder = BagRecorder(output, topics, context=ctx, announce=lambda text: print(
+        recorder = BagRecorder(output, topics, context=ctx, **in_process_args(namespace), announce=lambda text: print(
             f"dualfuel record: [{time.monotonic() - t_start:6.2f} s] {text}", file=stream, flush=True))
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(recorder)

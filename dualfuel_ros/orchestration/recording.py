@@ -7,6 +7,12 @@ recorder subscribes before the graph starts and takes the publishers' transient-
 the k-th message of a per-cycle topic is stamped with the time of the k-th /clock message, i.e.
 its cycle; otherwise (``dualfuel record``, which records from the moment it subscribes) each
 message gets the latest /clock time, or the wall clock when nothing publishes /clock.
+
+Topic names in the bag are the absolute names on the wire: a graph run under namespace ``X``
+(``dualfuel run --namespace X``) is recorded as ``/X/engine/ca50``, ``/X/clock`` ... and the
+recorder keeps only the /diagnostics messages of the nodes under ``/X``, so that a bag holds
+nothing of another graph sharing the domain. Readers resolve names with
+:func:`dualfuel_ros.nodes.topics.resolve`.
 """
 
 from __future__ import annotations
@@ -19,10 +25,11 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.nodes.common import CYCLE_SUB_QOS, steady_clock
+from dualfuel_ros.nodes.common import CycleSubscription, steady_clock
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -45,18 +52,27 @@ DISCOVERY_PERIOD = 0.1  # s
 
 
 class BagRecorder(Node):
-    """Subscribes to the selected topics as they appear and writes them to ``bag_path``."""
+    """Subscribes to the selected topics as they appear and writes them to ``bag_path``.
+
+    ``topics`` and the keys of ``known_types`` may be relative: they are resolved in the
+    recorder's namespace (the node's ``namespace``, and the /clock remapping of
+    :func:`dualfuel_ros.nodes.topics.resolve`).
+    """
 
     def __init__(self, bag_path, topics=None, align_cycles=False, known_types=None,
                  node_name="dualfuel_recorder", announce=None, **kwargs):
         super().__init__(node_name, **kwargs)
+        ns = self.get_namespace()
+        self.namespace = "" if ns == "/" else ns
+        self.clock_topic = T.resolve(T.CLOCK, self.namespace)
+        self.per_cycle = {T.resolve(t, self.namespace) for t in T.PER_CYCLE}
         self.bag_path = Path(bag_path)
         if self.bag_path.exists():
             raise ValueError(f"bag {self.bag_path} already exists; choose another -o or remove it")
         self.bag_path.parent.mkdir(parents=True, exist_ok=True)
         self.writer = Writer(self.bag_path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
-        self.selection = None if topics is None else set(topics)
+        self.selection = None if topics is None else {T.resolve(t, self.namespace) for t in topics}
         self.align = align_cycles
         self.connections = {}
         self.types: dict[str, str] = {}
@@ -69,7 +85,8 @@ class BagRecorder(Node):
         self.closed = False
         self.announce = announce
         for name, msgtype in (known_types or {}).items():
-            self._subscribe(name, msgtype, CYCLE_SUB_QOS if name in T.PER_CYCLE else None)
+            name = T.resolve(name, self.namespace)
+            self._subscribe(name, msgtype, per_cycle=name in self.per_cycle)
         self._discover()
         self.timer = self.create_timer(DISCOVERY_PERIOD, self._discover, clock=steady_clock())
 
@@ -79,9 +96,11 @@ class BagRecorder(Node):
                 continue
             if self.selection is not None and name not in self.selection:
                 continue
+            if self.namespace and not (name.startswith(f"{self.namespace}/") or name == T.DIAGNOSTICS):
+                continue  # a namespaced recorder keeps to its own graph
             self._subscribe(name, types[0])
 
-    def _subscribe(self, name: str, msgtype: str, qos: QoSProfile | None = None) -> None:
+    def _subscribe(self, name: str, msgtype: str, per_cycle: bool = False) -> None:
         if msgtype not in TYPESTORE.types:
             self.skipped.add(name)
             self.get_logger().warning(f"not recording {name}: no message definition for {msgtype}")
@@ -94,11 +113,14 @@ class BagRecorder(Node):
             return
         self.types[name] = msgtype
         self.counts[name] = 0
-        qos = qos or offered_qos(self, name)
         if self.announce:
             self.announce(f"subscribed to {name} ({msgtype})")
-        self.subs[name] = self.create_subscription(pytype, name, lambda raw, n=name: self._on(n, raw),
-                                                   qos, raw=True)
+        callback = lambda raw, n=name: self._on(n, raw)  # noqa: E731
+        if per_cycle:  # the publishers' whole history, and any volatile publisher as well
+            self.subs[name] = CycleSubscription(self, pytype, name, callback, raw=True)
+        else:
+            self.subs[name] = self.create_subscription(pytype, name, callback, offered_qos(self, name),
+                                                       raw=True)
 
     def _write(self, name: str, stamp: int, raw) -> None:
         """Write one message; a topic's connection is added with its first message, so topics
@@ -116,16 +138,18 @@ class BagRecorder(Node):
         the wall clock in a graph without /clock."""
         if self.clock_times:
             return self.clock_times[-1]
-        if self.count_publishers(T.CLOCK) > 0:
+        if self.count_publishers(self.clock_topic) > 0:
             return None
         return time.time_ns()
 
     def _on(self, name: str, raw: bytes):
         if self.closed:
             return
+        if name == T.DIAGNOSTICS and self.namespace and not self._own_diagnostics(raw):
+            return
         k = self.counts[name]
         self.counts[name] = k + 1
-        if name == T.CLOCK:
+        if name == self.clock_topic:
             c = deserialize_message(raw, Clock).clock
             self.clock_times.append(c.sec * 1_000_000_000 + c.nanosec)
             self._write(name, self.clock_times[-1], raw)
@@ -134,7 +158,7 @@ class BagRecorder(Node):
                 self._write(other, self.clock_times[0], data)
             self.before_clock.clear()
             return
-        if self.align and name in T.PER_CYCLE:
+        if self.align and name in self.per_cycle:
             if k < len(self.clock_times):
                 self._write(name, self.clock_times[k], raw)
             else:
@@ -145,6 +169,11 @@ class BagRecorder(Node):
             self.before_clock.append((name, raw))
         else:
             self._write(name, stamp, raw)
+
+    def _own_diagnostics(self, raw: bytes) -> bool:
+        """Whether a /diagnostics message comes from a node in the recorder's namespace."""
+        status = deserialize_message(raw, DiagnosticArray).status
+        return bool(status) and all(s.name.startswith(f"{self.namespace}/") for s in status)
 
     def _flush_pending(self):
         for name, items in self.pending.items():

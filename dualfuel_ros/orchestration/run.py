@@ -36,13 +36,18 @@ def memory_mb() -> dict:
     return out
 
 
-def traces_from_bag(bag) -> dict[str, np.ndarray]:
-    """Per-cycle arrays (index k = cycle k) of a run's bag; ``time`` from /clock."""
-    data = read_bag(bag, set(TRACE_TOPICS.values()) | {T.CLOCK})
-    clock = data.get(T.CLOCK, [])
+def traces_from_bag(bag, namespace: str = "") -> dict[str, np.ndarray]:
+    """Per-cycle arrays (index k = cycle k) of a run's bag; ``time`` from /clock.
+
+    ``namespace``: that of the run (``dualfuel run --namespace``), whose bag holds the names
+    under ``/<namespace>``."""
+    names = {key: T.resolve(topic, namespace) for key, topic in TRACE_TOPICS.items()}
+    clock_topic = T.resolve(T.CLOCK, namespace)
+    data = read_bag(bag, set(names.values()) | {clock_topic})
+    clock = data.get(clock_topic, [])
     out = {"time": np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock])}
     n = len(out["time"])
-    for key, topic in TRACE_TOPICS.items():
+    for key, topic in names.items():
         values = [m.data for _, m in data.get(topic, [])]
         arr = np.full(n, np.nan)
         arr[: min(n, len(values))] = values[:n]
@@ -51,15 +56,17 @@ def traces_from_bag(bag) -> dict[str, np.ndarray]:
 
 
 def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, executor="events",
-             progress=None) -> dict:
-    """Run every controller of the case; write bags, metrics.json and the figure into ``out_dir``."""
+             progress=None, namespace: str = "") -> dict:
+    """Run every controller of the case; write bags, metrics.json and the figure into ``out_dir``.
+
+    With ``namespace``, the graph runs under ``/<namespace>`` (its bags hold those names)."""
     case = case if isinstance(case, Case) else load_case(case)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     case = materialise(case, out_dir)
     results = {"case": case.name, "description": case.description, "duration": case.duration,
                "mode": ("realtime" if realtime else "lockstep") + (", processes" if processes else ", one executor"),
-               "runs": {}}
+               "namespace": f"/{namespace.strip('/')}", "runs": {}}
     traces = {}
     for controller in case.controllers:
         bag = out_dir / "bag" / controller
@@ -72,9 +79,9 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
                 progress(f"{case.name} {c}: cycle {done}" + (f" ({t})" if t.startswith("finished") else ""))
         mem_start = memory_mb()
         run = run_graph(case, controller, bag, processes=processes, realtime=realtime, executor=executor,
-                        progress=report, log_dir=out_dir / "logs")
+                        progress=report, log_dir=out_dir / "logs", namespace=namespace)
         mem_end = memory_mb()
-        tr = traces_from_bag(bag)
+        tr = traces_from_bag(bag, namespace)
         traces[controller] = tr
         fired = np.isfinite(tr["ca50"])
         metrics = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"], fired, case)
