@@ -83,6 +83,7 @@ def test_qos_as_documented():
         assert qos.reliability == ReliabilityPolicy.RELIABLE
         assert qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
     assert common.COMMAND_SUB_QOS.durability == DurabilityPolicy.VOLATILE
+    assert common.VOLATILE_SUB_QOS.durability == DurabilityPolicy.VOLATILE
     text = read("topics.md")
     assert f"keep last {common.HISTORY_DEPTH}" in text
     assert f"keep last {common.COMMAND_SUB_QOS.depth}" in text

@@ -49,7 +49,7 @@ class AdaptiveNode(SoiControllerNode):
         with the feedforward fallback, the feedforward controller's SOI of this cycle."""
         self.fallback_enabled = bool_param(
             self, "fallback_to_feedforward", False, "when CA50 feedback is lost, hand the injector "
-            "to control/feedforward/soi (needs the feedforward controller running)")
+            "to /control/feedforward/soi (needs the feedforward controller running)")
         self.supervisor = FeedbackSupervisor(
             loss_cycles=int_param(self, "feedback_loss_cycles", 3, "cycles without a valid CA50 after "
                                   "which the feedback counts as lost", 1, 1000),

@@ -29,8 +29,8 @@ class SoiControllerNode(Node):
             soi_min=float_param(self, "soi_min", -25.0, "earliest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
             soi_max=float_param(self, "soi_max", 5.0, "latest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
             resolution=float_param(self, "soi_resolution", 0.1, "SOI command resolution (0 = none)", 0.0, 1.0, "CAD"))
-        self.drive = bool_param(self, "drive_injector", True, "publish on engine/soi_cmd; false = shadow "
-                                "mode, only control/<name>/soi")
+        self.drive = bool_param(self, "drive_injector", True, "publish on /engine/soi_cmd; false = shadow "
+                                "mode, only /control/<name>/soi")
         self.soi_initial = float_param(self, "soi_initial", -5.0, "SOI sent while the engine is motored "
                                        "and before the first computed command", -45.0, 25.0, "CAD aTDC")
         self.soi = self.soi_initial

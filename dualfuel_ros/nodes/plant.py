@@ -43,7 +43,7 @@ class PlantNode(Node):
         self.duration = float_param(self, "duration", 0.0, "simulated time after which the plant stops "
                                     "(0 = run until shut down)", 0.0, 1e6, "s")
         self.demand_source = str_param(self, "demand_source", "auto", "where the operating point comes "
-                                       "from: the test bench's bench/demand/* topics, the parameters "
+                                       "from: the test bench's /bench/demand/* topics, the parameters "
                                        "below, or auto (the bench if one is publishing)", DEMAND_SOURCES)
         params = {}
         for name, default, desc in (("speed", 1200.0, "engine speed"),
