@@ -10,7 +10,7 @@ from std_msgs.msg import Float64
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.control.input_guard import InputGuard
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param,
+from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CycleSubscription, Health, bool_param,
                                        declare_model_coefficients, float_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
@@ -39,10 +39,10 @@ class SoiControllerNode(Node):
         self.pub_cmd = self.create_publisher(Float64, topics.SOI_CMD, CYCLE_PUB_QOS) if self.drive else None
         self.input_topics, lags = self.inputs()
         self.cycles = CycleAssembler(list(self.input_topics.values()), lags)
-        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data), CYCLE_SUB_QOS)
+        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
                      for t in self.input_topics.values()]
         self.health = Health(self)
-        self.health.set("ok", f"waiting for {', '.join(self.input_topics.values())}",
+        self.health.set("ok", f"waiting for {', '.join(s.topic_name for s in self.subs)}",
                         mode="driving injector" if self.drive else "shadow")
 
     def _on(self, topic, value):
