@@ -83,6 +83,73 @@ class Demand:
             check_range(name, getattr(self, name), lo, hi, unit=unit)
 
 
+def compose_charge(demand: Demand, fired: bool, residual_mass: float, residual_t: float,
+                   residual_o2: float, r_gas: float, egr: float, x_o2_egr: float,
+                   geometry: EngineGeometry = TABLE1):
+    """Trapped charge of one cylinder from the manifold state; T_IVC from mixing with the residual.
+
+    T_IVC and the trapped mass depend on each other (the residual's share of the mass sets
+    the mixing temperature); the fixed point converges in a few steps, iterated here on the
+    ideal-gas mass with the previous cycle's gas constant ``r_gas`` (J/(kg K)) before composing
+    the charge once.
+
+    Parameters
+    ----------
+    demand : Demand
+        The cylinder's operating point (its own fuelling when cylinders differ).
+    fired : bool
+        False for a motored cycle (no fuel).
+    residual_mass, residual_t, residual_o2 : float
+        The gas kept from the previous cycle: kg, K, O2 mass fraction.
+    r_gas : float
+        Gas constant of the previous cycle's charge, J/(kg K).
+    egr, x_o2_egr : float
+        EGR mass fraction the cylinder draws and the O2 mass fraction of that recirculated gas.
+    geometry : EngineGeometry
+        The cylinder's geometry.
+
+    Returns
+    -------
+    (Composition, float)
+        The trapped charge and T_IVC, K.
+    """
+    p_ivc = demand.p_im
+    pv = p_ivc * 1e5 * geometry.volume(geometry.theta_ivc)
+    t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
+    for _ in range(4):
+        y_r = residual_mass * r_gas * t_ivc / pv
+        t_ivc = float(gx.ivc_temperature(demand.t_im, residual_t, y_r))
+    comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng, egr,
+                             x_o2_egr, residual_mass, residual_o2, fired, geometry)
+    return comp, t_ivc
+
+
+def residual_state(res: CycleResult, p_im: float, geometry: EngineGeometry = TABLE1):
+    """Residual mass (kg) and temperature (K) one cylinder keeps from its cycle ``res``
+    (:func:`gas_exchange.residual_gas` at the exhaust back-pressure of intake pressure ``p_im``)."""
+    m_r, t_r = gx.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * p_im, geometry)
+    return float(m_r[0]), float(t_r[0])
+
+
+def injector_soi(soi: float) -> tuple[float, bool]:
+    """The SOI the injector applies for command ``soi`` (CAD aTDC): rounded to
+    :data:`SOI_RESOLUTION` and clamped to :data:`SOI_WINDOW`; and whether it was clamped."""
+    lo, hi = SOI_WINDOW
+    applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
+    return round(applied, 6), not lo <= soi <= hi
+
+
+def variability_scales(rng: np.random.Generator, config: "EngineConfig") -> tuple[float, float]:
+    """One cycle's multipliers on the pilot ignition delay and the diffusion burn duration,
+    exp(sigma z) with sigma ``config.ignition_variability`` / ``burn_variability`` (1 when 0,
+    without drawing)."""
+    scale_ign = math.exp(config.ignition_variability * rng.standard_normal()) \
+        if config.ignition_variability > 0 else 1.0
+    scale_burn = math.exp(config.burn_variability * rng.standard_normal()) \
+        if config.burn_variability > 0 else 1.0
+    return scale_ign, scale_burn
+
+
 SENSOR_NAMES = ("p_ivc", "t_ivc", "o2_ambient", "o2_intake", "o2_exhaust", "ca50")
 
 
@@ -254,25 +321,12 @@ class Engine:
 
     # -- physics helpers ------------------------------------------------------------------------
     def _residual(self, res: CycleResult, demand: Demand):
-        m_r, t_r = gx.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * demand.p_im, self.geometry)
-        return float(m_r[0]), float(t_r[0])
+        return residual_state(res, demand.p_im, self.geometry)
 
     def _compose(self, demand: Demand, fired: bool):
-        """Trapped charge from the manifold state; T_IVC from mixing with the residual.
-
-        T_IVC and the trapped mass depend on each other (the residual's share of the mass sets
-        the mixing temperature); the fixed point converges in a few steps, iterated here on the
-        ideal-gas mass with the previous cycle's gas constant before composing the charge once.
-        """
-        p_ivc = demand.p_im
-        pv = p_ivc * 1e5 * self.geometry.volume(self.geometry.theta_ivc)
-        t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
-        for _ in range(4):
-            y_r = self._residual_mass * self._r_gas * t_ivc / pv
-            t_ivc = float(gx.ivc_temperature(demand.t_im, self._residual_t, y_r))
-        comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng,
-                                 self.airpath.egr, self.airpath.x_o2_of_egr_in_manifold,
-                                 self._residual_mass, self._residual_o2, fired, self.geometry)
+        comp, t_ivc = compose_charge(demand, fired, self._residual_mass, self._residual_t,
+                                     self._residual_o2, self._r_gas, self.airpath.egr,
+                                     self.airpath.x_o2_of_egr_in_manifold, self.geometry)
         self._r_gas = float(comp.charge.r_gas[0])
         return comp, t_ivc
 
@@ -343,18 +397,13 @@ class Engine:
         lost = any(f.type == "soi_loss" and f.active(self.time) for f in self.config.faults)
         if lost:
             soi = self.soi  # the command never reached the injector: it holds the previous SOI
-        lo, hi = SOI_WINDOW
-        applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
-        applied = round(applied, 6)
-        scale_ign = math.exp(self.config.ignition_variability * self.rng.standard_normal()) \
-            if self.config.ignition_variability > 0 else 1.0
-        scale_burn = math.exp(self.config.burn_variability * self.rng.standard_normal()) \
-            if self.config.burn_variability > 0 else 1.0
+        applied, clamped = injector_soi(soi)
+        scale_ign, scale_burn = variability_scales(self.rng, self.config)
         res = closed_cycle(comp.charge, np.array([applied]), self.geometry, self.theta,
                            delay_scale=scale_ign, burn_scale=scale_burn)
         ca50 = float(res.ca50[0])
         out = CycleOutputs(
-            index=self.index, time=self.time, soi=applied, soi_clamped=not lo <= soi <= hi,
+            index=self.index, time=self.time, soi=applied, soi_clamped=clamped,
             soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read_at(ca50, dt, self.time),
             soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
