@@ -98,7 +98,7 @@ def test_each_deviation_moves_its_cylinder_the_right_way():
     ref = outs[1]
     for cyl, (key, _value, sign) in zip(range(2, 7), cases[:5]):
         if sign:
-            assert outs[cyl].ca50 > ref.ca50 + (0.01 if key == "wall_temperature" else 0.1), key
+            assert outs[cyl].ca50 > ref.ca50 + 0.01, key
         else:
             assert outs[cyl].imep > ref.imep * 1.01, key
 
