@@ -26,6 +26,15 @@ A case file is YAML::
       burn_variability: 0.0
       sensors:                     # noise / bias / lag per sensor
         ca50: {noise: 0.5}
+    cylinders: 6                   # optional, 1-6 (default 1: the single cylinder of today)
+    cylinder_variation:            # optional with cylinders >= 2: SD over the cylinders
+      injector_timing: 0.5         # CAD, injector timing offset
+      pilot_quantity: 4.0          # %, pilot quantity error
+      compression_ratio: 0.15      # compression-ratio spread
+      egr_maldistribution: 8.0     # %, relative
+      ng_maldistribution: 4.0      # %, relative
+      wall_temperature: 10.0       # K
+      seed: 0                      # seed of the deviations (not of the noise)
     faults:                        # optional fault injection, in simulated time
       - {type: nan, sensor: ca50, start: 4.0, end: 6.0}      # also: inf, stuck, bias (+ value)
       - {type: soi_loss, start: 3.0, end: 3.5}               # commands do not reach the injector
@@ -41,6 +50,7 @@ from pathlib import Path
 
 import yaml
 
+from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, VARIATION
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES
 
 CONTROLLERS = ("adaptive", "feedforward")
@@ -59,7 +69,7 @@ SIGNALS = {
 """Scheduled signals with the plant's validity limits."""
 
 TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial", "changes",
-            "plant", "faults"}
+            "plant", "faults", "cylinders", "cylinder_variation"}
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
 SENSOR_KEYS = {"noise", "bias", "lag"}
 CHANGE_KEYS = {"at", "ramp", "set"}
@@ -67,6 +77,7 @@ FAULT_KEYS = {"type", "sensor", "start", "end", "value"}
 SENSOR_LIMITS = {"noise": (0.0, 1e3), "bias": (-1e3, 1e3), "lag": (0.0, 1e3)}
 """Ranges of a sensor's noise, bias (signal units) and lag (s): those the plant node declares for
 its ``sensors.<sensor>.<key>`` parameters, so a case file the parser accepts also starts."""
+VARIATION_KEYS = {*VARIATION, "seed"}
 
 
 class CaseError(ValueError):
@@ -93,6 +104,8 @@ class Case:
     plant: dict = field(default_factory=dict)
     faults: tuple = ()
     path: str = ""
+    cylinders: int = 1
+    cylinder_variation: dict = field(default_factory=dict)
 
     def value(self, signal: str, t: float) -> float:
         """The scheduled value of ``signal`` at simulated time ``t`` (s).
@@ -232,9 +245,39 @@ def parse_case(doc, path: str = "<case>") -> Case:
     if not isinstance(faults, list):
         raise _err(path, "faults", faults, "must be a list")
     faults = tuple(_fault(path, i, f, duration) for i, f in enumerate(faults))
+    cylinders, variation = _cylinders(path, doc)
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
-                plant=plant_out, faults=tuple(faults), path=str(path))
+                plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,
+                cylinder_variation=variation)
+
+
+def _cylinders(path, doc) -> tuple[int, dict]:
+    """``cylinders`` (1-6) and ``cylinder_variation`` (SD per deviation, and a seed)."""
+    n = doc.get("cylinders", 1)
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_CYLINDERS:
+        raise _err(path, "cylinders", n, f"must be a whole number 1-{MAX_CYLINDERS}")
+    var = doc.get("cylinder_variation")
+    if var is None:
+        return n, {}
+    if not isinstance(var, dict):
+        raise _err(path, "cylinder_variation", var, "must be a mapping of "
+                   f"{', '.join(sorted(VARIATION_KEYS))}")
+    if n == 1:
+        raise _err(path, "cylinder_variation", var, "needs cylinders: 2-6 (one cylinder is its own "
+                   "nominal)")
+    _unknown(path, "cylinder_variation.", var, VARIATION_KEYS)
+    out = {}
+    for key, value in var.items():
+        where = f"cylinder_variation.{key}"
+        if key == "seed":
+            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                raise _err(path, where, value, "must be a whole number >= 0")
+            out[key] = value
+        else:
+            _, lo, hi, unit, _ = VARIATION[key]
+            out[key] = _number(path, where, value, lo, hi, unit)
+    return n, out
 
 
 def _fault(path, i, f, duration) -> dict:
@@ -294,6 +337,10 @@ def case_document(case: Case) -> dict:
         doc["plant"] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.plant.items()}
     if case.faults:
         doc["faults"] = list(case.faults)
+    if case.cylinders != 1:
+        doc["cylinders"] = case.cylinders
+    if case.cylinder_variation:
+        doc["cylinder_variation"] = dict(case.cylinder_variation)
     return doc
 
 

@@ -1,0 +1,21 @@
+# Six cylinders (Table 1 engine, default cylinder-to-cylinder variation), Table A case 6: speed 1200 -> 1500 rpm, phi_NG 0.3 -> 0.5 and EGR 0 -> 0.5 ramps over 0.5 s at 5 s (Fig. 7f)
+name: six_cylinder_case6
+description: "Six cylinders, Table A case 6: speed 1200 -> 1500 rpm, phi_NG 0.3 -> 0.5 and EGR 0 -> 0.5 ramps over 0.5 s at 5 s (Fig. 7f)"
+duration: 10.0   # s
+seed: 0
+cylinders: 6      # firing order 1-5-3-6-2-4; one controller per cylinder under /cyl<i>/
+cylinder_variation: {seed: 0}   # the default deviations (engine/multicylinder.py VARIATION)
+controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
+shadow: true     # the other controller publishes its SOI in shadow mode
+initial:
+  speed: 1200   # rpm
+  p_im_gauge: 2   # bar gauge (Table A: 2 bar)
+  t_im: 300   # K
+  phi_di: 0.4
+  phi_ng: 0.3
+  egr: 0   # mass fraction
+  ca50_ref: 8   # CAD aTDC
+changes:
+  - at: 5.0
+    ramp: 0.5   # s
+    set: {speed: 1500, phi_ng: 0.5, egr: 0.5}
