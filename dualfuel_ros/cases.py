@@ -264,8 +264,8 @@ def _cylinders(path, doc) -> tuple[int, dict]:
         raise _err(path, "cylinder_variation", var, "must be a mapping of "
                    f"{', '.join(sorted(VARIATION_KEYS))}")
     if n == 1:
-        raise _err(path, "cylinder_variation", var, "needs cylinders: 2-6 (one cylinder is its own "
-                   "nominal)")
+        raise _err(path, "cylinder_variation", var, "needs cylinders: 2-6 (one cylinder is its "
+                   "own nominal)")
     _unknown(path, "cylinder_variation.", var, VARIATION_KEYS)
     out = {}
     for key, value in var.items():

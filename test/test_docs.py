@@ -103,10 +103,20 @@ def test_every_case_key_is_documented():
 def test_case_file_example_is_valid_and_uses_every_key():
     doc = example_case()
     case = cases.parse_case(doc, "docs/case_files.md")
-    assert set(doc) == cases.TOP_KEYS
+    assert set(doc) == cases.TOP_KEYS - {"cylinders", "cylinder_variation"}  # one cylinder
     assert set(doc["plant"]) == cases.PLANT_KEYS
     assert case.value("ca50_ref", 5.0) == 8.0 and case.value("ca50_ref", 5.1) == 10.0
     assert case.value("speed", 7.5) == pytest.approx(1350.0)
+
+
+def test_six_cylinder_example_is_valid_and_every_variation_key_documented():
+    from dualfuel_ros.engine.multicylinder import VARIATION
+    text = read("case_files.md")
+    six = yaml.safe_load(re.findall(r"```yaml\n(.*?)```", text, re.S)[1])
+    case = cases.parse_case(six, "docs/case_files.md")
+    assert case.cylinders == 6 and case.cylinder_variation == {"injector_timing": 1.0, "seed": 3}
+    for key, (default, lo, hi, unit, _) in VARIATION.items():
+        assert f"| `cylinder_variation.{key}` | number | {default:g} | {lo:g} … {hi:g}" in text, key
 
 
 def test_case_sensor_limits_are_the_plant_parameters_ranges():

@@ -29,6 +29,17 @@ def test_every_figure_is_written(quick_report):
         assert f"figures/{name}" in (quick_report / "REPORT.md").read_text()
 
 
+def test_six_cylinder_section_has_every_controller_and_condition(quick_report):
+    text = (quick_report / "REPORT.md").read_text()
+    assert "## Six cylinders: cylinder-to-cylinder variation" in text
+    assert (quick_report / "figures" / "six_cylinders.png").read_bytes()[:4] == b"\x89PNG"
+    assert "figures/six_cylinders.png" in text
+    rows = re.findall(r"^\| (adaptive|feedforward) \| ([12]) \| ([0-9.]+) \| ([0-9.]+) \| (.+) \|$", text,
+                      re.MULTILINE)
+    assert len(rows) == 4, rows
+    assert re.search(r"- adaptive, condition 1: balanced after \d+ cycles", text)
+
+
 def test_every_table_cell_is_filled_from_a_measured_run(quick_report):
     text = (quick_report / "REPORT.md").read_text()
     rows = [CASE_ROW.match(line) for line in text.splitlines()]
@@ -85,7 +96,9 @@ def test_bench_runs_and_reports_every_quantity(tmp_path, capfd):
     text = capfd.readouterr().out
     results = json.loads(out.read_text())
     for key in ("plant_single", "plant_vectorised_256", "loop_without_ros", "graph_inprocess_events",
-                "graph_inprocess_single", "graph_processes", "realtime_1500", "calibration_data_s"):
+                "graph_inprocess_single", "graph_processes", "realtime_1500", "calibration_data_s",
+                "six_cylinder_lockstep", "six_cylinder_realtime_1500", "six_cylinder_realtime_2400"):
         assert key in results
     assert results["realtime_1500"]["cycles"] == 15
     assert "SOI delay p50 / p99 / max" in text and "ratio to no ROS" in text
+    assert "six cylinders, real time 2400 rpm" in text and results["six_cylinder_realtime_2400"]["cycles"] == 20

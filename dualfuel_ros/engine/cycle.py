@@ -333,8 +333,8 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     dth_d = dth_d * np.asarray(burn_scale)
     x_b = hr.double_wiebe(theta, soc, beta_p, dth_p, dth_d)
     dq = np.diff(x_b, axis=1) * charge.q_fuel[:, None]
-    t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry, FIRED_PASSES, t_guess=t_mot,
-                                  t_wall=t_wall)
+    t, p, q_wall = solve_first_law(theta, charge, dq, p_mot, soc, geometry, FIRED_PASSES,
+                                   t_guess=t_mot, t_wall=t_wall)
     work = np.sum(0.5 * (p[:, 1:] + p[:, :-1]) * 1e5 * grid.dv, axis=1)
     x_end = np.maximum(x_b[:, -1:], 1e-12)
     ca50 = np.where(fired, crossing_angle(theta, x_b / x_end, 0.5), np.nan)

@@ -29,9 +29,17 @@ from dualfuel_ros.engine.airpath import EgrPath
 from dualfuel_ros.engine.cycle import closed_cycle, crank_grid
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.heat_transfer import T_WALL
-from dualfuel_ros.engine.plant import (DEMAND_LIMITS, CycleInputs, CycleOutputs, Demand,
-                                       EngineConfig, compose_charge, injector_soi, residual_state,
-                                       variability_scales)
+from dualfuel_ros.engine.plant import (
+    DEMAND_LIMITS,
+    CycleInputs,
+    CycleOutputs,
+    Demand,
+    EngineConfig,
+    compose_charge,
+    injector_soi,
+    residual_state,
+    variability_scales,
+)
 from dualfuel_ros.engine.sensors import FaultySensor, SensorSpec
 from dualfuel_ros.engine.thermo import X_O2_AIR
 
@@ -119,7 +127,7 @@ class CylinderDeviation:
 
 
 def draw_deviations(n: int, sd: dict | None = None, seed: int = VARIATION_SEED) -> tuple:
-    """The :class:`CylinderDeviation` of each of ``n`` cylinders (index 0 = cylinder 1).
+    """Draw the :class:`CylinderDeviation` of each of ``n`` cylinders (index 0 = cylinder 1).
 
     Parameters
     ----------
@@ -141,13 +149,15 @@ def draw_deviations(n: int, sd: dict | None = None, seed: int = VARIATION_SEED) 
     firing_order(n)
     unknown = set(sd or {}) - set(VARIATION)
     if unknown:
-        raise ValueError(f"unknown cylinder variation {sorted(unknown)}; known: {', '.join(VARIATION)}")
+        raise ValueError(f"unknown cylinder variation {sorted(unknown)}; "
+                         f"known: {', '.join(VARIATION)}")
     if n == 1:
         return (CylinderDeviation(),)
     sd = {k: float(sd.get(k, v[0]) if sd else v[0]) for k, v in VARIATION.items()}
     for k, (_, lo, hi, unit, _) in VARIATION.items():
         if not (math.isfinite(sd[k]) and lo <= sd[k] <= hi):
-            raise ValueError(f"cylinder variation {k}={sd[k]!r} must be between {lo:g} and {hi:g} {unit}")
+            raise ValueError(f"cylinder variation {k}={sd[k]!r} must be between {lo:g} and "
+                             f"{hi:g} {unit}")
     z = np.random.default_rng(seed).standard_normal((len(VARIATION), n))
     values = {}
     for row, k in zip(z, VARIATION):
@@ -155,14 +165,18 @@ def draw_deviations(n: int, sd: dict | None = None, seed: int = VARIATION_SEED) 
         if k in ("egr_maldistribution", "ng_maldistribution"):
             row = row - row.mean()
         values[k] = row * scale
-    return tuple(CylinderDeviation(**{k: float(values[k][i]) for k in VARIATION}) for i in range(n))
+    return tuple(CylinderDeviation(**{k: float(values[k][i]) for k in VARIATION})
+                 for i in range(n))
 
 
 @dataclass
 class EngineCycleInputs:
-    """What the plant reports at the start of engine cycle k: the engine-wide values (measured
-    O2 fractions, the manifold's true EGR) and each cylinder's :class:`CycleInputs` (index 0 =
-    cylinder 1; their ``egr`` is what that cylinder draws)."""
+    """What the plant reports at the start of engine cycle k.
+
+    The engine-wide values (measured O2 fractions, the manifold's true EGR) and each cylinder's
+    :class:`CycleInputs` (index 0 =
+    cylinder 1; their ``egr`` is what that cylinder draws).
+    """
 
     index: int
     time: float
@@ -195,7 +209,7 @@ class _Cylinder:
         self.pending = None
 
     def demand(self, d: Demand) -> Demand:
-        """The cylinder's own fuelling: the demand with its pilot and gas deviations."""
+        """Return the cylinder's own fuelling: the demand with its pilot and gas deviations."""
         dev = self.deviation
         if dev.pilot_quantity == 0.0 and dev.ng_maldistribution == 0.0:
             return d
@@ -216,7 +230,7 @@ class _Cylinder:
         return comp, t_ivc, egr
 
     def run(self, comp, soi_applied: float, theta, delay_scale=1.0, burn_scale=1.0):
-        """The closed cycle with the injector's own timing offset on the applied SOI."""
+        """Run the closed cycle with the injector's own timing offset on the applied SOI."""
         return closed_cycle(comp.charge, np.array([soi_applied + self.deviation.injector_timing]),
                             self.geometry, theta, delay_scale=delay_scale, burn_scale=burn_scale,
                             t_wall=self.t_wall)
@@ -253,7 +267,8 @@ class MultiCylinderEngine:
         self.rng = np.random.default_rng(self.config.seed)
         self.index = 0
         self.time = 0.0
-        self.cylinders = {c: _Cylinder(c, deviations[c - 1], self.config) for c in range(1, cylinders + 1)}
+        self.cylinders = {c: _Cylinder(c, deviations[c - 1], self.config)
+                          for c in range(1, cylinders + 1)}
         # a warm engine: air path and residuals converged for fired operation at the first
         # demand and ``initial_soi`` (as Engine); the first cycles of the run are then motored
         self.airpath = self._new_airpath(X_O2_AIR)
@@ -261,7 +276,8 @@ class MultiCylinderEngine:
             for cyl in self._in_order():
                 comp, t_ivc, _ = cyl.compose(self.demand, True, self.airpath)
                 res = cyl.run(comp, self.config.initial_soi, self.theta)
-                cyl.residual_mass, cyl.residual_t = residual_state(res, self.demand.p_im, cyl.geometry)
+                cyl.residual_mass, cyl.residual_t = residual_state(res, self.demand.p_im,
+                                                                   cyl.geometry)
                 cyl.residual_o2 = cyl.x_o2_exhaust = float(comp.x_o2_exhaust[0])
                 cyl.t_ivc0 = t_ivc
             self.airpath = self._new_airpath(self._exhaust_o2())
@@ -325,7 +341,8 @@ class MultiCylinderEngine:
                     o2_exhaust=s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, self.time))
         cylinders = []
         for _, i in sorted(per_cyl):
-            i.o2_ambient, i.o2_intake, i.o2_exhaust = wide["o2_ambient"], wide["o2_intake"], wide["o2_exhaust"]
+            i.o2_ambient, i.o2_intake = wide["o2_ambient"], wide["o2_intake"]
+            i.o2_exhaust = wide["o2_exhaust"]
             cylinders.append(i)
         self._started = dt
         self._finished = []
@@ -396,18 +413,23 @@ class MultiCylinderEngine:
 
 def imbalance(seed: int = VARIATION_SEED, cylinders: int = MAX_CYLINDERS, soi: float = -5.0,
               cycles: int = 8, demand: Demand | None = None) -> dict:
-    """CA50 spread (CAD) and IMEP spread (% of the mean) of an engine with the default deviations
-    drawn with ``seed``, every cylinder at one fixed ``soi``, after ``cycles`` cycles."""
+    """Measure the CA50 spread (CAD) and IMEP spread (% of the mean) of a default engine.
+
+    The deviations are the defaults drawn with ``seed``; every cylinder runs at one fixed
+    ``soi`` for ``cycles`` cycles.
+    """
     engine = MultiCylinderEngine(demand, EngineConfig(), cylinders,
                                  draw_deviations(cylinders, seed=seed))
     for _ in range(cycles):
         _, outs = engine.run_cycle(soi)
     ca50 = np.array([o.ca50 for o in outs.values()])
     imep = np.array([o.imep for o in outs.values()])
-    return {"ca50_spread": float(np.ptp(ca50)), "imep_spread_pct": float(100 * np.ptp(imep) / imep.mean())}
+    return {"ca50_spread": float(np.ptp(ca50)),
+            "imep_spread_pct": float(100 * np.ptp(imep) / imep.mean())}
 
 
 if __name__ == "__main__":
     for s in range(6):
         r = imbalance(s)
-        print(f"seed {s}: CA50 spread {r['ca50_spread']:.2f} CAD, IMEP spread {r['imep_spread_pct']:.1f} %")
+        print(f"seed {s}: CA50 spread {r['ca50_spread']:.2f} CAD, "
+              f"IMEP spread {r['imep_spread_pct']:.1f} %")

@@ -125,24 +125,31 @@ def compose_charge(demand: Demand, fired: bool, residual_mass: float, residual_t
 
 
 def residual_state(res: CycleResult, p_im: float, geometry: EngineGeometry = TABLE1):
-    """Residual mass (kg) and temperature (K) one cylinder keeps from its cycle ``res``
-    (:func:`gas_exchange.residual_gas` at the exhaust back-pressure of intake pressure ``p_im``)."""
+    """Return the residual mass (kg) and temperature (K) a cylinder keeps from its cycle ``res``.
+
+    :func:`gas_exchange.residual_gas` at the exhaust back-pressure of intake pressure ``p_im``.
+    """
     m_r, t_r = gx.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * p_im, geometry)
     return float(m_r[0]), float(t_r[0])
 
 
 def injector_soi(soi: float) -> tuple[float, bool]:
-    """The SOI the injector applies for command ``soi`` (CAD aTDC): rounded to
-    :data:`SOI_RESOLUTION` and clamped to :data:`SOI_WINDOW`; and whether it was clamped."""
+    """Return the SOI the injector applies for command ``soi`` and whether it was clamped.
+
+    The command (CAD aTDC) is rounded to :data:`SOI_RESOLUTION` and clamped to
+    :data:`SOI_WINDOW`.
+    """
     lo, hi = SOI_WINDOW
     applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
     return round(applied, 6), not lo <= soi <= hi
 
 
 def variability_scales(rng: np.random.Generator, config: "EngineConfig") -> tuple[float, float]:
-    """One cycle's multipliers on the pilot ignition delay and the diffusion burn duration,
-    exp(sigma z) with sigma ``config.ignition_variability`` / ``burn_variability`` (1 when 0,
-    without drawing)."""
+    """Draw one cycle's multipliers on the pilot ignition delay and the diffusion burn duration.
+
+    Each is exp(sigma z) with sigma ``config.ignition_variability`` / ``burn_variability`` (1
+    when 0, without drawing).
+    """
     scale_ign = math.exp(config.ignition_variability * rng.standard_normal()) \
         if config.ignition_variability > 0 else 1.0
     scale_burn = math.exp(config.burn_variability * rng.standard_normal()) \

@@ -6,6 +6,14 @@ cycle and publish its results. Lockstep mode runs as fast as the SOI commands co
 timeout after which the previous SOI is held; real-time mode is paced by the wall clock at the
 engine's cycle period, and a SOI that misses its cycle is held and reported.
 
+With ``cylinders`` N > 1 (:mod:`dualfuel_ros.engine.multicylinder`) each cylinder's per-cycle
+signals are under ``cyl<i>/`` (``cyl<i>/engine/ca50``, ..., input ``cyl<i>/engine/soi_cmd``);
+engine-wide signals stay where they are. Lockstep waits for every cylinder's SOI, then runs the
+cylinders in firing order. Real time steps once per firing (720/N CAD): each cylinder's IVC data
+are published at its own firing, and its SOI must arrive before the next firing (120 CAD later
+with six cylinders, before its injection); a SOI that misses it is held for that cylinder and
+reported.
+
     ros2 run dualfuel_ros plant --ros-args -p mode:=realtime -p speed:=1500.0
 """
 
@@ -20,7 +28,8 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
-from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, Engine, EngineConfig
+from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, MultiCylinderEngine, draw_deviations
+from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, EngineConfig
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
@@ -77,19 +86,44 @@ class PlantNode(Node):
             sensors=sensors, faults=parse_faults(str_param(
                 self, "faults", "[]", "fault injection: a YAML list of {type: nan|inf|stuck|bias|"
                 "soi_loss, sensor, start, end, value} (times in s of simulated time)")))
-        self.engine = Engine(self.param_demand, config)
-        self.held_soi = config.initial_soi
+        n = int_param(self, "cylinders", 1, "number of cylinders (Table 1: 6, firing order "
+                      "1-5-3-6-2-4); with more than one, per-cylinder topics are under cyl<i>/",
+                      1, MAX_CYLINDERS)
+        deviations = draw_deviations(n, *parse_variation(str_param(
+            self, "cylinder_variation", "{}", "cylinder-to-cylinder deviations: a YAML mapping "
+            "of SDs (injector_timing CAD, pilot_quantity %, compression_ratio, "
+            "egr_maldistribution %, ng_maldistribution %, wall_temperature K) and seed; missing "
+            "keys take the defaults")))
+        self.engine = MultiCylinderEngine(self.param_demand, config, n, deviations)
+        self.n = n
+        self.held_soi = dict(self.engine.soi)
 
-        self.pub = {t: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
-                    for t in (*topics.PLANT_CYCLE_INPUTS, topics.CA50, topics.CA50_MEASURED, topics.SOC, topics.IMEP,
-                              topics.SOI_APPLIED)}
-        self.pub_pressure = self.create_publisher(Float64MultiArray, topics.CYLINDER_PRESSURE, CYCLE_PUB_QOS)
+        def cyl(name, c):
+            return topics.in_cylinder(name, c, n)
+
+        wide = [t for t in topics.PLANT_CYCLE_INPUTS if t not in topics.PER_CYLINDER]
+        self.pub = {t: self.create_publisher(Float64, t, CYCLE_PUB_QOS) for t in wide}
+        per_cyl = (topics.P_IVC, topics.T_IVC, topics.X_R, topics.CA50, topics.CA50_MEASURED,
+                   topics.SOC, topics.IMEP, topics.SOI_APPLIED)
+        self.pub_cyl = {c: {t: self.create_publisher(Float64, cyl(t, c), CYCLE_PUB_QOS)
+                            for t in per_cyl} for c in range(1, n + 1)}
+        self.pub_pressure = {c: self.create_publisher(
+            Float64MultiArray, cyl(topics.CYLINDER_PRESSURE, c), CYCLE_PUB_QOS)
+            for c in range(1, n + 1)}
         theta = self.engine.theta
         self._pressure_dim = MultiArrayDimension(
             label=f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) CAD aTDC; bar",
             size=theta.size, stride=theta.size)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
-        self.sub_soi = self.create_subscription(Float64, topics.SOI_CMD, self._on_soi, COMMAND_SUB_QOS)
+        self.sub_soi = {c: self.create_subscription(
+            Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, m), COMMAND_SUB_QOS)
+            for c in range(1, n + 1)}
+        self.awaiting: set[int] = set()   # cylinders whose IVC data are out and SOI is due
+        self.soi_now: dict[int, float] = {}  # each cylinder's SOI command for its coming injection
+        self.early_soi = 0
+        self.late_by_cylinder = {c: 0 for c in range(1, n + 1)}
+        self.slot = 0                      # real time: the firing (0..N-1) of the next tick
+        self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
         self.sub_demand = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on_demand(t, m.data))
@@ -101,10 +135,11 @@ class PlantNode(Node):
         self.late_soi = 0
         self.bad_soi = 0
         self.soi_delays: list[float] = []
-        self._published_at = 0.0
+        self._published_at: dict[int, float] = {}
         self._started_at = 0.0
         self.timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady_clock())
-        self.health.set("ok", f"waiting for a SOI publisher on {self.sub_soi.topic_name}", state=self.state)
+        self.health.set("ok", f"waiting for a SOI publisher on {self.sub_soi[n].topic_name}",
+                        state=self.state)
 
     # -- start ----------------------------------------------------------------------------------
     def _use_bench(self) -> bool:
@@ -113,7 +148,7 @@ class PlantNode(Node):
         return self.demand_source == "bench"
 
     def _ready(self) -> bool:
-        if self.sub_soi.get_publisher_count() == 0:
+        if any(sub.get_publisher_count() == 0 for sub in self.sub_soi.values()):
             return False
         if self.demand_source == "bench":
             return all(s.get_publisher_count() > 0 for s in self.sub_demand)
@@ -128,18 +163,19 @@ class PlantNode(Node):
                                        f"{'the test bench' if self.bench else 'parameters'}")
                 if self.mode == "realtime":
                     self.timer.cancel()
-                    self.timer = self.create_timer(float(cycle_period(self.engine.demand.speed)),
-                                                   self._tick, clock=steady_clock())
+                    self.timer = self.create_timer(self._firing_period(), self._tick,
+                                                   clock=steady_clock())
+                    self.slot = 1 % self.n  # the clock below starts the cycle: the first firing
                 self._started_at = time.perf_counter()
                 self._publish_clock()
             return
         if self.mode != "lockstep":
             return
         if self.state == "need_soi" and now - self.since > self.soi_timeout:
-            self.late_soi += 1
-            self.health.set("warn", f"no SOI command within {self.soi_timeout:g} s for cycle "
-                            f"{self.engine.index}: holding SOI {self.held_soi:.1f} CAD", late_soi=self.late_soi)
-            self._finish(self.held_soi)
+            missing = sorted(self.awaiting - set(self.soi_now))
+            for c in missing:
+                self._late(c, f"no SOI command within {self.soi_timeout:g} s")
+            self._finish_all()
         elif self.state == "need_demand" and now - self.since > self.soi_timeout:
             self.health.set("warn", f"no operating-point demand within {self.soi_timeout:g} s for cycle "
                             f"{self.engine.index}: holding the previous one")
@@ -170,79 +206,146 @@ class PlantNode(Node):
             self._start_cycle(self.demand_ready.pop(self.engine.index))
 
     def _start_cycle(self, demand: Demand) -> None:
-        i = self.engine.start_cycle(demand)
-        for topic, value in ((topics.SPEED, i.speed), (topics.PHI_NG, i.phi_ng), (topics.PHI_DI, i.phi_di),
-                             (topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc), (topics.O2_AMBIENT, i.o2_ambient),
-                             (topics.O2_INTAKE, i.o2_intake), (topics.O2_EXHAUST, i.o2_exhaust),
-                             (topics.EGR, i.egr), (topics.X_R, i.x_r)):
+        """Start engine cycle k: publish the engine-wide values and IVC data.
+
+        Each cylinder's IVC data go out now in lockstep, at its own firing in real time (the
+        first cylinder's now).
+        """
+        w = self.engine.start_cycle(demand)
+        self.inputs = w
+        for topic, value in ((topics.SPEED, w.speed), (topics.PHI_NG, w.phi_ng),
+                             (topics.PHI_DI, w.phi_di),
+                             (topics.O2_AMBIENT, w.o2_ambient), (topics.O2_INTAKE, w.o2_intake),
+                             (topics.O2_EXHAUST, w.o2_exhaust), (topics.EGR, w.egr)):
             self.pub[topic].publish(Float64(data=float(value)))
         self.state, self.since = "need_soi", time.monotonic()
-        self._published_at = time.perf_counter()
-        self._soi_this_cycle = None
+        if self.mode == "lockstep":
+            self.soi_now = {}
+        self.awaiting = set()
+        for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
+            self._publish_ivc(c)
 
-    def _on_soi(self, msg: Float64) -> None:
+    def _publish_ivc(self, c: int) -> None:
+        i = self.inputs.cylinders[c - 1]
+        pub = self.pub_cyl[c]
+        for topic, value in ((topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc),
+                             (topics.X_R, i.x_r)):
+            pub[topic].publish(Float64(data=float(value)))
+        self.awaiting.add(c)
+        self._published_at[c] = time.perf_counter()
+
+    def _on_soi(self, c: int, msg: Float64) -> None:
         soi = msg.data
         if not math.isfinite(soi):
             self.bad_soi += 1
-            self.health.set("warn", f"SOI command {soi!r} rejected: holding {self.held_soi:.1f} CAD",
-                            bad_soi=self.bad_soi)
-            soi = self.held_soi
-        if self.state != "need_soi":
-            self.held_soi = soi  # arrived between cycles (e.g. a periodic publisher): used next cycle
+            self.health.set("warn", f"{self._name(c)}SOI command {soi!r} rejected: holding "
+                            f"{self.held_soi[c]:.1f} CAD", bad_soi=self.bad_soi)
+            soi = self.held_soi[c]
+        if self.mode == "realtime" and self.state in ("need_demand", "need_soi"):
+            # the injector takes the latest command before its deadline, also one sent before
+            # the cylinder's IVC data (the adaptive law needs only engine-wide inputs and the
+            # cylinder's previous CA50)
+            if c in self.awaiting:
+                self.soi_delays.append(time.perf_counter() - self._published_at[c])
+            else:
+                self.early_soi += 1
+            self.soi_now[c] = soi
             return
-        self.soi_delays.append(time.perf_counter() - self._published_at)
-        if self.mode == "lockstep":
-            self._finish(soi)
-        else:
-            self._soi_this_cycle = soi
+        if self.state != "need_soi" or c not in self.awaiting:
+            self.held_soi[c] = soi  # arrived between cycles (a periodic publisher?): next cycle
+            return
+        self.soi_delays.append(time.perf_counter() - self._published_at[c])
+        self.soi_now[c] = soi
+        if self.mode == "lockstep" and len(self.soi_now) == self.n:
+            self._finish_all()
 
-    def _finish(self, soi: float) -> None:
-        out = self.engine.finish_cycle(soi)
-        self.held_soi = out.soi
+    def _name(self, c: int) -> str:
+        return f"cylinder {c}: " if self.n > 1 else ""
+
+    def _late(self, c: int, why: str) -> None:
+        """Cylinder ``c``'s SOI missed its cycle: held, counted and reported."""
+        self.late_soi += 1
+        self.late_by_cylinder[c] += 1
+        extra = {f"late_soi_cyl{c}": self.late_by_cylinder[c]} if self.n > 1 else {}
+        self.health.set("warn", f"{self._name(c)}{why} for cycle {self.engine.index}: holding "
+                        f"SOI {self.held_soi[c]:.1f} CAD", late_soi=self.late_soi, **extra)
+        self.soi_now[c] = self.held_soi[c]
+
+    def _finish_all(self) -> None:
+        """Lockstep: every cylinder in firing order, then the next cycle."""
+        for c in self.engine.order:
+            self._finish(c, self.soi_now[c])
+
+    def _finish(self, c: int, soi: float) -> None:
+        out = self.engine.finish_cylinder(c, soi)
+        self.awaiting.discard(c)
+        self.held_soi[c] = out.soi
+        pub = self.pub_cyl[c]
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
                              (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
-            self.pub[topic].publish(Float64(data=float(value)))
+            pub[topic].publish(Float64(data=float(value)))
         arr = Float64MultiArray()
         arr.layout.dim = [self._pressure_dim]
         arr.data = out.pressure.tolist()
-        self.pub_pressure.publish(arr)
+        self.pub_pressure[c].publish(arr)
+        name = self._name(c)
         if out.soi_lost:
-            self.health.set("warn", f"cycle {out.index}: SOI command lost before the injector (fault): "
-                            f"holding {out.soi:.1f} CAD")
-        elif self.health.message.startswith(f"cycle {out.index - 1}: SOI command lost"):
-            self.health.set("ok", f"cycle {out.index}: SOI commands reach the injector again")
+            self.health.set("warn", f"{name}cycle {out.index}: SOI command lost before the "
+                            f"injector (fault): holding {out.soi:.1f} CAD")
+        elif self.health.message.startswith(f"{name}cycle {out.index - 1}: SOI command lost"):
+            self.health.set("ok", f"{name}cycle {out.index}: SOI commands reach the injector "
+                            "again")
         if out.soi_clamped:
-            self.health.set("warn", f"SOI {soi:.2f} outside the injector window: clamped to {out.soi:.1f}")
+            self.health.set("warn", f"{name}SOI {soi:.2f} outside the injector window: clamped to "
+                            f"{out.soi:.1f}")
+        if self.engine.next_cylinder is None:
+            self._end_cycle()
+
+    def _end_cycle(self) -> None:
+        """After the last cylinder of the cycle: finished, or (lockstep) the next cycle."""
         if self.duration > 0.0 and self.engine.time >= self.duration - 1e-9:
             self.state = "finished"
             self.timer.cancel()
             wall = time.perf_counter() - self._started_at
             self.health.set("ok", f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
                             state="finished", cycles=self.engine.index, late_soi=self.late_soi,
-                            wall_s=f"{wall:.6f}", **self._delay_stats())
+                            wall_s=f"{wall:.6f}", **self._delay_stats(),
+                            **({"early_soi": self.early_soi} if self.n > 1 else {}))
             return
         self.health.values.update(state="running", cycles=str(self.engine.index), late_soi=str(self.late_soi))
         if self.mode == "lockstep":
             self._publish_clock()
 
+    def _firing_period(self) -> float:
+        """Real time: wall seconds between two firings, (120 / speed) / N."""
+        return float(cycle_period(self.engine.demand.speed)) / self.n
+
     def _tick(self) -> None:
-        """Real-time mode: one engine cycle per timer period."""
+        """Real-time mode: step one firing per timer period.
+
+        The cylinder that fired one period ago is finished (with its SOI, or its held SOI if the
+        command missed it); at the first firing of a cycle the clock advances and the cycle
+        starts, at the others the firing cylinder's IVC data are published.
+        """
         if self.state == "need_demand":  # the bench did not answer in time: hold its last demand
             self._start_cycle(self.engine.demand)
-        if self.state == "need_soi":
-            soi = self._soi_this_cycle
-            if soi is None:
-                self.late_soi += 1
-                self.health.set("warn", f"SOI for cycle {self.engine.index} late: holding "
-                                f"{self.held_soi:.1f} CAD", late_soi=self.late_soi)
-                soi = self.held_soi
-            self._finish(soi)
-            if self.state == "finished":
-                return
-            period = float(cycle_period(self.engine.demand.speed))
+        if self.state != "need_soi":
+            return
+        prev = self.engine.order[self.slot - 1]
+        if prev in self.awaiting:
+            if prev not in self.soi_now:
+                self._late(prev, "SOI late")
+            self._finish(prev, self.soi_now.pop(prev))
+        if self.state == "finished":
+            return
+        if self.slot == 0:
+            period = self._firing_period()
             if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
                 self.timer.timer_period_ns = int(period * 1e9)
             self._publish_clock()
+        else:
+            self._publish_ivc(self.engine.order[self.slot])
+        self.slot = (self.slot + 1) % self.n
 
     def _delay_stats(self) -> dict:
         if not self.soi_delays:
@@ -250,6 +353,28 @@ class PlantNode(Node):
         d = np.array(self.soi_delays) * 1e3
         return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}", "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
                 "soi_delay_max_ms": f"{d.max():.4f}"}
+
+
+def parse_variation(text: str) -> tuple[dict, int]:
+    """Return (SDs, seed) from the ``cylinder_variation`` parameter (a YAML mapping).
+
+    ValueError names what is wrong (unknown keys and ranges are checked by
+    :func:`draw_deviations`).
+    """
+    try:
+        doc = yaml.safe_load(text) or {}
+    except yaml.YAMLError as exc:
+        raise ValueError(f"parameter cylinder_variation is not valid YAML: {exc}") from None
+    if not isinstance(doc, dict):
+        raise ValueError(f"parameter cylinder_variation={text!r} must be a mapping")
+    doc = dict(doc)
+    seed = doc.pop("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ValueError(f"parameter cylinder_variation.seed={seed!r} must be a whole number >= 0")
+    for k, v in doc.items():
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise ValueError(f"parameter cylinder_variation.{k}={v!r} must be a number")
+    return doc, seed
 
 
 def parse_faults(text: str) -> tuple:

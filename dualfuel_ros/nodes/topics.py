@@ -78,3 +78,41 @@ def resolve(topic: str, namespace: str = "") -> str:
     if topic.startswith("/"):
         return topic
     return f"/{ns}/{topic}" if ns else f"/{topic}"
+
+
+PER_CYLINDER = (P_IVC, T_IVC, X_R, CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
+                SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI)
+"""Topics of which an N-cylinder graph has one per cylinder, under ``cyl<i>/``: the plant's
+per-cylinder signals and the controllers' outputs (one controller node per cylinder)."""
+
+ENGINE_WIDE_INPUTS = (CA50_REF, SPEED, PHI_NG, PHI_DI, EGR_ESTIMATE)
+"""Controller inputs that stay at the root in an N-cylinder graph (a cylinder's controller,
+started in namespace /cyl<i>, has them remapped there)."""
+
+
+def in_cylinder(name: str, cylinder: int, cylinders: int) -> str:
+    """Return the name of per-cylinder topic ``name`` for ``cylinder`` of ``cylinders``.
+
+    ``name`` itself for one cylinder, else under ``cyl<i>/``, relative to the node's namespace
+    like every name here.
+
+    >>> in_cylinder(CA50, 2, 6), in_cylinder(CA50, 1, 1)
+    ('cyl2/engine/ca50', 'engine/ca50')
+    """
+    if cylinders == 1:
+        return name
+    if name.startswith("/"):
+        raise ValueError(f"{name}: an absolute name has no per-cylinder form")
+    return f"cyl{cylinder}/{name}"
+
+
+def graph_types(cylinders: int = 1) -> dict:
+    """Return the message type of every topic of an N-cylinder graph (:data:`TYPES` for N = 1)."""
+    out = {}
+    for name, msgtype in TYPES.items():
+        if name in PER_CYLINDER:
+            for c in range(1, cylinders + 1):
+                out[in_cylinder(name, c, cylinders)] = msgtype
+        else:
+            out[name] = msgtype
+    return out

@@ -110,10 +110,37 @@ def graph(case, **kwargs) -> dict:
             **{k: float(v) for k, v in st.items() if k.startswith("soi_delay_")}}
 
 
-def bench_case(duration: float, speed: float = 1200.0):
+def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1):
+    """Return case 1's first operating point at ``speed`` for ``duration`` s.
+
+    Feedforward drives, adaptive in shadow mode; ``cylinders`` > 1 with the default deviations
+    (one controller pair per cylinder).
+    """
     case = load_case(config_path("cases", "case1.yaml"))
     initial = {**case.initial, "speed": speed}
-    return dataclasses.replace(case, duration=duration, changes=(), initial=initial, shadow=True)
+    return dataclasses.replace(case, duration=duration, changes=(), initial=initial, shadow=True,
+                               cylinders=cylinders)
+
+
+SIX_CYLINDER_REALTIME_S = {1500.0: 60.0, 2400.0: 30.0}
+"""Wall seconds of the six-cylinder real-time runs (the issue's 60 s at 1500 rpm)."""
+
+
+def six_cylinders(quick: bool, say) -> dict:
+    """Measure six cylinders: lockstep, and real time at 1500 and 2400 rpm.
+
+    Lockstep engine cycles/s in one process (compared with the one-cylinder :func:`graph`);
+    real time: late SOIs and SOI delays.
+    """
+    out = {}
+    say("six cylinders, lockstep, one process")
+    out["six_cylinder_lockstep"] = graph(bench_case(2.0 if quick else 40.0, cylinders=6))
+    for speed, seconds in SIX_CYLINDER_REALTIME_S.items():
+        seconds = 1.0 if quick else seconds
+        say(f"six cylinders, real time at {speed:.0f} rpm, {seconds:.0f} s")
+        out[f"six_cylinder_realtime_{speed:.0f}"] = graph(bench_case(seconds, speed, 6),
+                                                          realtime=True)
+    return out
 
 
 def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progress=None) -> dict:
@@ -137,6 +164,7 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     n_rt = realtime_cycles or (250 if quick else 10000)
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
     results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0), realtime=True)
+    results.update(six_cylinders(quick, say))
     say("calibration: data set and fits for 1054 points")
     from dualfuel_ros.orchestration import calibrate
     from dualfuel_ros.model import calibration as cal
@@ -190,6 +218,21 @@ def table(r: dict) -> str:
                  verdict(p99, TARGETS["realtime_p99_ms"], higher=False)))
     rows.append(("real time: late SOIs", f"{rt['late_soi']} of {rt['cycles']}", "0",
                  "met" if rt["late_soi"] == 0 else "missed"))
+    if "six_cylinder_lockstep" in r:
+        six = r["six_cylinder_lockstep"]
+        one = r["graph_inprocess_events"]["cycles_per_s"]
+        rows.append(("six cylinders, lockstep, one process, engine cycles/s (ratio to one "
+                     "cylinder)",
+                     f"{six['cycles_per_s']:.0f} ({six['cycles_per_s'] / one:.2f})", "-", "-"))
+        for speed in SIX_CYLINDER_REALTIME_S:
+            rt6 = r[f"six_cylinder_realtime_{speed:.0f}"]
+            firing = 120.0 / speed / 6 * 1e3
+            rows.append((f"six cylinders, real time {speed:.0f} rpm, {rt6['cycles']} cycles: "
+                         "late SOIs; SOI delay p99 / max, ms", f"{rt6['late_soi']}; "
+                         f"{rt6.get('soi_delay_p99_ms', float('nan')):.3f} / "
+                         f"{rt6.get('soi_delay_max_ms', float('nan')):.3f}",
+                         f"0 (firing {firing:.1f} ms)",
+                         "met" if rt6["late_soi"] == 0 else "missed"))
     rows.append(("calibration: 1054-point data set, s", f"{r['calibration_data_s']:.1f}", "-", "-"))
     rows.append(("calibration: gradient descent / Levenberg-Marquardt fit, s",
                  f"{r['calibration_gd_s']:.1f} / {r['calibration_lm_s']:.2f}", "-", "-"))

@@ -11,6 +11,11 @@ and every node gets ``-r /clock:=/<namespace>/clock`` so that two simulated cloc
 domain do not mix (:func:`dualfuel_ros.nodes.topics.resolve`). :func:`create_node` and
 :func:`spawn_node` start one node under a namespace with extra remappings, e.g. a controller
 under ``/cyl1`` reading the engine-wide speed: ``remaps=[("engine/speed", "/engine/speed")]``.
+
+With ``cylinders`` N > 1 every controller node is started once per cylinder, from the same
+class or executable, in namespace ``<namespace>/cyl<i>`` (graph node name ``cyl<i>/<controller>``):
+its per-cylinder topics resolve there, and remappings (:func:`cylinder_remaps`) point its
+engine-wide inputs (:data:`~dualfuel_ros.nodes.topics.ENGINE_WIDE_INPUTS`) at the graph's root.
 """
 
 from __future__ import annotations
@@ -35,6 +40,7 @@ from dualfuel_ros import interrupts
 from dualfuel_ros.cases import Case
 from dualfuel_ros.orchestration.recording import BagRecorder
 from dualfuel_ros.orchestration.ros_context import shared_context
+from dualfuel_ros.engine.multicylinder import firing_order
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics as T
 
@@ -63,29 +69,66 @@ class GraphRun:
 
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
-    names = ["plant", "egr_estimator", "test_bench", CONTROLLER_NODE[controller]]
+    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``)."""
+    controllers = [CONTROLLER_NODE[controller]]
     if case.shadow:
-        names += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
-    return names
+        controllers += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
+    if case.cylinders > 1:
+        controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
+    return ["plant", "egr_estimator", "test_bench", *controllers]
 
 
-def expected_topics(names: list[str], controller: str) -> set[str]:
+def base_name(name: str) -> str:
+    """Return the node (executable) name of graph node ``name`` without its cylinder part."""
+    return name.rsplit("/", 1)[-1]
+
+
+def node_placement(name: str, namespace: str = "") -> tuple[str, list]:
+    """Return the namespace and ``(from, to)`` remappings of graph node ``name``.
+
+    A root node runs in the graph's ``namespace``; ``cyl<i>/<controller>`` in
+    ``<namespace>/cyl<i>`` with :func:`cylinder_remaps`.
+    """
+    if "/" not in name:
+        return namespace, []
+    cyl = name.rsplit("/", 1)[0]
+    return f"{namespace.strip('/')}/{cyl}".strip("/"), cylinder_remaps(namespace)
+
+
+def cylinder_remaps(namespace: str = "") -> list[tuple[str, str]]:
+    """Return the remappings of a cylinder's controller: engine-wide inputs to the graph's root.
+
+    The graph's clock stays the graph's (not ``/<namespace>/cyl<i>/clock``).
+
+    >>> cylinder_remaps()[:2]
+    [('/clock', '/clock'), ('control/ca50_ref', '/control/ca50_ref')]
+    >>> cylinder_remaps("rig2")[:2]
+    [('/clock', '/rig2/clock'), ('control/ca50_ref', '/rig2/control/ca50_ref')]
+    """
+    return [(T.CLOCK, T.resolve(T.CLOCK, namespace)),
+            *((t, T.resolve(t, namespace)) for t in T.ENGINE_WIDE_INPUTS)]
+
+
+def expected_topics(names: list[str], controller: str, cylinders: int = 1) -> set[str]:
     """The per-cycle topics the graph of ``names`` publishes (what a complete bag holds)."""
     out = {T.CLOCK, *T.PLANT_CYCLE_INPUTS, *T.PLANT_CYCLE_OUTPUTS, T.SOI_CMD}
-    if "egr_estimator" in names:
+    bases = {base_name(n) for n in names}
+    if "egr_estimator" in bases:
         out.add(T.EGR_ESTIMATE)
-    if "test_bench" in names:
+    if "test_bench" in bases:
         out |= {T.CA50_REF, *T.DEMAND.values()}
-    if "adaptive_controller" in names:
+    if "adaptive_controller" in bases:
         out |= {T.ADAPTIVE_SOI, T.ADAPTIVE_ALPHA, T.ADAPTIVE_BETA}
-    if "feedforward_controller" in names:
+    if "feedforward_controller" in bases:
         out.add(T.FEEDFORWARD_SOI)
-    return out
+    return {T.in_cylinder(t, c, cylinders) for t in out if t in T.PER_CYLINDER
+            for c in range(1, cylinders + 1)} | {t for t in out if t not in T.PER_CYLINDER}
 
 
 def node_parameters(case: Case, controller: str, name: str, realtime: bool = False) -> dict:
     """ROS parameters of node ``name`` for this run."""
     params = {"use_sim_time": True}
+    name = base_name(name)
     if name == "plant":
         init = case.initial
         params.update(mode="realtime" if realtime else "lockstep", duration=case.duration, seed=case.seed,
@@ -101,10 +144,14 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
                 params[f"sensors.{sensor}.{k}"] = float(v)
         if case.faults:
             params["faults"] = json.dumps(list(case.faults))
+        if case.cylinders > 1:
+            params["cylinders"] = case.cylinders
+            params["cylinder_variation"] = json.dumps(case.cylinder_variation)
     elif name in ("adaptive_controller", "feedforward_controller"):
         params["drive_injector"] = name == CONTROLLER_NODE[controller]
         if name == "adaptive_controller":
-            params["fallback_to_feedforward"] = "feedforward_controller" in graph_nodes(case, controller)
+            params["fallback_to_feedforward"] = "feedforward_controller" in {
+                base_name(n) for n in graph_nodes(case, controller)}
     elif name == "test_bench":
         params["case_file"] = str(Path(case.path).resolve())
     return params
@@ -187,8 +234,14 @@ def remap_args(namespace: str = "", remaps=()) -> list[str]:
 
 
 def _remap_rules(namespace: str, remaps) -> list[str]:
-    """The ``-r`` arguments of :func:`remap_args` without the namespace."""
-    rules = [(T.CLOCK, T.resolve(T.CLOCK, namespace))] if namespace.strip("/") else []
+    """Return the ``-r`` arguments of :func:`remap_args` without the namespace.
+
+    A ``/clock`` rule of ``remaps`` replaces the namespace's.
+    """
+    remaps = list(remaps)
+    own_clock = any(src == T.CLOCK for src, _ in remaps)
+    rules = [(T.CLOCK, T.resolve(T.CLOCK, namespace))] if namespace.strip("/") and not own_clock \
+        else []
     return [arg for src, dst in (*rules, *remaps) for arg in ("-r", f"{src}:={dst}")]
 
 
@@ -203,6 +256,8 @@ def _ros_args(params: dict, namespace: str = "", remaps=()) -> list[str]:
     args = ["--ros-args", *remap_args(namespace, remaps)]
     for k, v in params.items():
         text = ("true" if v else "false") if isinstance(v, bool) else repr(v) if isinstance(v, float) else str(v)
+        if isinstance(v, str) and v[:1] in "[{":  # YAML/JSON text: a string, not a mapping
+            text = "'" + v.replace("'", "''") + "'"
         args += ["-p", f"{k}:={text}"]
     return args
 
@@ -248,34 +303,41 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
         exe = make_executor(executor, ctx)
         exe.add_node(monitor)
         if record:
-            recorder = BagRecorder(bag, align_cycles=True, known_types=T.TYPES, context=ctx, **ns_args)
+            types = T.graph_types(case.cylinders)
+            recorder = BagRecorder(bag, align_cycles=True, known_types=types, context=ctx,
+                                   per_cycle=set(types) - {T.DIAGNOSTICS}, **ns_args)
             exe.add_node(recorder)
         for name in names:
             params = node_parameters(case, controller, name, realtime)
+            node_ns, remaps = node_placement(name, namespace)
             if processes:
                 logs = Path(log_dir) if log_dir else Path(bag).parent
                 logs.mkdir(parents=True, exist_ok=True)
-                log = open(logs / f"{controller}_{name}.log", "w")
-                children[name] = (spawn_node(name, log, params, namespace), log)
+                log = open(logs / f"{controller}_{name.replace('/', '_')}.log", "w")
+                children[name] = (spawn_node(base_name(name), log, params, node_ns, remaps), log)
             else:
-                node = create_node(name, ctx, params, namespace)
+                node = create_node(base_name(name), ctx, params, node_ns, remaps)
                 nodes.append(node)
                 exe.add_node(node)
         last, spawned = 0.0, time.monotonic()
+        ca50_topic = T.resolve(T.in_cylinder(T.CA50, firing_order(case.cylinders)[-1],
+                                             case.cylinders), namespace)
         while not monitor.finished():
             interrupts.spin_once(exe, 0.05)
             _check_children(children, monitor, spawned)
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
                 last = elapsed
-                progress(recorder.counts.get(T.resolve(T.CA50, namespace), 0) if recorder else int(monitor.plant.get("cycles", 0)),
-                         monitor.plant)
+                done = recorder.counts.get(ca50_topic, 0) if recorder else \
+                    int(monitor.plant.get("cycles", 0))
+                progress(done, monitor.plant)
             if elapsed > timeout:
                 stuck = monitor.plant.get("message", "no status from the plant")
                 raise RunError(f"run did not finish within {timeout:.0f} s (plant: {stuck})")
         cycles = int(monitor.plant.get("cycles", 0))
         if recorder is not None:
-            _drain(exe, recorder, cycles, {T.resolve(t, namespace) for t in expected_topics(names, controller)},
+            _drain(exe, recorder, cycles, {T.resolve(t, namespace) for t in
+                                           expected_topics(names, controller, case.cylinders)},
                    check=lambda: _check_children(children, monitor, spawned))
         if progress:
             progress(cycles, monitor.plant)

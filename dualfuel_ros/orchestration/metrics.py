@@ -89,3 +89,60 @@ def run_metrics(time, ca50, ref, soi, fired, case) -> dict:
             "error_sd": float(np.std(e)) if e.size else None,
             "error_max": float(np.max(np.abs(e))) if e.size else None,
             "soi_min": float(np.nanmin(soi)), "soi_max": float(np.nanmax(soi))}
+
+
+BALANCE_SPREAD = 0.2
+"""CA50 spread (max - min over the cylinders), CAD, inside which an engine counts as balanced."""
+
+
+def cylinder_metrics(time, ca50, imep, ref, fired, case) -> dict:
+    """Engine-wide metrics of an N-cylinder run, per operating condition.
+
+    Parameters
+    ----------
+    time, ref : (K,) arrays
+        Cycle times (s) and the reference CA50 (CAD aTDC).
+    ca50, imep : (N, K) arrays
+        Each cylinder's CA50 (CAD aTDC) and IMEP (bar), row i = cylinder i + 1.
+    fired : (K,) bool array
+    case : Case
+
+    Returns
+    -------
+    dict
+        ``conditions``: per condition ``ca50_spread`` (max - min over the cylinders of their
+        steady-state mean CA50, CAD), ``imep_spread_pct`` (max - min of the steady-state mean
+        IMEPs, % of their mean), ``max_abs_error`` (largest |e| of any cylinder in the
+        steady-state window), ``balanced_cycles`` (cycles from the start of the condition until
+        every cylinder stays within +-:data:`SETTLING_BAND` of the reference and the spread
+        within :data:`BALANCE_SPREAD` until the condition ends; None if never);
+        ``spread``: the CA50 spread of every cycle (list, CAD).
+    """
+    time, ref = np.asarray(time, dtype=float), np.asarray(ref, dtype=float)
+    ca50, imep = np.asarray(ca50, dtype=float), np.asarray(imep, dtype=float)
+    fired = np.asarray(fired, dtype=bool)
+    spread = np.ptp(ca50, axis=0)
+    good = np.all(np.abs(ca50 - ref[None, :]) <= SETTLING_BAND, axis=0) \
+        & (spread <= BALANCE_SPREAD)
+    conditions = []
+    for start, end, t_end in condition_windows(time, fired, case.change_times(), case.duration):
+        t = time[start:end]
+        window = (t > t_end - STEADY_WINDOW - 1e-9) \
+            & np.all(np.isfinite(ca50[:, start:end]), axis=0)
+        if not window.any():
+            conditions.append({"ca50_spread": None, "imep_spread_pct": None, "max_abs_error": None,
+                               "balanced_cycles": None})
+            continue
+        y = ca50[:, start:end][:, window]
+        p = imep[:, start:end][:, window]
+        means, imeps = y.mean(axis=1), p.mean(axis=1)
+        bad = np.nonzero(~good[start:end])[0]
+        balanced = 0 if bad.size == 0 else int(bad[-1] + 1)
+        conditions.append({
+            "ca50_spread": float(np.ptp(means)),
+            "imep_spread_pct": float(100.0 * np.ptp(imeps) / np.mean(imeps)),
+            "max_abs_error": float(np.max(np.abs(y - ref[start:end][window][None, :]))),
+            "balanced_cycles": balanced if balanced < end - start else None,
+            "steady_mean_ca50": [float(v) for v in means],
+        })
+    return {"conditions": conditions, "spread": [_f(v) for v in spread]}

@@ -85,3 +85,40 @@ def noise_figure(case, traces: dict, path) -> Path:
     ax.legend(fontsize=8, loc="lower right")
     ax.grid(alpha=0.3)
     return _save(fig, path)
+
+
+def cylinder_figure(case, traces: dict, path) -> Path:
+    """Plot an N-cylinder run: each cylinder's CA50 and the spread.
+
+    One panel per controller with every cylinder's CA50 and the reference; below, the CA50
+    spread (max - min over the cylinders) of every cycle.
+    """
+    names = list(traces)
+    fig, axes = plt.subplots(len(names) + 1, 1, figsize=(8.0, 2.6 * len(names) + 2.4), dpi=120,
+                             sharex=True)
+    cmap = plt.get_cmap("tab10")
+    for ax, controller in zip(axes, names):
+        tr = traces[controller]
+        t = tr["time"]
+        ax.step(t, tr["ca50_ref"], where="post", color="k", lw=1.0, ls="--", label="reference")
+        for c, cyl in sorted(tr["cylinders"].items()):
+            ax.plot(t, cyl["ca50"], "-", lw=0.8, color=cmap(c - 1), label=f"cyl {c}")
+        ax.set_ylabel("CA50 (CAD aTDC)")
+        ax.set_title(f"{controller}", fontsize=9)
+        ax.legend(fontsize=7, ncol=7, loc="lower right")
+        ax.grid(alpha=0.3)
+    ax = axes[-1]
+    for controller in names:
+        tr = traces[controller]
+        ax.semilogy(tr["time"], np.maximum(tr["ca50_spread"], 1e-3), ".-", ms=2, lw=0.8,
+                    color=COLORS.get(controller), label=controller)
+    ax.axhline(0.2, color="tab:red", lw=0.8, ls=":", label="0.2 CAD")
+    for at in case.change_times():
+        for a in axes:
+            a.axvline(at, color="0.6", lw=0.6, ls=":")
+    ax.set_ylabel("CA50 spread (CAD)")
+    ax.set_xlabel("time (s)")
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(alpha=0.3, which="both")
+    axes[0].set_title(f"{case.description}\n{names[0]}", fontsize=9)
+    return _save(fig, path)

@@ -56,16 +56,19 @@ class BagRecorder(Node):
 
     ``topics`` and the keys of ``known_types`` may be relative: they are resolved in the
     recorder's namespace (the node's ``namespace``, and the /clock remapping of
-    :func:`dualfuel_ros.nodes.topics.resolve`).
+    :func:`dualfuel_ros.nodes.topics.resolve`). ``per_cycle``: the topics stamped by cycle
+    with ``align_cycles``, resolved likewise (default: those of a one-cylinder graph,
+    :data:`~dualfuel_ros.nodes.topics.PER_CYCLE`).
     """
 
     def __init__(self, bag_path, topics=None, align_cycles=False, known_types=None,
-                 node_name="dualfuel_recorder", announce=None, **kwargs):
+                 node_name="dualfuel_recorder", announce=None, per_cycle=None, **kwargs):
         super().__init__(node_name, **kwargs)
         ns = self.get_namespace()
         self.namespace = "" if ns == "/" else ns
         self.clock_topic = T.resolve(T.CLOCK, self.namespace)
-        self.per_cycle = {T.resolve(t, self.namespace) for t in T.PER_CYCLE}
+        self.per_cycle = {T.resolve(t, self.namespace)
+                          for t in (T.PER_CYCLE if per_cycle is None else per_cycle)}
         self.bag_path = Path(bag_path)
         if self.bag_path.exists():
             raise ValueError(f"bag {self.bag_path} already exists; choose another -o or remove it")

@@ -1,9 +1,9 @@
 """``dualfuel report``: the paper's results side by side with ours, from runs of the node network.
 
-Runs the calibration (Fig. 4, Table 4), the six cases of Table A for both controllers (Fig. 7)
-and the noise test (Fig. 8) through the ROS graph, then writes ``REPORT.md`` with the paper's
-numbers (``config/paper/results.yaml``) beside ours, checks the expected outcome and explains
-the differences from the recorded data.
+Runs the calibration (Fig. 4, Table 4), the six cases of Table A for both controllers (Fig. 7),
+the noise test (Fig. 8) and the six-cylinder balancing case through the ROS graph, then writes
+``REPORT.md`` with the paper's numbers (``config/paper/results.yaml``) beside ours, checks the
+expected outcome and explains the differences from the recorded data.
 """
 
 from __future__ import annotations
@@ -29,6 +29,10 @@ FIG7 = dict(zip(CASES, "abcdef"))
 ADAPTIVE_BAND = 0.1
 FEEDFORWARD_BAND = 1.5
 SETTLING_TARGET = 5
+SIX_CYLINDER_CASE = ("six_cylinder", "balancing.yaml")
+BALANCE_CYCLES = 20
+"""Six cylinders: every cylinder within +-0.1 CAD and the CA50 spread <= 0.2 CAD within this many
+cycles of the first fired cycle and of each change (adaptive control; issue 13's target)."""
 
 
 def load_paper_results(path=None) -> list[dict]:
@@ -138,6 +142,13 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
             shutil.copy(res["figure"], figures / f"fig7{FIG7[name]}_{name}.png")
     noise_case, noise_res = results["noise"]
     plots.noise_figure(noise_case, traces["noise"]["adaptive"], figures / "fig8_noise.png")
+    six = load_case(config_path("cases", *SIX_CYLINDER_CASE))
+    if quick:
+        six = shortened(six)
+    say(f"six cylinders: {six.description}")
+    six_res = run_case(six, out / six.name, progress=progress.step_text if progress else None)
+    shutil.copy(six_res["figure"], figures / "six_cylinders.png")
+    results["six_cylinders"] = (six, six_res)
     paper = load_paper_results()
     text = render(results, traces, cal, paper, coeffs, quick, time.perf_counter() - t0)
     path = out / "REPORT.md"
@@ -225,6 +236,7 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
               "equals the sensor's, as ours shows. The paper's 0.85 CAD is larger than its stated 0.5 CAD, "
               "which under the same control law points to a noise model other than ours (the paper does not "
               "state its distribution); we did not change ours to match.", ""]
+    lines += six_cylinder_section(*results["six_cylinders"])
     lines += ["## Expected outcome on our plant", ""]
     for name, i, controller, cond, case in checks:
         sse = cond.get("steady_state_error")
@@ -276,6 +288,55 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
               "box, which is why its errors have other values and signs. We did not tune the engine toward "
               "the paper's numbers.", ""]
     return "\n".join(lines) + "\n"
+
+
+def six_cylinder_section(case, res) -> list[str]:
+    """Write the REPORT.md lines of the six-cylinder run.
+
+    Spreads, per-cylinder steady-state errors, the balancing target and the figure.
+    """
+    seed = case.cylinder_variation.get("seed", 0)
+    lines = ["## Six cylinders: cylinder-to-cylinder variation", "",
+             f"{case.description}. The Table 1 engine with its six cylinders (firing order "
+             "1-5-3-6-2-4) and the default deviations of "
+             f"`dualfuel_ros.engine.multicylinder.VARIATION` (seed {seed}: injector timing, "
+             "pilot quantity, compression ratio, EGR and gas maldistribution, wall temperature); "
+             "one controller node per cylinder in namespace `/cyl<i>`, one shared EGR estimator. "
+             "CA50 spread: max - min over the cylinders of their steady-state mean CA50; IMEP "
+             "spread: max - min of the steady-state mean IMEPs, % of their mean; balanced: every "
+             "cylinder within +-0.1 CAD of the reference and the spread within 0.2 CAD from that "
+             "cycle to the end of the condition.", "",
+             "| controller | condition | CA50 spread CAD | IMEP spread % | steady-state error of "
+             "each cylinder 1..6, mean CAD | worst min .. max CAD | balanced after (cycles) |",
+             "|---|---|---|---|---|---|---|"]
+    verdicts = []
+    for controller, m in res["runs"].items():
+        for i, c in enumerate(m["engine"]["conditions"]):
+            errs = [cm["conditions"][i]["steady_state_error"] for cm in m["cylinders"].values()]
+            if c["ca50_spread"] is None or not all(errs):
+                lines.append(f"| {controller} | {i + 1} | n/a | n/a | n/a | n/a | n/a |")
+                continue
+            means = " / ".join(f"{e['mean']:+.3f}" for e in errs)
+            worst = f"{min(e['min'] for e in errs):+.3f} .. {max(e['max'] for e in errs):+.3f}"
+            bal = c["balanced_cycles"]
+            spread = f"{c['ca50_spread']:.3f}"
+            lines.append(f"| {controller} | {i + 1} | {spread} | {c['imep_spread_pct']:.1f} | "
+                         f"{means} | {worst} | {'never' if bal is None else bal} |")
+            if controller == "adaptive":
+                ok = bal is not None and bal <= BALANCE_CYCLES
+                verdicts.append(f"- adaptive, condition {i + 1}: balanced after "
+                                f"{'no' if bal is None else bal} cycles (target <= "
+                                f"{BALANCE_CYCLES}), CA50 spread {spread} CAD"
+                                + (" - met" if ok else " - NOT met"))
+            elif controller == "feedforward":
+                verdicts.append(f"- feedforward, condition {i + 1}: CA50 spread {spread} CAD (no "
+                                "feedback: one model for every cylinder, so each cylinder's "
+                                "deviations show)")
+    lines += ["", *verdicts, "",
+              "The IMEP spread stays with either controller: SOI moves CA50, not the fuel each "
+              "cylinder receives (pilot-quantity error and gas maldistribution).", "",
+              "![Six cylinders: per-cylinder CA50 and spread](figures/six_cylinders.png)", ""]
+    return lines
 
 
 def _budget_text(b) -> str:

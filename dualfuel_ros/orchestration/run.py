@@ -13,7 +13,7 @@ import numpy as np
 from dualfuel_ros.orchestration import plots
 from dualfuel_ros.cases import Case, load_case, materialise
 from dualfuel_ros.orchestration.graph import run_graph
-from dualfuel_ros.orchestration.metrics import run_metrics
+from dualfuel_ros.orchestration.metrics import cylinder_metrics, run_metrics
 from dualfuel_ros.orchestration.recording import read_bag
 from dualfuel_ros.nodes import topics as T
 
@@ -36,22 +36,39 @@ def memory_mb() -> dict:
     return out
 
 
-def traces_from_bag(bag, namespace: str = "") -> dict[str, np.ndarray]:
+def traces_from_bag(bag, namespace: str = "", cylinders: int = 1) -> dict[str, np.ndarray]:
     """Per-cycle arrays (index k = cycle k) of a run's bag; ``time`` from /clock.
 
     ``namespace``: that of the run (``dualfuel run --namespace``), whose bag holds the names
-    under ``/<namespace>``."""
-    names = {key: T.resolve(topic, namespace) for key, topic in TRACE_TOPICS.items()}
+    under ``/<namespace>``. With ``cylinders`` > 1 the per-cylinder signals are in
+    ``out["cylinders"][i][key]`` (i = 1..N) and ``out["ca50_spread"]`` is max - min of the
+    cylinders' CA50 in each cycle; the engine-wide ones at the top level as for one cylinder.
+    """
+    wide = {k: t for k, t in TRACE_TOPICS.items() if cylinders == 1 or t not in T.PER_CYLINDER}
+    per_cyl = {k: t for k, t in TRACE_TOPICS.items() if k not in wide}
+    names = {T.resolve(T.in_cylinder(t, c, cylinders), namespace) for t in per_cyl.values()
+             for c in range(1, cylinders + 1)}
     clock_topic = T.resolve(T.CLOCK, namespace)
-    data = read_bag(bag, set(names.values()) | {clock_topic})
+    data = read_bag(bag, {T.resolve(t, namespace) for t in wide.values()} | names | {clock_topic})
     clock = data.get(clock_topic, [])
     out = {"time": np.array([m.clock.sec + m.clock.nanosec * 1e-9 for _, m in clock])}
     n = len(out["time"])
-    for key, topic in names.items():
+
+    def trace(topic):
+        topic = T.resolve(topic, namespace)
         values = [m.data for _, m in data.get(topic, [])]
         arr = np.full(n, np.nan)
         arr[: min(n, len(values))] = values[:n]
-        out[key] = arr
+        return arr
+
+    for key, topic in wide.items():
+        out[key] = trace(topic)
+    if cylinders > 1:
+        out["cylinders"] = {c: {k: trace(T.in_cylinder(t, c, cylinders))
+                                for k, t in per_cyl.items()}
+                            for c in range(1, cylinders + 1)}
+        ca50 = np.array([cyl["ca50"] for cyl in out["cylinders"].values()])
+        out["ca50_spread"] = np.ptp(ca50, axis=0)
     return out
 
 
@@ -81,21 +98,52 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
         run = run_graph(case, controller, bag, processes=processes, realtime=realtime, executor=executor,
                         progress=report, log_dir=out_dir / "logs", namespace=namespace)
         mem_end = memory_mb()
-        tr = traces_from_bag(bag, namespace)
+        tr = traces_from_bag(bag, namespace, case.cylinders)
         traces[controller] = tr
-        fired = np.isfinite(tr["ca50"])
-        metrics = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"], fired, case)
+        metrics = _metrics(tr, case)
         metrics.update(bag=str(bag), wall_seconds=run.wall_seconds,
                        cycles_per_second=run.cycles / run.wall_seconds if run.wall_seconds > 0 else None,
                        late_soi=int(run.plant_status.get("late_soi", 0) or 0),
                        plant_message=run.plant_status.get("message", ""),
                        memory_start=mem_start, memory_end=mem_end,
-                       nonfinite_ca50_fired=int(np.sum(~np.isfinite(tr["ca50"][2:]))))
+                       nonfinite_ca50_fired=_nonfinite(tr))
         results["runs"][controller] = metrics
-    fig = plots.case_figure(case, traces, out_dir / f"fig7_{case.name}.png")
+    if case.cylinders > 1:
+        fig = plots.cylinder_figure(case, traces, out_dir / f"cylinders_{case.name}.png")
+    else:
+        fig = plots.case_figure(case, traces, out_dir / f"fig7_{case.name}.png")
     results["figure"] = str(fig)
     (out_dir / "metrics.json").write_text(json.dumps(results, indent=2, default=_json_default))
     return results
+
+
+def _metrics(tr: dict, case: Case) -> dict:
+    """Compute the run's metrics (:func:`run_metrics`).
+
+    With N cylinders: of each cylinder (``cylinders``) and the engine-wide spreads
+    (``engine``), the top-level condition list being cylinder 1's.
+    """
+    if case.cylinders == 1:
+        fired = np.isfinite(tr["ca50"])
+        return run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"], fired, case)
+    cyls = tr["cylinders"]
+    fired = np.all([np.isfinite(c["ca50"]) for c in cyls.values()], axis=0)
+    per = {c: run_metrics(tr["time"], v["ca50"], tr["ca50_ref"], v["soi"], fired, case)
+           for c, v in cyls.items()}
+    engine = cylinder_metrics(tr["time"], np.array([v["ca50"] for v in cyls.values()]),
+                              np.array([v["imep"] for v in cyls.values()]), tr["ca50_ref"],
+                              fired, case)
+    out = dict(per[1])
+    out.update(cylinders=per, engine=engine, fired_cycles=int(fired.sum()),
+               soi_min=min(m["soi_min"] for m in per.values()),
+               soi_max=max(m["soi_max"] for m in per.values()))
+    return out
+
+
+def _nonfinite(tr: dict) -> int:
+    """Count fired cycles (after the 2 motored ones) without a CA50, over every cylinder."""
+    rows = [c["ca50"] for c in tr["cylinders"].values()] if "cylinders" in tr else [tr["ca50"]]
+    return int(sum(np.sum(~np.isfinite(r[2:])) for r in rows))
 
 
 def _json_default(x):
@@ -111,6 +159,9 @@ def summary_lines(results: dict) -> list[str]:
     for controller, m in results["runs"].items():
         lines.append(f"  {controller}: {m['cycles']} cycles in {m['wall_seconds']:.1f} s "
                      f"({m['cycles_per_second']:.0f} cycles/s), late SOI {m['late_soi']}")
+        if "engine" in m:
+            lines += cylinder_summary(m)
+            continue
         conds = m["conditions"]
         if len(conds) > 6:
             sses = [c["steady_state_error"] for c in conds if c.get("steady_state_error")]
@@ -132,4 +183,26 @@ def summary_lines(results: dict) -> list[str]:
                          f"{f'settled in {settle} cycles' if settle is not None else 'not settled'}, overshoot {c['overshoot']:.3f} CAD, "
                          f"CA50 {c['transient_min']:.2f} .. {c['transient_max']:.2f} during the transient")
     lines.append(f"  wrote {results['figure']} and metrics.json")
+    return lines
+
+
+def cylinder_summary(m: dict) -> list[str]:
+    """Summarise an N-cylinder run, one line per condition.
+
+    The spreads, the worst cylinder's steady-state error and the cycles to balance.
+    """
+    lines = []
+    for i, c in enumerate(m["engine"]["conditions"]):
+        if c["ca50_spread"] is None:
+            lines.append(f"    condition {i + 1}: no steady-state window")
+            continue
+        errs = [cm["conditions"][i]["steady_state_error"] for cm in m["cylinders"].values()]
+        lo = min(e["min"] for e in errs if e)
+        hi = max(e["max"] for e in errs if e)
+        bal = c["balanced_cycles"]
+        lines.append(f"    condition {i + 1}: CA50 spread {c['ca50_spread']:.3f} CAD, IMEP spread "
+                     f"{c['imep_spread_pct']:.1f} %, steady-state error of the cylinders "
+                     f"{lo:+.3f} .. {hi:+.3f} CAD, "
+                     + (f"balanced (all within ±0.1 CAD, spread ≤ 0.2 CAD) after {bal} cycles"
+                        if bal is not None else "not balanced"))
     return lines

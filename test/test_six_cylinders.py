@@ -1,0 +1,122 @@
+"""Six cylinders through the ROS graph: per-cylinder topics and controllers, balancing,
+in-process = multi-process, real time per firing."""
+
+import numpy as np
+import pytest
+import yaml
+
+from dualfuel_ros.cases import load_case
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.orchestration.graph import graph_nodes, run_graph
+from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+
+from graph_helpers import write_case
+
+
+def six(path, **kwargs):
+    """A test case with six cylinders and the default deviations."""
+    write_case(path, **kwargs)
+    doc = yaml.safe_load(path.read_text())
+    doc.update(cylinders=6, cylinder_variation={"seed": 0})
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+@pytest.fixture(scope="module")
+def balanced(tmp_path_factory):
+    out = tmp_path_factory.mktemp("six")
+    case = six(out / "six.yaml", duration=4.0, change_at=2.0, change={"ca50_ref": 10.0})
+    return out, run_case(case, out / "result")
+
+
+def test_one_controller_per_cylinder_in_its_namespace(tmp_path):
+    case = load_case(six(tmp_path / "names.yaml"))
+    names = graph_nodes(case, "adaptive")
+    assert [n for n in names if n.endswith("adaptive_controller")] == \
+        [f"cyl{i}/adaptive_controller" for i in range(1, 7)]
+
+
+def test_every_cylinder_has_its_topics_and_engine_wide_ones_stay_at_the_root(balanced):
+    out, results = balanced
+    data = read_bag(out / "result" / "bag" / "adaptive")
+    cycles = results["runs"]["adaptive"]["cycles"]
+    assert cycles == 40
+    for c in range(1, 7):
+        for t in ("ca50", "ca50_measured", "soc", "imep", "p_ivc", "t_ivc", "x_r",
+                  "cylinder_pressure", "soi_cmd", "soi_applied"):
+            assert len(data[f"/cyl{c}/engine/{t}"]) == cycles, (c, t)
+        assert len(data[f"/cyl{c}/control/adaptive/soi"]) == cycles
+        assert len(data[f"/cyl{c}/control/feedforward/soi"]) == cycles
+    for t in (T.CLOCK, T.SPEED, T.PHI_NG, T.PHI_DI, T.O2_AMBIENT, T.O2_INTAKE, T.O2_EXHAUST, T.EGR,
+              T.EGR_ESTIMATE, T.CA50_REF):
+        assert len(data[T.resolve(t)]) == cycles, t
+    assert "/engine/speed" in data and "/control/ca50_ref" in data
+    for t in (T.CA50, T.P_IVC, T.SOI_CMD, T.ADAPTIVE_SOI):
+        assert T.resolve(t) not in data, t
+
+
+def test_adaptive_balances_every_cylinder_and_feedforward_shows_the_imbalance(balanced):
+    _, results = balanced
+    ad, ff = results["runs"]["adaptive"], results["runs"]["feedforward"]
+    assert ad["late_soi"] == 0 and ad["nonfinite_ca50_fired"] == 0
+    for cond in ad["engine"]["conditions"]:
+        assert cond["balanced_cycles"] is not None and cond["balanced_cycles"] <= 20
+        assert cond["ca50_spread"] <= 0.2 and cond["max_abs_error"] <= 0.1
+    for m in ad["cylinders"].values():
+        for cond in m["conditions"]:
+            assert -0.1 <= cond["steady_state_error"]["min"] <= cond["steady_state_error"]["max"] <= 0.1
+    for cond in ff["engine"]["conditions"]:
+        assert cond["ca50_spread"] > 0.5 and cond["balanced_cycles"] is None
+        assert 5.0 < cond["imep_spread_pct"] < 40.0
+    # different cylinders need different SOIs: the controllers found them
+    tr = traces_from_bag(_bag(balanced, "adaptive"), cylinders=6)
+    final = [tr["cylinders"][c]["soi"][-1] for c in range(1, 7)]
+    assert max(final) - min(final) > 0.5
+
+
+def _bag(balanced, controller):
+    return balanced[0] / "result" / "bag" / controller
+
+
+def test_six_cylinder_in_process_and_multi_process_traces_are_identical(tmp_path):
+    case = load_case(six(tmp_path / "same.yaml", duration=1.2, change_at=0.6, change={"egr": 0.35},
+                         ramp=0.3, controllers=("adaptive",), shadow=False))
+    one = run_graph(case, "adaptive", tmp_path / "one")
+    many = run_graph(case, "adaptive", tmp_path / "many", processes=True, log_dir=tmp_path / "logs")
+    a, b = traces_from_bag(one.bag, cylinders=6), traces_from_bag(many.bag, cylinders=6)
+    assert one.cycles == many.cycles == 12
+    for c in range(1, 7):
+        np.testing.assert_array_equal(a["cylinders"][c]["ca50"], b["cylinders"][c]["ca50"])
+        np.testing.assert_array_equal(a["cylinders"][c]["soi"], b["cylinders"][c]["soi"])
+        assert np.all(np.isfinite(a["cylinders"][c]["ca50"][2:]))
+    assert (tmp_path / "logs" / "adaptive_cyl3_adaptive_controller.log").is_file()
+
+
+def test_six_cylinder_realtime_steps_once_per_firing(tmp_path):
+    case = load_case(six(tmp_path / "rt.yaml", duration=1.0, change_at=0.5,
+                         controllers=("feedforward",), shadow=False))
+    run = run_graph(case, "feedforward", tmp_path / "rt", realtime=True)
+    assert run.cycles == 10 and run.wall_seconds >= 0.9  # ten 100-ms cycles at 1200 rpm
+    tr = traces_from_bag(run.bag, cylinders=6)
+    for c in range(1, 7):
+        assert np.all(np.isfinite(tr["cylinders"][c]["ca50"][2:]))
+    late = int(run.plant_status.get("late_soi", 0))
+    per_cyl = sum(int(run.plant_status.get(f"late_soi_cyl{c}", 0)) for c in range(1, 7))
+    assert late == per_cyl
+
+
+def test_six_cylinders_in_a_namespace(tmp_path):
+    """dualfuel run --namespace: the cylinders' controllers under /<ns>/cyl<i>, reading the
+    graph's engine-wide topics and clock under /<ns>."""
+    case = load_case(six(tmp_path / "ns.yaml", duration=1.0, change_at=0.5,
+                         controllers=("adaptive",), shadow=False))
+    run = run_graph(case, "adaptive", tmp_path / "bag", namespace="rig6")
+    assert run.cycles == 10
+    data = read_bag(run.bag)
+    for c in range(1, 7):
+        assert len(data[f"/rig6/cyl{c}/engine/ca50"]) == 10
+        assert len(data[f"/rig6/cyl{c}/control/adaptive/soi"]) == 10
+    assert len(data["/rig6/clock"]) == 10 and "/clock" not in data
+    tr = traces_from_bag(run.bag, "rig6", cylinders=6)
+    assert all(np.all(np.isfinite(tr["cylinders"][c]["ca50"][2:])) for c in range(1, 7))
