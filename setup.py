@@ -12,6 +12,7 @@ NODES = {
     "adaptive_controller": "dualfuel_ros.nodes.adaptive_controller:main",
     "feedforward_controller": "dualfuel_ros.nodes.feedforward_controller:main",
     "test_bench": "dualfuel_ros.nodes.test_bench:main",
+    "combustion_analyzer": "dualfuel_ros.nodes.combustion_analyzer:main",
 }
 CONSOLE_SCRIPTS = [f"{name} = {target}" for name, target in NODES.items()] + [
     "dualfuel = dualfuel_ros.cli:main",

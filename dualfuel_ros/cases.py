@@ -26,6 +26,8 @@ A case file is YAML::
       burn_variability: 0.0
       sensors:                     # noise / bias / lag per sensor
         ca50: {noise: 0.5}
+        cylinder_pressure: {resolution: 0.2, tdc_error: 0.3, gain_error: 0.02, offset_max: 0.3,
+                            offset_drift: 0.05, noise: 0.05, thermal_shock: 0.0, full_scale: 600}
     cylinders: 6                   # optional, 1-6 (default 1: the single cylinder of today)
     cylinder_variation:            # optional with cylinders >= 2: SD over the cylinders
       injector_timing: 0.5         # CAD, injector timing offset
@@ -35,6 +37,8 @@ A case file is YAML::
       ng_maldistribution: 4.0      # %, relative
       wall_temperature: 10.0       # K
       seed: 0                      # seed of the deviations (not of the noise)
+    ca50_source: sensor            # or analyzer: the combustion_analyzer node computes the
+                                   # measured CA50 from /engine/cylinder_pressure_measured
     faults:                        # optional fault injection, in simulated time
       - {type: nan, sensor: ca50, start: 4.0, end: 6.0}      # also: inf, stuck, bias (+ value)
       - {type: soi_loss, start: 3.0, end: 3.5}               # commands do not reach the injector
@@ -52,8 +56,12 @@ import yaml
 
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, VARIATION
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES
+from dualfuel_ros.engine.pressure_sensor import SENSOR_LIMITS as PRESSURE_SENSOR_LIMITS
 
 CONTROLLERS = ("adaptive", "feedforward")
+CA50_SOURCES = ("sensor", "analyzer")
+"""Who measures CA50: the plant's CA50 sensor (noise/bias/lag on the true CA50) or the
+combustion_analyzer node, from the pressure trace."""
 
 SIGNALS = {
     # name: (lo, hi, unit, meaning)
@@ -69,7 +77,7 @@ SIGNALS = {
 """Scheduled signals with the plant's validity limits."""
 
 TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial", "changes",
-            "plant", "faults", "cylinders", "cylinder_variation"}
+            "plant", "faults", "cylinders", "cylinder_variation", "ca50_source"}
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
 SENSOR_KEYS = {"noise", "bias", "lag"}
 CHANGE_KEYS = {"at", "ramp", "set"}
@@ -106,6 +114,7 @@ class Case:
     path: str = ""
     cylinders: int = 1
     cylinder_variation: dict = field(default_factory=dict)
+    ca50_source: str = "sensor"
 
     def value(self, signal: str, t: float) -> float:
         """The scheduled value of ``signal`` at simulated time ``t`` (s).
@@ -231,9 +240,12 @@ def parse_case(doc, path: str = "<case>") -> Case:
     sensors = plant.get("sensors", {}) or {}
     if not isinstance(sensors, dict):
         raise _err(path, "plant.sensors", sensors, "must be a mapping")
-    _unknown(path, "plant.sensors.", sensors, set(SENSOR_NAMES))
+    _unknown(path, "plant.sensors.", sensors, {*SENSOR_NAMES, "cylinder_pressure"})
     sens_out = {}
     for sname, spec in sensors.items():
+        if sname == "cylinder_pressure":
+            sens_out[sname] = _pressure_sensor(path, spec)
+            continue
         if not isinstance(spec, dict):
             raise _err(path, f"plant.sensors.{sname}", spec, "must be a mapping of noise, bias, lag")
         _unknown(path, f"plant.sensors.{sname}.", spec, SENSOR_KEYS)
@@ -246,10 +258,16 @@ def parse_case(doc, path: str = "<case>") -> Case:
         raise _err(path, "faults", faults, "must be a list")
     faults = tuple(_fault(path, i, f, duration) for i, f in enumerate(faults))
     cylinders, variation = _cylinders(path, doc)
+    source = doc.get("ca50_source", "sensor")
+    if source not in CA50_SOURCES:
+        raise _err(path, "ca50_source", source, f"must be one of {', '.join(CA50_SOURCES)}")
+    if source == "analyzer" and cylinders > 1:
+        raise _err(path, "ca50_source", source, "analyzer needs cylinders: 1 (the combustion "
+                   "analyzer runs for one cylinder)")
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
                 plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,
-                cylinder_variation=variation)
+                cylinder_variation=variation, ca50_source=source)
 
 
 def _cylinders(path, doc) -> tuple[int, dict]:
@@ -278,6 +296,15 @@ def _cylinders(path, doc) -> tuple[int, dict]:
             _, lo, hi, unit, _ = VARIATION[key]
             out[key] = _number(path, where, value, lo, hi, unit)
     return n, out
+
+
+def _pressure_sensor(path, spec) -> dict:
+    """``plant.sensors.cylinder_pressure``: the fields of the pressure sensor with their ranges."""
+    where = "plant.sensors.cylinder_pressure"
+    if not isinstance(spec, dict):
+        raise _err(path, where, spec, f"must be a mapping of {', '.join(PRESSURE_SENSOR_LIMITS)}")
+    _unknown(path, f"{where}.", spec, set(PRESSURE_SENSOR_LIMITS))
+    return {k: _number(path, f"{where}.{k}", v, *PRESSURE_SENSOR_LIMITS[k]) for k, v in spec.items()}
 
 
 def _fault(path, i, f, duration) -> dict:
@@ -341,6 +368,8 @@ def case_document(case: Case) -> dict:
         doc["cylinders"] = case.cylinders
     if case.cylinder_variation:
         doc["cylinder_variation"] = dict(case.cylinder_variation)
+    if case.ca50_source != "sensor":
+        doc["ca50_source"] = case.ca50_source
     return doc
 
 

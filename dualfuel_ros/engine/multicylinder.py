@@ -40,6 +40,7 @@ from dualfuel_ros.engine.plant import (
     residual_state,
     variability_scales,
 )
+from dualfuel_ros.engine.pressure_sensor import PressureSensor
 from dualfuel_ros.engine.sensors import FaultySensor, SensorSpec
 from dualfuel_ros.engine.thermo import X_O2_AIR
 
@@ -295,6 +296,10 @@ class MultiCylinderEngine:
         self.sensors = {"o2_ambient": sensor("o2_ambient", X_O2_AIR),
                         "o2_intake": sensor("o2_intake", self.airpath.x_o2_intake),
                         "o2_exhaust": sensor("o2_exhaust", self._x_o2_exhaust)}
+        for c, cyl in self.cylinders.items():  # own streams: the other draws do not change
+            stream = c if cylinders > 1 else 0
+            cyl.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta,
+                                                 self.config.seed, stream=stream)
         self._started = None
         self._finished: list[int] = []
 
@@ -386,7 +391,9 @@ class MultiCylinderEngine:
             soc=float(res.soc[0]), ca50=ca50,
             ca50_measured=cyl.sensors["ca50"].read_at(ca50, dt, self.time), soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
-            t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]))
+            t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]),
+            pressure_measured=cyl.pressure_sensor.measure(res.pressure[0],
+                                                          res.burned_fraction[0]))
         cyl.residual_mass, cyl.residual_t = residual_state(res, self.demand.p_im, cyl.geometry)
         cyl.residual_o2 = cyl.x_o2_exhaust = float(comp.x_o2_exhaust[0])
         cyl.soi = applied

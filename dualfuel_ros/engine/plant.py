@@ -22,6 +22,7 @@ from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.airpath import EGR_TRANSPORT_DELAY, MANIFOLD_TIME_CONSTANT, EgrPath
 from dualfuel_ros.engine.cycle import CycleResult, closed_cycle, crank_grid
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry, cycle_period
+from dualfuel_ros.engine.pressure_sensor import PressureSensor, PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, FaultySensor, SensorSpec
 from dualfuel_ros.engine.thermo import X_O2_AIR
 from dualfuel_ros.validation import check_range
@@ -185,6 +186,10 @@ class EngineConfig:
     faults : tuple of Fault
         Faults injected during the run.
 
+    cylinder_pressure : PressureSensorSpec
+        The pressure sensor and crank encoder that deliver :attr:`CycleOutputs.pressure_measured`
+        (their own random stream under ``seed``: the other streams do not change with them).
+
     Raises
     ------
     ValueError
@@ -201,6 +206,7 @@ class EngineConfig:
     manifold_time_constant: float = MANIFOLD_TIME_CONSTANT
     sensors: dict = field(default_factory=dict)
     faults: tuple = ()
+    cylinder_pressure: PressureSensorSpec = field(default_factory=PressureSensorSpec)
 
     def __post_init__(self):
         unknown = set(self.sensors) - set(SENSOR_NAMES)
@@ -267,6 +273,9 @@ class CycleOutputs:
         Gross closed-cycle IMEP, bar.
     pressure : numpy.ndarray
         Cylinder pressure on :func:`~dualfuel_ros.engine.cycle.crank_grid`, bar.
+    pressure_measured : numpy.ndarray
+        The same cycle as the pressure sensor delivers it, bar, on the encoder grid
+        ``Engine.pressure_sensor.angles``.
     """
 
     index: int
@@ -282,6 +291,7 @@ class CycleOutputs:
     p_ivc_true: float
     t_ivc_true: float
     x_o2_exhaust: float
+    pressure_measured: np.ndarray | None = None
 
 
 class Engine:
@@ -323,6 +333,7 @@ class Engine:
                    "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": x_o2_exhaust, "ca50": 0.0}
         self.sensors = {n: FaultySensor(specs[n], self.rng, initial[n],
                                         [f for f in self.config.faults if f.sensor == n]) for n in SENSOR_NAMES}
+        self.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta, self.config.seed)
         self._pending = None
         self.soi = self.config.initial_soi
 
@@ -414,7 +425,8 @@ class Engine:
             soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read_at(ca50, dt, self.time),
             soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
-            t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]))
+            t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]),
+            pressure_measured=self.pressure_sensor.measure(res.pressure[0], res.burned_fraction[0]))
         # gas exchange to the next cycle
         self._residual_mass, self._residual_t = self._residual(res, self.demand)
         self._residual_o2 = float(comp.x_o2_exhaust[0])

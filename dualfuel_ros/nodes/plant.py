@@ -31,6 +31,7 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, MultiCylinderEngine, draw_deviations
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, EngineConfig
 from dualfuel_ros.engine.geometry import cycle_period
+from dualfuel_ros.engine.pressure_sensor import SENSOR_LIMITS, PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CycleSubscription, Health, float_param,
@@ -38,6 +39,15 @@ from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CycleSubs
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
 MODES = ("lockstep", "realtime")
+CA50_SOURCES = ("sensor", "analyzer")
+CP_PARAMS = {
+    "resolution": "encoder step", "tdc_error": "encoder zero minus true TDC (constant)",
+    "gain_error": "half-width of the uniform gain error (constant per run)",
+    "offset_max": "bound of the drifting charge-amplifier offset",
+    "offset_drift": "SD of the offset's cycle-to-cycle step", "noise": "SD of white noise per sample",
+    "thermal_shock": "largest thermal-shock error during combustion (0 = none)",
+    "full_scale": "transducer full scale (readings clipped)",
+}
 DEMAND_SOURCES = ("auto", "bench", "parameters")
 POLL_PERIOD = 0.01  # s, lockstep supervision timer (start condition, timeouts)
 
@@ -73,6 +83,14 @@ class PlantNode(Node):
                                    0.0 if k != "bias" else -1e3, 1e3) for k in ("noise", "bias", "lag")}
             if any(spec.values()):
                 sensors[s] = SensorSpec(**spec)
+        cp_default = PressureSensorSpec()
+        cylinder_pressure = PressureSensorSpec(**{
+            name: float_param(self, f"sensors.cylinder_pressure.{name}", getattr(cp_default, name),
+                              f"cylinder-pressure sensor / crank encoder: {CP_PARAMS[name]}", lo, hi, unit)
+            for name, (lo, hi, unit) in SENSOR_LIMITS.items()})
+        self.ca50_source = str_param(self, "ca50_source", "sensor", "who publishes /engine/ca50_measured: "
+                                     "this plant's CA50 sensor, or the combustion_analyzer node from "
+                                     "/engine/cylinder_pressure_measured", CA50_SOURCES)
         config = EngineConfig(
             seed=int_param(self, "seed", 0, "seed of sensor noise and cycle-to-cycle variability", 0, 2**31 - 1),
             motored_cycles=int_param(self, "motored_cycles", 2, "cycles without fuel at the start", 0, 100),
@@ -83,7 +101,7 @@ class PlantNode(Node):
                                              "variability: SD of ln(ignition-delay multiplier)", 0.0, 0.5),
             burn_variability=float_param(self, "burn_variability", 0.0, "cycle-to-cycle variability: "
                                          "SD of ln(burn-duration multiplier)", 0.0, 0.5),
-            sensors=sensors, faults=parse_faults(str_param(
+            sensors=sensors, cylinder_pressure=cylinder_pressure, faults=parse_faults(str_param(
                 self, "faults", "[]", "fault injection: a YAML list of {type: nan|inf|stuck|bias|"
                 "soi_loss, sensor, start, end, value} (times in s of simulated time)")))
         n = int_param(self, "cylinders", 1, "number of cylinders (Table 1: 6, firing order "
@@ -103,13 +121,22 @@ class PlantNode(Node):
 
         wide = [t for t in topics.PLANT_CYCLE_INPUTS if t not in topics.PER_CYLINDER]
         self.pub = {t: self.create_publisher(Float64, t, CYCLE_PUB_QOS) for t in wide}
-        per_cyl = (topics.P_IVC, topics.T_IVC, topics.X_R, topics.CA50, topics.CA50_MEASURED,
-                   topics.SOC, topics.IMEP, topics.SOI_APPLIED)
+        per_cyl = (topics.P_IVC, topics.T_IVC, topics.X_R, topics.CA50, topics.SOC, topics.IMEP,
+                   topics.SOI_APPLIED)
+        if self.ca50_source == "sensor":  # else the combustion analyzer publishes it
+            per_cyl += (topics.CA50_MEASURED,)
         self.pub_cyl = {c: {t: self.create_publisher(Float64, cyl(t, c), CYCLE_PUB_QOS)
                             for t in per_cyl} for c in range(1, n + 1)}
         self.pub_pressure = {c: self.create_publisher(
             Float64MultiArray, cyl(topics.CYLINDER_PRESSURE, c), CYCLE_PUB_QOS)
             for c in range(1, n + 1)}
+        self.pub_measured = {c: self.create_publisher(
+            Float64MultiArray, cyl(topics.CYLINDER_PRESSURE_MEASURED, c), CYCLE_PUB_QOS)
+            for c in range(1, n + 1)}
+        self._measured_dim = {c: MultiArrayDimension(
+            label=self.engine.cylinders[c].pressure_sensor.label,
+            size=self.engine.cylinders[c].pressure_sensor.angles.size,
+            stride=self.engine.cylinders[c].pressure_sensor.angles.size) for c in range(1, n + 1)}
         theta = self.engine.theta
         self._pressure_dim = MultiArrayDimension(
             label=f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) CAD aTDC; bar",
@@ -283,11 +310,15 @@ class PlantNode(Node):
         pub = self.pub_cyl[c]
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
                              (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
-            pub[topic].publish(Float64(data=float(value)))
-        arr = Float64MultiArray()
-        arr.layout.dim = [self._pressure_dim]
-        arr.data = out.pressure.tolist()
-        self.pub_pressure[c].publish(arr)
+            if topic in pub:
+                pub[topic].publish(Float64(data=float(value)))
+        for publisher, dim, trace in ((self.pub_pressure[c], self._pressure_dim, out.pressure),
+                                      (self.pub_measured[c], self._measured_dim[c],
+                                       out.pressure_measured)):
+            arr = Float64MultiArray()
+            arr.layout.dim = [dim]
+            arr.data = trace.tolist()
+            publisher.publish(arr)
         name = self._name(c)
         if out.soi_lost:
             self.health.set("warn", f"{name}cycle {out.index}: SOI command lost before the "

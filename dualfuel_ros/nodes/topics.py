@@ -28,6 +28,12 @@ EGR = "engine/egr"
 X_R = "engine/x_r"
 IMEP = "engine/imep"
 CYLINDER_PRESSURE = "engine/cylinder_pressure"
+# the trace as the pressure sensor and crank encoder deliver it
+CYLINDER_PRESSURE_MEASURED = "engine/cylinder_pressure_measured"
+# the combustion analyzer's results (Float64 per cycle; the burned fraction is a Float64MultiArray)
+COMBUSTION = {name: f"engine/combustion/{name}"
+              for name in ("ca10", "ca50", "ca90", "imep", "p_max", "theta_p_max", "dp_max")}
+BURNED_FRACTION = "engine/combustion/burned_fraction"
 CA50_REF = "control/ca50_ref"
 ADAPTIVE_SOI = "control/adaptive/soi"
 FEEDFORWARD_SOI = "control/feedforward/soi"
@@ -50,15 +56,26 @@ DEMAND = {
 PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
 """Published by the plant at IVC of each cycle, before it needs the SOI."""
 
-PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE)
-"""Published by the plant when the cycle is finished."""
+PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
+                       CYLINDER_PRESSURE_MEASURED)
+"""Published by the plant when the cycle is finished (CA50_MEASURED by the combustion analyzer
+instead when it is the CA50 source)."""
+
+ANALYZER_OUTPUTS = (*COMBUSTION.values(), BURNED_FRACTION)
+"""Published by the combustion analyzer for every cycle (NaN / empty where not defined)."""
 
 PER_CYCLE = (CLOCK, *DEMAND.values(), CA50_REF, *PLANT_CYCLE_INPUTS, EGR_ESTIMATE, ADAPTIVE_SOI,
              ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI, SOI_CMD, *PLANT_CYCLE_OUTPUTS)
-"""Every topic that carries exactly one message per engine cycle in a run."""
+"""Every topic that carries exactly one message per engine cycle in every run."""
+
+CYCLE_TOPICS = (*PER_CYCLE, *ANALYZER_OUTPUTS)
+"""Every topic that carries one message per cycle in the runs whose graph publishes it."""
 
 TYPES = {t: "std_msgs/msg/Float64" for t in PER_CYCLE}
+TYPES.update({t: "std_msgs/msg/Float64" for t in COMBUSTION.values()})
 TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
+              CYLINDER_PRESSURE_MEASURED: "std_msgs/msg/Float64MultiArray",
+              BURNED_FRACTION: "std_msgs/msg/Float64MultiArray",
               DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"})
 """Message type of every topic of the graph."""
 
@@ -81,7 +98,7 @@ def resolve(topic: str, namespace: str = "") -> str:
 
 
 PER_CYLINDER = (P_IVC, T_IVC, X_R, CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
-                SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI)
+                CYLINDER_PRESSURE_MEASURED, SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI)
 """Topics of which an N-cylinder graph has one per cylinder, under ``cyl<i>/``: the plant's
 per-cylinder signals and the controllers' outputs (one controller node per cylinder)."""
 

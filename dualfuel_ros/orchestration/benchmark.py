@@ -246,9 +246,9 @@ def table(r: dict) -> str:
     return "\n".join(lines + ["", "Why (from this run's numbers):"] + [f"- {w}" for w in reasons(r)])
 
 
-MESSAGES_PER_CYCLE = 31
+MESSAGES_PER_CYCLE = 32
 """Messages of one lockstep cycle in the benchmark graph: /clock, 7 from the test bench, 10 IVC
-inputs, 6 results and the pressure trace from the plant, the EGR estimate, 3 + 1 from the
+inputs, 6 results and the true and measured pressure traces from the plant, the EGR estimate, 3 + 1 from the
 adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
 
 

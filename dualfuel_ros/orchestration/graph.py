@@ -1,7 +1,8 @@
 """Running one controller's run of a case through the ROS graph, in one process (all nodes on one
 executor) or with every node in its own process (``--processes``), recording a bag.
 
-The graph: plant, egr_estimator, test_bench, the controller that drives the injector and, when
+The graph: plant, egr_estimator, test_bench (and combustion_analyzer when the case has
+ca50_source: analyzer), the controller that drives the injector and, when
 the case asks for it, the other controller in shadow mode. The orchestrator adds a recorder and
 a monitor that watches /diagnostics for the plant's "finished".
 
@@ -50,6 +51,7 @@ NODES = {
     "adaptive_controller": ("dualfuel_ros.nodes.adaptive_controller", "AdaptiveNode"),
     "feedforward_controller": ("dualfuel_ros.nodes.feedforward_controller", "FeedforwardNode"),
     "test_bench": ("dualfuel_ros.nodes.test_bench", "EngineTestBenchNode"),
+    "combustion_analyzer": ("dualfuel_ros.nodes.combustion_analyzer", "CombustionAnalyzerNode"),
 }
 CONTROLLER_NODE = {"adaptive": "adaptive_controller", "feedforward": "feedforward_controller"}
 EXECUTORS = ("events", "single")
@@ -75,7 +77,8 @@ def graph_nodes(case: Case, controller: str) -> list[str]:
         controllers += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
     if case.cylinders > 1:
         controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
-    return ["plant", "egr_estimator", "test_bench", *controllers]
+    analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []
+    return ["plant", *analyzer, "egr_estimator", "test_bench", *controllers]
 
 
 def base_name(name: str) -> str:
@@ -121,6 +124,8 @@ def expected_topics(names: list[str], controller: str, cylinders: int = 1) -> se
         out |= {T.ADAPTIVE_SOI, T.ADAPTIVE_ALPHA, T.ADAPTIVE_BETA}
     if "feedforward_controller" in bases:
         out.add(T.FEEDFORWARD_SOI)
+    if "combustion_analyzer" in bases:
+        out |= set(T.ANALYZER_OUTPUTS)
     return {T.in_cylinder(t, c, cylinders) for t in out if t in T.PER_CYLINDER
             for c in range(1, cylinders + 1)} | {t for t in out if t not in T.PER_CYLINDER}
 
@@ -147,6 +152,9 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
         if case.cylinders > 1:
             params["cylinders"] = case.cylinders
             params["cylinder_variation"] = json.dumps(case.cylinder_variation)
+        params["ca50_source"] = case.ca50_source
+    elif name == "combustion_analyzer":
+        params["ca50_source"] = case.ca50_source
     elif name in ("adaptive_controller", "feedforward_controller"):
         params["drive_injector"] = name == CONTROLLER_NODE[controller]
         if name == "adaptive_controller":
