@@ -386,7 +386,7 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     theta = grid.theta[hr]
     # gross IMEP over the whole trace: the offset's share is offset (V_end - V_start)
     work = float(np.dot(0.5 * (p_raw[1:] + p_raw[:-1]), grid.dv)) - offset * grid.dv_total
-    known = dict(imep=work * 1e5 / grid.geometry.displacement, p_max=float(p[i_max]),
+    known = dict(imep=work / grid.geometry.displacement, p_max=float(p[i_max]),
                  theta_p_max=float(theta[i_max]),
                  dp_max=float(np.max(p[1:] - p[:-1])) / grid.step, offset=offset)
     if not fired:

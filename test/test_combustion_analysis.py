@@ -1,0 +1,196 @@
+"""The pressure-sensor chain and the combustion analysis (no ROS): burn angles of a synthetic
+trace, pegging, TDC estimation, plausibility checks, and the plant's traces unchanged by the
+sensor."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dualfuel_ros.control import combustion_analysis as ca
+from dualfuel_ros.engine.geometry import TABLE1
+from dualfuel_ros.engine.plant import Demand, Engine, EngineConfig
+from dualfuel_ros.engine.pressure_sensor import (PressureSensor, PressureSensorSpec, encoder_grid,
+                                                 grid_from_label)
+from dualfuel_ros.engine.sensors import SensorSpec
+from dualfuel_ros.engine.thermo import gamma_of_temperature
+
+P_IVC, T_IVC, SPEED = 3.0, 380.0, 1200.0
+SOC, DURATION, SHAPE, Q_FUEL = -2.0, 40.0, 1.0, 4000.0
+WIEBE_A = 6.908
+
+
+def wiebe_ca50():
+    """CA50 of the single Wiebe function x_b = 1 - exp(-a ((theta - SOC) / duration)^(m + 1))."""
+    return SOC + DURATION * (math.log(2.0) / WIEBE_A) ** (1.0 / (SHAPE + 1.0))
+
+
+def synthetic_trace(step=0.01):
+    """Adiabatic single-zone cycle, IVC to EVO, with a known Wiebe heat release, integrated
+    independently of the analysis (fine explicit midpoint steps): (theta, p in bar)."""
+    g = TABLE1
+    theta = np.arange(g.theta_ivc, g.theta_evo + 1e-9, step)
+    v = g.volume(theta)
+    z = np.clip((theta - SOC) / DURATION, 0.0, None)
+    q = Q_FUEL * (1.0 - np.exp(-WIEBE_A * z ** (SHAPE + 1.0)))
+    mass_r = P_IVC * 1e5 * v[0] / T_IVC
+    p = np.empty_like(theta)
+    p[0] = P_IVC * 1e5
+    for i in range(theta.size - 1):
+        dv, dq = v[i + 1] - v[i], q[i + 1] - q[i]
+
+        def rate(pp, vv):
+            gam = gamma_of_temperature(pp * vv / mass_r)
+            return ((gam - 1.0) * dq - gam * pp * dv) / vv
+
+        half = p[i] + 0.5 * rate(p[i], v[i])
+        p[i + 1] = p[i] + rate(half, 0.5 * (v[i] + v[i + 1]))
+    return theta, p * 1e-5
+
+
+@pytest.fixture(scope="module")
+def synthetic():
+    return synthetic_trace()
+
+
+def sample(theta, p, resolution=0.2, tdc_error=0.0, offset=0.0):
+    """An ideal encoder: samples at encoder angles, taken at encoder angle - tdc_error."""
+    angles = encoder_grid(theta[0] + 1.0, theta[-1] - 1.0, resolution)
+    return angles, np.interp(angles - tdc_error, theta, p) + offset
+
+
+def test_synthetic_wiebe_trace_gives_its_ca50(synthetic):
+    theta, p = synthetic
+    angles, meas = sample(theta, p)
+    r = ca.analyse_cycle(meas, ca.AnalysisGrid(angles), P_IVC, T_IVC, SPEED, method="net")
+    assert r.valid, r.reason
+    assert abs(r.ca50 - wiebe_ca50()) < 0.05
+    assert r.ca10 < r.ca50 < r.ca90
+    # the burned fraction rises from 0 to 1 and the heat release is the fuel's
+    assert r.burned_fraction[0] == 0.0 and r.burned_fraction[-1] == 1.0
+    assert abs(r.q_total - Q_FUEL) / Q_FUEL < 0.02
+    # IMEP (bar) and the pressure peak against the fine trace itself
+    v = TABLE1.volume(theta)
+    imep = np.sum(0.5 * (p[1:] + p[:-1]) * np.diff(v)) / TABLE1.displacement
+    assert abs(r.imep - imep) < 0.02 * abs(imep) and 2.0 < r.imep < 30.0
+    assert abs(r.p_max - p.max()) < 0.005 * p.max()
+    assert abs(r.theta_p_max - theta[np.argmax(p)]) <= 0.6
+    assert abs(r.dp_max - np.max(np.diff(p)) / 0.01) < 0.1 * r.dp_max
+
+
+def test_known_tdc_error_and_offset_are_corrected(synthetic):
+    theta, p = synthetic
+    angles, meas = sample(theta, p, resolution=0.5, tdc_error=0.4, offset=-0.25)
+    right = ca.analyse_cycle(meas, ca.AnalysisGrid(angles, 0.4), P_IVC, T_IVC, SPEED, method="net")
+    assert abs(right.ca50 - wiebe_ca50()) < 0.05
+    assert abs(right.offset - -0.25) < 0.02
+    assert abs(right.q_total - Q_FUEL) / Q_FUEL < 0.01
+    # without the TDC correction (or with its sign reversed) the first law does not close: a
+    # spurious release around TDC
+    for offset in (0.0, -0.4):
+        wrong = ca.analyse_cycle(meas, ca.AnalysisGrid(angles, offset), P_IVC, T_IVC, SPEED, method="net")
+        assert abs(wrong.q_total - Q_FUEL) / Q_FUEL > 0.03
+
+
+@pytest.mark.parametrize("offset", [-0.3, 0.0, 0.2])
+def test_pegging_recovers_a_known_offset_on_the_plant_trace(offset):
+    engine = Engine(Demand(), EngineConfig(motored_cycles=0))
+    inputs, out = engine.run_cycle(-6.0)
+    angles, meas = sample(engine.theta, out.pressure, offset=offset)
+    grid = ca.AnalysisGrid(angles)
+    assert abs(ca.peg_offset(meas, grid, inputs.p_ivc) - offset) < 0.02
+    # the least-squares alternative is exact on a polytropic trace (and not used by default: on
+    # the plant's trace its fixed exponent costs 0.1-0.2 bar)
+    poly = inputs.p_ivc * (grid.v_ivc / grid.volume) ** 1.3 + offset
+    assert abs(ca.peg_offset_polytropic(poly, grid, n=1.3) - offset) < 1e-9
+
+
+@pytest.mark.parametrize("tdc_error", [-0.6, 0.3, 1.0])
+def test_tdc_shift_is_estimated_from_motored_traces(tdc_error):
+    """The plant's own motored cycles (wall heat, gamma(T)) through the default sensor chain."""
+    engine = Engine(Demand(), EngineConfig(motored_cycles=2, cylinder_pressure=PressureSensorSpec(
+        tdc_error=tdc_error)))
+    cycles = [engine.run_cycle(-5.0) for _ in range(2)]
+    traces = np.array([o.pressure_measured for _, o in cycles])
+    est = ca.estimate_tdc_offset(engine.pressure_sensor.angles, traces,
+                                 [i.p_ivc for i, _ in cycles], [i.t_ivc for i, _ in cycles],
+                                 [i.speed for i, _ in cycles])
+    assert abs(est - tdc_error) < 0.05
+
+
+def test_default_chain_meets_the_ca50_targets_at_table2_points():
+    """A few Table 2 operating points through the default sensor (TDC estimated): analysed minus
+    true CA50 inside the issue's bounds (|mean| <= 0.15, RMS <= 0.26 CAD)."""
+    errors = []
+    for speed, p_im, egr, soi in ((1200, 2.9, 0.0, -15.0), (1500, 4.3, 0.4, -12.0), (1350, 3.5, 0.2, -18.0)):
+        engine = Engine(Demand(speed=speed, p_im=p_im, egr=egr), EngineConfig(seed=3))
+        cycles = [engine.run_cycle(soi) for _ in range(6)]
+        angles = engine.pressure_sensor.angles
+        motored = cycles[:2]
+        tdc = ca.estimate_tdc_offset(angles, np.array([o.pressure_measured for _, o in motored]),
+                                     [i.p_ivc for i, _ in motored], [i.t_ivc for i, _ in motored], speed)
+        grid = ca.AnalysisGrid(angles, tdc)
+        for i, o in cycles[2:]:
+            r = ca.analyse_cycle(o.pressure_measured, grid, i.p_ivc, i.t_ivc, i.speed)
+            assert r.valid, r.reason
+            errors.append(r.ca50 - o.ca50)
+    e = np.array(errors)
+    assert abs(e.mean()) <= 0.15 and np.sqrt(np.mean(e ** 2)) <= 0.26, e
+
+
+def test_implausible_traces_are_refused(synthetic):
+    theta, p = synthetic
+    angles, meas = sample(theta, p)
+    grid = ca.AnalysisGrid(angles)
+    cases = {
+        "flatline": np.full(angles.size, 3.0) + 0.01 * np.sin(angles),
+        "saturated": np.minimum(meas, 0.8 * meas.max()),
+        "NaN": np.where(angles > 5.0, np.nan, meas),
+        "samples": meas[:-3],
+    }
+    for reason, trace in cases.items():
+        r = ca.analyse_cycle(trace, grid, P_IVC, T_IVC, SPEED)
+        assert not r.valid and reason in r.reason and math.isnan(r.ca50), (reason, r.reason)
+    at_full_scale = ca.analyse_cycle(meas, grid, P_IVC, T_IVC, SPEED, full_scale=0.9 * meas.max())
+    assert not at_full_scale.valid and "saturated" in at_full_scale.reason
+
+
+def test_a_motored_cycle_analysed_as_fired_is_a_misfire():
+    engine = Engine(Demand(), EngineConfig(motored_cycles=1, cylinder_pressure=PressureSensorSpec(tdc_error=0.0)))
+    inputs, out = engine.run_cycle(-5.0)
+    r = ca.analyse_cycle(out.pressure_measured, ca.AnalysisGrid(engine.pressure_sensor.angles), inputs.p_ivc,
+                         inputs.t_ivc, inputs.speed, fired=True)
+    assert not r.valid and "misfire" in r.reason
+    assert r.p_max > 80.0 and math.isfinite(r.imep)
+
+
+def test_sensor_does_not_change_the_plants_random_streams():
+    """The same seed gives the same CA50 (and CA50-sensor) trace whatever the pressure sensor."""
+    def run(spec):
+        engine = Engine(Demand(), EngineConfig(seed=5, ignition_variability=0.05,
+                                               sensors={"ca50": SensorSpec(noise=0.3)},
+                                               cylinder_pressure=spec))
+        return [engine.run_cycle(-5.0)[1] for _ in range(6)]
+
+    a, b = run(PressureSensorSpec()), run(PressureSensorSpec(noise=0.5, thermal_shock=1.0, resolution=0.5))
+    np.testing.assert_array_equal([o.ca50 for o in a], [o.ca50 for o in b])
+    np.testing.assert_array_equal([o.ca50_measured for o in a], [o.ca50_measured for o in b])
+    np.testing.assert_array_equal(a[4].pressure, b[4].pressure)
+    assert a[3].pressure_measured.size != b[3].pressure_measured.size
+
+
+def test_sensor_chain_errors_and_grid_label():
+    theta = np.linspace(-148.5, 137.0, 1429)
+    p = 3.0 + 100.0 * np.exp(-(theta / 20.0) ** 2)
+    sensor = PressureSensor(PressureSensorSpec(tdc_error=0.5, noise=0.0, offset_drift=0.0), theta, 0)
+    np.testing.assert_allclose(grid_from_label(sensor.label), sensor.angles)
+    assert sensor.angles[0] >= theta[0] + 0.5 and sensor.angles[-1] <= theta[-1] - 0.5
+    meas = sensor.measure(p)
+    # the peak appears 0.5 CAD late on the encoder scale, scaled by the gain, shifted by the offset
+    assert abs(sensor.angles[np.argmax(meas)] - 0.4) <= 0.11 or abs(sensor.angles[np.argmax(meas)] - 0.6) <= 0.11
+    assert abs(meas.max() - (103.0 * sensor.gain + sensor.offset)) < 0.1
+    assert abs(sensor.gain - 1.0) <= 0.02 and abs(sensor.offset) <= 0.3
+    with pytest.raises(ValueError, match="resolution"):
+        PressureSensorSpec(resolution=2.0)
+    with pytest.raises(ValueError, match="does not name a crank grid"):
+        grid_from_label("bar")
