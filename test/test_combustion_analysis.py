@@ -194,3 +194,8 @@ def test_sensor_chain_errors_and_grid_label():
         PressureSensorSpec(resolution=2.0)
     with pytest.raises(ValueError, match="does not name a crank grid"):
         grid_from_label("bar")
+
+
+def test_gamma_of_the_analysis_is_the_documented_fit():
+    t = np.linspace(250.0, 3000.0, 500)
+    np.testing.assert_allclose(ca.gamma_minus_one(t), gamma_of_temperature(t) - 1.0, atol=1e-12)

@@ -53,10 +53,12 @@ import numpy as np
 
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.engine.heat_transfer import T_WALL, WOSCHNI_C1, WOSCHNI_C2_COMBUSTION, WOSCHNI_COEFF
-from dualfuel_ros.engine.thermo import gamma_of_temperature
 
 METHODS = ("gross", "net", "rassweiler_withrow")
 """Heat-release methods of :func:`apparent_heat_release`."""
+
+PEG_METHODS = ("manifold", "polytropic")
+"""Pegging methods: :func:`peg_offset` and :func:`peg_offset_polytropic`."""
 
 PEG_WINDOW = 10.0
 """CAD after IVC over which the trace is referenced to the IVC pressure."""
@@ -113,19 +115,27 @@ class AnalysisGrid:
         step = float(theta[1] - theta[0])
         set_(self, "step", step)
         set_(self, "dv", np.diff(v))
+        set_(self, "dv5", self.dv * 1e5)  # bar m^3 -> J
         set_(self, "dv_total", float(v[-1] - v[0]))
+        set_(self, "trapezoid", np.concatenate((self.dv, [0.0])) * 0.5
+             + np.concatenate(([0.0], self.dv)) * 0.5)  # int p dV = dot(p, trapezoid)
         set_(self, "v_mid", 0.5 * (v[1:] + v[:-1]))
+        set_(self, "vm5", self.v_mid * 1e5)
         set_(self, "area_mid", g.wall_area(0.5 * (theta[1:] + theta[:-1])))
         set_(self, "v_ivc", float(g.volume(g.theta_ivc)))
         set_(self, "mot_shape", (self.v_ivc / self.v_mid) ** PEG_EXPONENT)
+        set_(self, "mot100", 100.0 * self.mot_shape)  # kPa per bar of p_IVC
         set_(self, "wall_factor", WOSCHNI_COEFF * g.bore ** -0.2 * self.area_mid * step / 6.0)
         peg = theta <= g.theta_ivc + PEG_WINDOW
         set_(self, "peg", slice(0, max(int(np.count_nonzero(peg)), 2)))
         set_(self, "peg_shape", (float(g.volume(g.theta_ivc)) / v[self.peg]) ** PEG_EXPONENT)
-        lo, hi = np.searchsorted(theta, HR_WINDOW)
-        set_(self, "hr", slice(int(lo), int(min(hi, theta.size))))
         n = max(int(round(SMOOTH_CAD / step)) | 1, 1)  # odd number of samples
         set_(self, "kernel", np.full(n, 1.0 / n))
+        h = n // 2
+        lo, hi = np.searchsorted(theta, HR_WINDOW)
+        lo, hi = max(int(lo), h), min(int(hi), theta.size - h)
+        set_(self, "hr", slice(lo, hi))
+        set_(self, "hr_ext", slice(lo - h, hi + h))  # the samples the filter of hr reads
 
 
 def peg_offset(p, grid: AnalysisGrid, p_ivc: float) -> float:
@@ -191,6 +201,32 @@ def smooth(p, grid: AnalysisGrid):
     return out
 
 
+def smooth_window(p, grid: AnalysisGrid, sl: slice, offset: float = 0.0):
+    """:func:`smooth` of ``p - offset`` on the samples ``sl``, every output fully filtered
+    (the filter reads ``h`` samples beyond each end of ``sl``, h = half the filter width)."""
+    h = grid.kernel.size // 2
+    return np.convolve(p[sl.start - h:sl.stop + h], grid.kernel, mode="valid") - offset
+
+
+def gamma_minus_one(t):
+    """gamma(T) - 1 of the charge, -: gamma(T) = 1.40 - 8.0e-5 (T - 300 K) bounded to
+    [1.24, 1.40], a linear fit between air at 300 K and lean burned gas at 2000 K (Heywood 1988,
+    Figs. 4-10, 4-11; the same fit as :func:`dualfuel_ros.engine.thermo.gamma_of_temperature`),
+    written as two bounds for speed.
+
+    Parameters
+    ----------
+    t : array
+        Temperature, K (250-3000).
+
+    Returns
+    -------
+    array
+        gamma - 1.
+    """
+    return np.minimum(np.maximum(0.424 - 8.0e-5 * t, 0.24), 0.40)
+
+
 def woschni_wall_heat(p_mid, t_mid, grid: AnalysisGrid, speed: float, sl=slice(None),
                       p_ivc: float = 0.0, t_ivc: float = 0.0):
     """Wall heat per step, J (Woschni 1967; Heywood 1988, Eqn 12.19).
@@ -215,10 +251,10 @@ def woschni_wall_heat(p_mid, t_mid, grid: AnalysisGrid, speed: float, sl=slice(N
     pk = 100.0 * p_mid  # kPa
     if p_ivc > 0.0:
         ref = WOSCHNI_C2_COMBUSTION * g.displacement * t_ivc / (100.0 * p_ivc * grid.v_ivc)
-        w = w + ref * np.maximum(pk - (100.0 * p_ivc) * grid.mot_shape[sl], 0.0)
+        w = ref * np.maximum(pk - p_ivc * grid.mot100[sl], 0.0) + w
     # h A dt = C B^-0.2 (p w)^0.8 T^-0.55 A dtheta / (6 N), one exponential for both powers
     h_dt = np.exp(0.8 * np.log(pk * w) - 0.55 * np.log(t_mid)) * grid.wall_factor[sl]
-    return h_dt * (t_mid - T_WALL) / speed
+    return h_dt * ((t_mid - T_WALL) / speed)
 
 
 def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, method: str = "gross",
@@ -253,23 +289,21 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, me
         Heat released on each step of ``sl``, J.
     """
     sl = grid.hr if sl is None else sl
-    ps = p * 1e5
-    dv = grid.dv[sl.start:sl.stop - 1]
+    steps = slice(sl.start, sl.stop - 1)
+    dp = p[1:] - p[:-1]
     if method == "rassweiler_withrow":
         v = grid.volume[sl]
         ratio = (v[:-1] / v[1:]) ** RW_EXPONENT
-        return (ps[1:] - ps[:-1] * ratio) * v[:-1] / (RW_EXPONENT - 1.0)
+        return (p[1:] - p[:-1] * ratio) * (v[:-1] * (1e5 / (RW_EXPONENT - 1.0)))
     if method not in METHODS:
         raise ValueError(f"method={method!r} must be one of {', '.join(METHODS)}")
-    vm = grid.v_mid[sl.start:sl.stop - 1]
-    pm = 0.5 * (ps[1:] + ps[:-1])
-    t = pm * vm / mass_r
-    gm1 = gamma_of_temperature(t) - 1.0
-    pdv = pm * dv
-    dq = pdv + (pdv + vm * (ps[1:] - ps[:-1])) / gm1
+    pm = (p[1:] + p[:-1]) * 0.5
+    vm5 = grid.vm5[steps]
+    t = pm * vm5 * (1.0 / mass_r)
+    pdv = pm * grid.dv5[steps]
+    dq = (pdv + vm5 * dp) / gamma_minus_one(t) + pdv
     if method == "gross":
-        dq = dq + woschni_wall_heat(pm * 1e-5, t, grid, speed, slice(sl.start, sl.stop - 1),
-                                    p_ivc, t_ivc)
+        dq += woschni_wall_heat(pm, t, grid, speed, steps, p_ivc, t_ivc)
     return dq
 
 
@@ -281,7 +315,8 @@ def crossing_angles(theta, xb, levels):
     theta : (n,) array
         Crank angles, CAD aTDC.
     xb : (n,) array
-        Burned fraction (made non-decreasing first).
+        Burned fraction (made non-decreasing first; a level on a flat part gives one of its
+        angles).
     levels : sequence of float
         Levels in (0, 1).
 
@@ -290,14 +325,7 @@ def crossing_angles(theta, xb, levels):
     (len(levels),) array
         Angles, CAD aTDC; NaN where a level is not reached.
     """
-    mono = np.maximum.accumulate(xb)
-    lv = np.asarray(levels, dtype=float)
-    i = np.searchsorted(mono, lv, side="left")
-    ok = (i > 0) & (i < mono.size)
-    i = np.clip(i, 1, mono.size - 1)
-    x0, x1 = mono[i - 1], mono[i]
-    frac = (lv - x0) / np.maximum(x1 - x0, 1e-300)
-    return np.where(ok, theta[i - 1] + frac * (theta[i] - theta[i - 1]), np.nan)
+    return np.interp(levels, np.maximum.accumulate(xb), theta, left=np.nan, right=np.nan)
 
 
 @dataclass
@@ -334,7 +362,7 @@ FLAT_RANGE = 5.0
 
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed: float,
                   method: str = "gross", fired: bool = True,
-                  full_scale: float = FULL_SCALE) -> CycleAnalysis:
+                  full_scale: float = FULL_SCALE, peg: str = "manifold") -> CycleAnalysis:
     """Analyse one measured cycle: peg, filter, heat release, burn angles, IMEP, peaks, checks.
 
     Parameters
@@ -353,6 +381,8 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
         False for a cycle without fuel: its burn angles are not computed.
     full_scale : float
         Transducer full scale, bar: a trace reaching it is refused as saturated.
+    peg : str
+        Pegging method (:data:`PEG_METHODS`).
 
     Returns
     -------
@@ -379,16 +409,16 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
     if top >= full_scale or at_top > 3:
         return refuse(f"saturated: {at_top} samples at {top:.2f} bar")
-    offset = peg_offset(p_raw, grid, p_ivc)
+    offset = peg_offset(p_raw, grid, p_ivc) if peg == "manifold" else peg_offset_polytropic(p_raw, grid)
     hr = grid.hr
-    p = smooth(p_raw[hr] - offset, grid)
+    p = smooth_window(p_raw, grid, hr, offset)
     i_max = int(np.argmax(p))
     theta = grid.theta[hr]
+    dp = p[1:] - p[:-1]
     # gross IMEP over the whole trace: the offset's share is offset (V_end - V_start)
-    work = float(np.dot(0.5 * (p_raw[1:] + p_raw[:-1]), grid.dv)) - offset * grid.dv_total
+    work = float(np.dot(p_raw, grid.trapezoid)) - offset * grid.dv_total
     known = dict(imep=work / grid.geometry.displacement, p_max=float(p[i_max]),
-                 theta_p_max=float(theta[i_max]),
-                 dp_max=float(np.max(p[1:] - p[:-1])) / grid.step, offset=offset)
+                 theta_p_max=float(theta[i_max]), dp_max=float(dp.max()) / grid.step, offset=offset)
     if not fired:
         return refuse("motored cycle (no fuel)", **known)
     mass_r = p_ivc * 1e5 * grid.v_ivc / t_ivc
@@ -403,12 +433,14 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     if q_total < MIN_RELEASE:
         return refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
     q -= q[j0]
-    xb = q / q_total
+    xb = q * (1.0 / q_total)
     xb[:j0] = 0.0
     xb[j_end:] = 1.0
+    crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
+    if crossings != 1:
+        return refuse(f"burned fraction does not rise through 0.5 once ({crossings} crossings)",
+                      **known)
     ca10, ca50, ca90 = crossing_angles(theta, xb, (0.1, 0.5, 0.9))
-    if not math.isfinite(ca50):
-        return refuse("burned fraction does not rise through 0.5", **known)
     return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90), theta=theta,
                          burned_fraction=xb, heat_release=q,
                          **known)
@@ -430,7 +462,7 @@ def motored_loss_residual(p, grid: AnalysisGrid, p_ivc: float, t_ivc: float, spe
     lo, hi = np.searchsorted(grid.theta, (-TDC_WINDOW, TDC_WINDOW))
     mass_r = p_ivc * 1e5 * grid.v_ivc / t_ivc
     return float(np.sum(apparent_heat_release(p[lo:hi], grid, mass_r, speed, "gross",
-                                              slice(int(lo), int(hi)))))
+                                              slice(int(lo), int(hi)), p_ivc, t_ivc)))
 
 
 def estimate_tdc_offset(angles, traces, p_ivc, t_ivc, speed, geometry: EngineGeometry = TABLE1,

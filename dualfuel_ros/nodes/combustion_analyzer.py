@@ -47,6 +47,9 @@ class CombustionAnalyzerNode(Node):
         super().__init__("combustion_analyzer", **kwargs)
         self.method = str_param(self, "method", "gross", "heat release: gross (net + Woschni wall "
                                 "heat, gamma(T)), net (gamma(T)) or rassweiler_withrow", ca.METHODS)
+        self.peg = str_param(self, "peg", "manifold", "pegging: manifold (the trace after IVC "
+                             "referenced to /engine/p_ivc) or polytropic (least-squares fit)",
+                             ca.PEG_METHODS)
         self.tdc_offset = float_param(self, "tdc_offset", 0.0, "encoder zero minus true TDC used "
                                       "until (or instead of) the estimate from motored cycles",
                                       -2.0, 2.0, "CAD")
@@ -131,7 +134,7 @@ class CombustionAnalyzerNode(Node):
                 self._estimate_tdc()
                 grid = self.grid
         result = ca.analyse_cycle(trace, grid, x["p_ivc"], x["t_ivc"], x["speed"], self.method,
-                                  fired=fired, full_scale=self.full_scale)
+                                  fired=fired, full_scale=self.full_scale, peg=self.peg)
         self._publish(k, result, "" if result.valid or not fired else f"cycle {k}: {result.reason}",
                       fired)
 

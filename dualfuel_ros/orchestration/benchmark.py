@@ -31,7 +31,7 @@ from dualfuel_ros.resources import config_path
 
 TARGETS = {
     "plant_single": 2000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
-    "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
+    "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0, "analyzer_us_per_cycle": 150.0,
 }
 FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
 CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
@@ -70,6 +70,26 @@ def plant_vectorised(points: int, repeats: int) -> float:
     for _ in range(repeats):
         closed_cycle(comp.charge, soi)
     return _rate(points * repeats, time.perf_counter() - t0)
+
+
+def analyzer_us_per_cycle(cycles: int) -> float:
+    """Microseconds per cycle of the combustion analysis (pegging, filter, gross heat release,
+    burn angles, IMEP, peaks, checks) of measured fired traces, TDC offset already estimated."""
+    from dualfuel_ros.control import combustion_analysis as ca
+    engine = Engine(Demand())
+    runs = [engine.run_cycle(-4.0) for _ in range(2 + 20)]
+    angles = engine.pressure_sensor.angles
+    motored = runs[:2]
+    tdc = ca.estimate_tdc_offset(angles, np.array([o.pressure_measured for _, o in motored]),
+                                 [i.p_ivc for i, _ in motored], [i.t_ivc for i, _ in motored],
+                                 [i.speed for i, _ in motored])
+    grid = ca.AnalysisGrid(angles, tdc)
+    fired = [(o.pressure_measured, i.p_ivc, i.t_ivc, i.speed) for i, o in runs[2:]]
+    t0 = time.perf_counter()
+    for k in range(cycles):
+        trace, p_ivc, t_ivc, speed = fired[k % len(fired)]
+        ca.analyse_cycle(trace, grid, p_ivc, t_ivc, speed)
+    return (time.perf_counter() - t0) / cycles * 1e6
 
 
 def loop_without_ros(case, cycles: int) -> float:
@@ -152,6 +172,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     results["plant_single"] = best_of(lambda: plant_single(n_plant))
     say("plant, vectorised over 256 operating points (best of 3)")
     results["plant_vectorised_256"] = best_of(lambda: plant_vectorised(256, 2 if quick else 8))
+    say("combustion analyzer, one measured cycle at a time (best of 3)")
+    results["analyzer_us_per_cycle"] = min(analyzer_us_per_cycle(500 if quick else 5000) for _ in range(3))
     loop_cycles = 200 if quick else 1000
     case = bench_case(loop_cycles * 0.1)
     say("closed loop without ROS (best of 3)")
@@ -203,6 +225,11 @@ def table(r: dict) -> str:
     rows.append(("plant, crank-resolved cycles/s, one at a time", f"{r['plant_single']:.0f}",
                  f">= {TARGETS['plant_single']:.0f}", verdict(r["plant_single"], TARGETS["plant_single"])))
     rows.append(("plant, cycles/s, 256 operating points per call", f"{r['plant_vectorised_256']:.0f}", "-", "-"))
+    if "analyzer_us_per_cycle" in r:
+        us = r["analyzer_us_per_cycle"]
+        rows.append(("combustion analyzer, us per cycle", f"{us:.0f}",
+                     f"<= {TARGETS['analyzer_us_per_cycle']:.0f}",
+                     verdict(us, TARGETS["analyzer_us_per_cycle"], higher=False)))
     rows.append(("closed loop without ROS, cycles/s", f"{base:.0f}", "-", "ratio 1.00"))
     for key, label, target in (("graph_inprocess_events", "graph in one process, EventsExecutor", "graph_inprocess"),
                                ("graph_inprocess_single", "graph in one process, SingleThreadedExecutor", "graph_inprocess"),

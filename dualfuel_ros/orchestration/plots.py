@@ -21,8 +21,10 @@ def _save(fig, path) -> Path:
     return path
 
 
-def parity(actual, predicted, name: str, path, subtitle: str = "") -> Path:
-    """Fig. 4-style parity plot: model vs engine with +-1 CAD dashed lines."""
+def parity(actual, predicted, name: str, path, subtitle: str = "", axis_names=None) -> Path:
+    """Fig. 4-style parity plot: model vs engine with +-1 CAD dashed lines.
+
+    ``axis_names``: (x, y) axis labels instead of "<name> from the virtual engine/predicted"."""
     actual, predicted = np.asarray(actual), np.asarray(predicted)
     err = predicted - actual
     lo = float(min(actual.min(), predicted.min())) - 1.0
@@ -34,8 +36,9 @@ def parity(actual, predicted, name: str, path, subtitle: str = "") -> Path:
         ax.plot([lo, hi], [lo + off, hi + off], "b--", lw=0.8, label="±1 CAD" if off > 0 else None)
     ax.set_xlim(lo, hi)
     ax.set_ylim(lo, hi)
-    ax.set_xlabel(f"{name} from the virtual engine (CAD aTDC)")
-    ax.set_ylabel(f"{name} predicted (CAD aTDC)")
+    x_name, y_name = axis_names or (f"{name} from the virtual engine", f"{name} predicted")
+    ax.set_xlabel(f"{x_name} (CAD aTDC)")
+    ax.set_ylabel(f"{y_name} (CAD aTDC)")
     ax.set_title(f"{name}: error SD {np.std(err):.3f} CAD, max {np.max(np.abs(err)):.3f} CAD\n{subtitle}",
                  fontsize=9)
     ax.legend(loc="upper left", fontsize=8)
@@ -121,4 +124,36 @@ def cylinder_figure(case, traces: dict, path) -> Path:
     ax.legend(fontsize=8, loc="upper right")
     ax.grid(alpha=0.3, which="both")
     axes[0].set_title(f"{case.description}\n{names[0]}", fontsize=9)
+    return _save(fig, path)
+
+
+def analysis_figure(example: dict, path) -> Path:
+    """One analysed cycle: measured and pegged trace on top, heat release and burned fraction below."""
+    r = example["analysis"]
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.5), dpi=120, sharex=True)
+    theta = example["theta"]
+    ax1.plot(theta, example["measured"], color="0.6", lw=0.8, label="measured (sensor, encoder angles)")
+    ax1.plot(theta, example["pegged"], color="tab:blue", lw=1.0,
+             label=f"pegged ({r.offset:+.3f} bar), TDC-corrected ({example['tdc_offset']:+.3f} CAD)")
+    ax1.set_ylabel("cylinder pressure (bar)")
+    ax1.set_xlim(-40.0, 100.0)
+    ax1.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    ax1.set_title(f"cycle {example['cycle']}: CA50 analysed {r.ca50:.2f}, true {example['ca50_true']:.2f} "
+                  f"CAD aTDC; IMEP {r.imep:.2f} bar, p_max {r.p_max:.1f} bar at {r.theta_p_max:.1f} CAD",
+                  fontsize=9)
+    ax2.plot(r.theta, r.heat_release / 1e3, color="tab:red", lw=2.5, alpha=0.5,
+             label="cumulative gross heat release (kJ)")
+    ax2.set_ylabel("heat release (kJ)")
+    ax3 = ax2.twinx()
+    ax3.plot(r.theta, r.burned_fraction, color="tab:green", lw=1.0, label="burned fraction")
+    for level, angle in ((0.1, r.ca10), (0.5, r.ca50), (0.9, r.ca90)):
+        ax3.plot([angle], [level], "ko", ms=4)
+    ax3.axvline(example["ca50_true"], color="k", ls=":", lw=0.8, label="true CA50")
+    ax3.set_ylabel("burned fraction (-)")
+    ax2.set_xlabel("crank angle (CAD aTDC)")
+    lines = ax2.get_legend_handles_labels()
+    more = ax3.get_legend_handles_labels()
+    ax2.legend(lines[0] + more[0], lines[1] + more[1], fontsize=8, loc="center right")
+    ax2.grid(alpha=0.3)
     return _save(fig, path)

@@ -1,9 +1,10 @@
 """``dualfuel report``: the paper's results side by side with ours, from runs of the node network.
 
 Runs the calibration (Fig. 4, Table 4), the six cases of Table A for both controllers (Fig. 7),
-the noise test (Fig. 8) and the six-cylinder balancing case through the ROS graph, then writes
-``REPORT.md`` with the paper's numbers (``config/paper/results.yaml``) beside ours, checks the
-expected outcome and explains the differences from the recorded data.
+the noise test (Fig. 8), the six-cylinder balancing case and the combustion-analyzer cases
+(``config/cases/analyzer/``) through the ROS graph, then writes ``REPORT.md`` with the paper's
+numbers (``config/paper/results.yaml``) beside ours, checks the expected outcome and explains
+the differences from the recorded data.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dualfuel_ros.orchestration import calibrate, plots
+from dualfuel_ros.orchestration import analyzer_report, calibrate, plots
 from dualfuel_ros.cases import load_case
 from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.model import combustion as cm
@@ -149,11 +150,24 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
     six_res = run_case(six, out / six.name, progress=progress.step_text if progress else None)
     shutil.copy(six_res["figure"], figures / "six_cylinders.png")
     results["six_cylinders"] = (six, six_res)
+    analyzer_results, analyzer_traces = {}, {}
+    for name in analyzer_report.CASES:
+        case = load_case(config_path("cases", "analyzer", f"{name}.yaml"))
+        if quick:
+            case = shortened(case)
+        say(f"{case.name}: {case.description}")
+        res = run_case(case, out / case.name, progress=progress.step_text if progress else None)
+        analyzer_results[name] = (case, res)
+        analyzer_traces[name] = {c: traces_from_bag(Path(r["bag"])) for c, r in res["runs"].items()}
+    say("combustion analyzer: sensitivity over Table 2's range (no ROS)")
+    sensitivity = analyzer_report.sensitivity()
     paper = load_paper_results()
     text = render(results, traces, cal, paper, coeffs, quick, time.perf_counter() - t0)
+    text += "\n".join(analyzer_report.render(analyzer_results, analyzer_traces, figures, sensitivity)) + "\n"
     path = out / "REPORT.md"
     path.write_text(text)
-    (out / "report.json").write_text(json.dumps({k: v[1] for k, v in results.items()}, indent=2, default=str))
+    (out / "report.json").write_text(json.dumps({k: v[1] for k, v in {**results, **{
+        c.name: (c, r) for c, r in analyzer_results.values()}}.items()}, indent=2, default=str))
     say(f"wrote {path}")
     return path
 

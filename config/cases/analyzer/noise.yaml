@@ -1,9 +1,8 @@
 # The noise test of Fig. 8 with the measurement noise where it arises: Case 1's first condition,
 # the adaptive loop closed on the analysed CA50, a noisy sensor chain (white noise 0.5 bar rms,
-# ten times the default; offset drifting 0.1 bar per cycle up to 0.5 bar; thermal shock 0.3 bar)
-# and cycle-to-cycle variability of the engine.
+# ten times the default; offset drifting 0.1 bar per cycle up to 0.5 bar; thermal shock 0.3 bar).
 name: analyzer_noise
-description: "Fig. 8 setting with CA50 from the combustion analyzer: noisy pressure sensor and cyclic variability"
+description: "Fig. 8 setting with CA50 from the combustion analyzer and a noisy pressure sensor"
 duration: 10.0
 seed: 0
 controllers: [adaptive]
@@ -19,7 +18,5 @@ initial:
   ca50_ref: 8   # CAD aTDC
 changes: []
 plant:
-  ignition_variability: 0.05   # SD of ln(ignition-delay multiplier) per cycle
-  burn_variability: 0.05
   sensors:
     cylinder_pressure: {noise: 0.5, offset_drift: 0.1, offset_max: 0.5, thermal_shock: 0.3}
