@@ -21,6 +21,7 @@ NODE_ARGS = {
     "adaptive_controller": ["-p", "drive_injector:=false"],
     "feedforward_controller": ["--params-file", "config/params/model_paper.yaml"],
     "test_bench": ["-p", "case_file:=case3.yaml"],
+    "combustion_analyzer": ["-p", "ca50_source:=analyzer"],
 }
 
 
@@ -55,6 +56,10 @@ def test_node_starts_alone_with_ros_args_and_stops_on_ctrl_c(name, graph_node):
     (["plant", "--ros-args", "-p", "mode:=fast"], "plant: error: parameter mode='fast' must be one of"),
     (["adaptive_controller", "--ros-args", "-p", "c5:=fast"], "adaptive_controller: error: Trying to set parameter 'c5'"),
     (["test_bench", "--ros-args", "-p", "case_file:=nope.yaml"], "test_bench: error: case_file 'nope.yaml' not found"),
+    (["combustion_analyzer", "--ros-args", "-p", "method:=magic"],
+     "combustion_analyzer: error: parameter method='magic' must be one of"),
+    (["plant", "--ros-args", "-p", "sensors.cylinder_pressure.resolution:=5.0"],
+     "plant: error: Invalid parameter value (5.0)"),
 ])
 def test_bad_parameters_are_refused_in_one_line(args, message):
     rc, out = _wait(start(args))

@@ -1,0 +1,76 @@
+"""The combustion analyzer in the node graph: an analyzer case through `dualfuel run`'s graph,
+and the fallback to feedforward when the analyzer refuses every fired trace."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from dualfuel_ros.cases import load_case
+from dualfuel_ros.engine.pressure_sensor import grid_from_label
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+from dualfuel_ros.resources import config_path
+
+
+def shortened(case, duration=3.0, **fields):
+    chs = tuple(dataclasses.replace(ch, at=duration / 2.0) for ch in case.changes)
+    return dataclasses.replace(case, **{"duration": duration, "changes": chs, **fields})
+
+
+@pytest.fixture(scope="module")
+def analyzer_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("analyzer")
+    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")))
+    return out, run_case(case, out)
+
+
+def test_analyzer_case_records_the_measured_trace_and_an_analysed_ca50(analyzer_run):
+    out, results = analyzer_run
+    m = results["runs"]["adaptive"]
+    assert m["cycles"] == 30 and m["late_soi"] == 0
+    data = read_bag(out / "bag" / "adaptive")
+    for topic in (*T.PER_CYCLE, *T.ANALYZER_OUTPUTS):
+        assert len(data[topic]) == 30, f"{topic}: {len(data[topic])} messages for 30 cycles"
+    trace = data[T.CYLINDER_PRESSURE_MEASURED][5][1]
+    angles = grid_from_label(trace.layout.dim[0].label)
+    assert len(trace.data) == angles.size == trace.layout.dim[0].size
+    assert abs(angles[1] - angles[0] - 0.2) < 1e-9 and angles[0] > -148.5 and angles[-1] < 137.0
+    tr = traces_from_bag(out / "bag" / "adaptive")
+    fired = np.isfinite(tr["ca50"])
+    assert fired.sum() == 28 and np.all(np.isnan(tr["ca50_measured"][:2]))
+    # the only CA50 measurement is the analyser's (the plant's CA50 sensor is silent)
+    np.testing.assert_array_equal(tr["ca50_measured"][fired], tr["analysed_ca50"][fired])
+    e = (tr["analysed_ca50"] - tr["ca50"])[fired]
+    assert abs(e.mean()) <= 0.15 and np.sqrt(np.mean(e ** 2)) <= 0.26, e
+    assert np.all(np.abs(tr["analysed_imep"][fired] - tr["imep"][fired]) < 0.05 * tr["imep"][fired])
+    # the adaptive loop closed on it holds the true CA50 within 0.2 CAD
+    for cond in m["conditions"]:
+        sse = cond["steady_state_error"]
+        assert -0.2 <= sse["min"] <= sse["max"] <= 0.2, sse
+    xb = data[T.BURNED_FRACTION]
+    assert len(xb[0][1].data) == 0 and xb[10][1].data[0] == 0.0 and xb[10][1].data[-1] == 1.0
+
+
+def test_refused_traces_hand_the_injector_to_feedforward(tmp_path):
+    """A transducer whose full scale lies below the fired peak pressure: every fired trace is
+    saturated, the analyzer publishes NaN and warns, the adaptive controller falls back."""
+    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), duration=2.0,
+                     changes=(), plant={"sensors": {"cylinder_pressure": {"full_scale": 160.0}}})
+    results = run_case(case, tmp_path)
+    tr = traces_from_bag(tmp_path / "bag" / "adaptive")
+    fired = np.isfinite(tr["ca50"])
+    assert fired.sum() == 18 and np.all(np.isnan(tr["ca50_measured"]))
+    # open loop until the handover, then the feedforward's accuracy (+-1.5 CAD)
+    assert np.all(np.abs(tr["ca50"] - tr["ca50_ref"])[-10:] < 1.5)
+    # after feedback_loss_cycles (3) without CA50 the injector follows the feedforward SOI
+    np.testing.assert_allclose(tr["soi"][-3:], tr["soi_feedforward"][-3:], atol=0.15)
+    diags = [s for _, m in read_bag(tmp_path / "bag" / "adaptive", {T.DIAGNOSTICS})[T.DIAGNOSTICS]
+             for s in m.status]
+    warn = 1  # diagnostic_msgs/DiagnosticStatus.WARN
+    warns = [s.message for s in diags if s.name == "/combustion_analyzer"
+             and (s.level[0] if isinstance(s.level, bytes) else s.level) == warn]
+    assert any("saturated" in w and "no CA50" in w for w in warns), warns
+    assert any("feedforward" in s.message for s in diags if s.name == "/adaptive_controller")
+    assert results["runs"]["adaptive"]["late_soi"] == 0
