@@ -40,6 +40,25 @@ def test_six_cylinder_section_has_every_controller_and_condition(quick_report):
     assert re.search(r"- adaptive, condition 1: balanced after \d+ cycles", text)
 
 
+def test_analyzer_section_has_its_figures_and_tables(quick_report):
+    text = (quick_report / "REPORT.md").read_text()
+    for name in ("analyzer_ca50_parity.png", "analyzer_cycle.png"):
+        assert (quick_report / "figures" / name).read_bytes()[:4] == b"\x89PNG", name
+        assert f"figures/{name}" in text
+    section = text.split("## CA50 from the cylinder-pressure trace")[1]
+    rows = re.findall(r"^\| (analyzer_\w+) \| (\d+) \| (\d+) \| ([-+.\d]+) / ([.\d]+) / ([.\d]+) \|", section,
+                      re.MULTILINE)
+    assert [r[0] for r in rows] == ["analyzer_case1", "analyzer_case4", "analyzer_noise"]
+    for name, fired, missing, mean, rms, _ in rows[:2]:
+        assert int(fired) > 30 and int(missing) == 0 and abs(float(mean)) <= 0.15 and float(rms) <= 0.26
+    sens = re.findall(r"^\| ([^|]+) \| ([-+.\d]+) \| ([.\d]+) \| ([.\d]+) \| (\d+) \|$", section, re.MULTILINE)
+    assert len(sens) == 12
+    uncorrected = next(r for r in sens if "not corrected" in r[0])
+    assert float(uncorrected[1]) > 0.2  # the TDC error matters, and its estimate removes it
+    estimated = next(r for r in sens if "estimated" in r[0])
+    assert abs(float(estimated[1])) < 0.05
+
+
 def test_every_table_cell_is_filled_from_a_measured_run(quick_report):
     text = (quick_report / "REPORT.md").read_text()
     rows = [CASE_ROW.match(line) for line in text.splitlines()]

@@ -99,7 +99,9 @@ def sensitivity(n_points: int = 40, seed: int = 0) -> list[dict]:
 
 
 def example_cycle(bag, cycle: int) -> dict:
-    """One cycle of a run of the analyzer, reanalysed from its bag with the node's functions."""
+    """One cycle of a run of the analyzer, reanalysed from its bag with the node's functions.
+
+    The TDC offset is estimated from the run's first two motored cycles, as the node does."""
     data = read_bag(bag, {T.CYLINDER_PRESSURE_MEASURED, T.P_IVC, T.T_IVC, T.SPEED, T.PHI_DI,
                           T.CA50, T.COMBUSTION["ca50"]})
     traces = [np.asarray(m.data) for _, m in data[T.CYLINDER_PRESSURE_MEASURED]]
@@ -139,7 +141,8 @@ def render(results: dict, traces: dict, figures: Path, sens: list[dict]) -> list
     tr = traces["noise"]["adaptive"]
     fired = np.isfinite(tr["ca50"]) & (tr["time"] >= 1.0)
     noise_sd = float(np.std((tr["ca50"] - tr["ca50_ref"])[fired]))
-    ex = example_cycle(Path(results["case1"][1]["runs"]["adaptive"]["bag"]), 50)
+    run1 = results["case1"][1]["runs"]["adaptive"]
+    ex = example_cycle(Path(run1["bag"]), min(50, run1["cycles"] // 2))
     plots.analysis_figure(ex, figures / "analyzer_cycle.png")
     lines = ["## CA50 from the cylinder-pressure trace (combustion analyzer)", "",
              "In these runs (`config/cases/analyzer/`, `ca50_source: analyzer`) the plant publishes no CA50 "
