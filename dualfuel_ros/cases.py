@@ -302,9 +302,11 @@ def _pressure_sensor(path, spec) -> dict:
     """``plant.sensors.cylinder_pressure``: the fields of the pressure sensor with their ranges."""
     where = "plant.sensors.cylinder_pressure"
     if not isinstance(spec, dict):
-        raise _err(path, where, spec, f"must be a mapping of {', '.join(PRESSURE_SENSOR_LIMITS)}")
+        raise _err(path, where, spec,
+                   f"must be a mapping of {', '.join(PRESSURE_SENSOR_LIMITS)}")
     _unknown(path, f"{where}.", spec, set(PRESSURE_SENSOR_LIMITS))
-    return {k: _number(path, f"{where}.{k}", v, *PRESSURE_SENSOR_LIMITS[k]) for k, v in spec.items()}
+    return {k: _number(path, f"{where}.{k}", v, *PRESSURE_SENSOR_LIMITS[k])
+            for k, v in spec.items()}
 
 
 def _fault(path, i, f, duration) -> dict:

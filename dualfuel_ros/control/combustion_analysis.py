@@ -52,7 +52,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
-from dualfuel_ros.engine.heat_transfer import T_WALL, WOSCHNI_C1, WOSCHNI_C2_COMBUSTION, WOSCHNI_COEFF
+from dualfuel_ros.engine.heat_transfer import (
+    T_WALL,
+    WOSCHNI_C1,
+    WOSCHNI_C2_COMBUSTION,
+    WOSCHNI_COEFF,
+)
 
 METHODS = ("gross", "net", "rassweiler_withrow")
 """Heat-release methods of :func:`apparent_heat_release`."""
@@ -202,17 +207,20 @@ def smooth(p, grid: AnalysisGrid):
 
 
 def smooth_window(p, grid: AnalysisGrid, sl: slice, offset: float = 0.0):
-    """:func:`smooth` of ``p - offset`` on the samples ``sl``, every output fully filtered
-    (the filter reads ``h`` samples beyond each end of ``sl``, h = half the filter width)."""
+    """Return :func:`smooth` of ``p - offset`` on the samples ``sl``, every output filtered.
+
+    The filter reads ``h`` samples beyond each end of ``sl``, h = half the filter width.
+    """
     h = grid.kernel.size // 2
     return np.convolve(p[sl.start - h:sl.stop + h], grid.kernel, mode="valid") - offset
 
 
 def gamma_minus_one(t):
-    """gamma(T) - 1 of the charge, -: gamma(T) = 1.40 - 8.0e-5 (T - 300 K) bounded to
-    [1.24, 1.40], a linear fit between air at 300 K and lean burned gas at 2000 K (Heywood 1988,
-    Figs. 4-10, 4-11; the same fit as :func:`dualfuel_ros.engine.thermo.gamma_of_temperature`),
-    written as two bounds for speed.
+    """Return gamma(T) - 1 of the charge.
+
+    gamma(T) = 1.40 - 8.0e-5 (T - 300 K) bounded to [1.24, 1.40], a linear fit between air at
+    300 K and lean burned gas at 2000 K (Heywood 1988, Figs. 4-10, 4-11; the same fit as
+    :func:`dualfuel_ros.engine.thermo.gamma_of_temperature`), written as two bounds for speed.
 
     Parameters
     ----------
@@ -257,8 +265,8 @@ def woschni_wall_heat(p_mid, t_mid, grid: AnalysisGrid, speed: float, sl=slice(N
     return h_dt * ((t_mid - T_WALL) / speed)
 
 
-def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, method: str = "gross",
-                          sl=None, p_ivc: float = 0.0, t_ivc: float = 0.0):
+def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float,
+                          method: str = "gross", sl=None, p_ivc: float = 0.0, t_ivc: float = 0.0):
     """Apparent heat release per step of a pegged trace, J (Heywood 1988, Eqn 9.27).
 
     ``net``: dQ = gamma/(gamma - 1) p dV + 1/(gamma - 1) V dp with gamma(T) at the mean gas
@@ -409,7 +417,10 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
     if top >= full_scale or at_top > 3:
         return refuse(f"saturated: {at_top} samples at {top:.2f} bar")
-    offset = peg_offset(p_raw, grid, p_ivc) if peg == "manifold" else peg_offset_polytropic(p_raw, grid)
+    if peg == "manifold":
+        offset = peg_offset(p_raw, grid, p_ivc)
+    else:
+        offset = peg_offset_polytropic(p_raw, grid)
     hr = grid.hr
     p = smooth_window(p_raw, grid, hr, offset)
     i_max = int(np.argmax(p))
@@ -418,7 +429,8 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     # gross IMEP over the whole trace: the offset's share is offset (V_end - V_start)
     work = float(np.dot(p_raw, grid.trapezoid)) - offset * grid.dv_total
     known = dict(imep=work / grid.geometry.displacement, p_max=float(p[i_max]),
-                 theta_p_max=float(theta[i_max]), dp_max=float(dp.max()) / grid.step, offset=offset)
+                 theta_p_max=float(theta[i_max]), dp_max=float(dp.max()) / grid.step,
+                 offset=offset)
     if not fired:
         return refuse("motored cycle (no fuel)", **known)
     mass_r = p_ivc * 1e5 * grid.v_ivc / t_ivc
@@ -441,14 +453,18 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
         return refuse(f"burned fraction does not rise through 0.5 once ({crossings} crossings)",
                       **known)
     ca10, ca50, ca90 = crossing_angles(theta, xb, (0.1, 0.5, 0.9))
-    return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90), theta=theta,
+    return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90),
+                         theta=theta,
                          burned_fraction=xb, heat_release=q,
                          **known)
 
 
-def motored_loss_residual(p, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed: float) -> float:
-    """Net apparent heat release of a pegged motored trace over +-:data:`TDC_WINDOW` plus the
-    Woschni wall heat of the same window, J: zero when the grid's TDC offset is right.
+def motored_loss_residual(p, grid: AnalysisGrid, p_ivc: float, t_ivc: float,
+                          speed: float) -> float:
+    """Return the first-law residual of a pegged motored trace over +-:data:`TDC_WINDOW`, J.
+
+    It is the net apparent heat release plus the Woschni wall heat of the window: zero when the
+    grid's TDC offset is right.
 
     Parameters
     ----------
@@ -497,7 +513,8 @@ def estimate_tdc_offset(angles, traces, p_ivc, t_ivc, speed, geometry: EngineGeo
     """
     traces = np.atleast_2d(np.asarray(traces, dtype=float))
     m = traces.shape[0]
-    p_ivc, t_ivc, speed = (np.broadcast_to(np.asarray(x, dtype=float), (m,)) for x in (p_ivc, t_ivc, speed))
+    p_ivc, t_ivc, speed = (np.broadcast_to(np.asarray(x, dtype=float), (m,))
+                           for x in (p_ivc, t_ivc, speed))
     estimates = []
     for k in range(m):
         def residual(delta, k=k):

@@ -333,7 +333,8 @@ class Engine:
                    "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": x_o2_exhaust, "ca50": 0.0}
         self.sensors = {n: FaultySensor(specs[n], self.rng, initial[n],
                                         [f for f in self.config.faults if f.sensor == n]) for n in SENSOR_NAMES}
-        self.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta, self.config.seed)
+        self.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta,
+                                              self.config.seed)
         self._pending = None
         self.soi = self.config.initial_soi
 
@@ -426,7 +427,8 @@ class Engine:
             soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
             t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]),
-            pressure_measured=self.pressure_sensor.measure(res.pressure[0], res.burned_fraction[0]))
+            pressure_measured=self.pressure_sensor.measure(res.pressure[0],
+                                                           res.burned_fraction[0]))
         # gas exchange to the next cycle
         self._residual_mass, self._residual_t = self._residual(res, self.demand)
         self._residual_o2 = float(comp.x_o2_exhaust[0])

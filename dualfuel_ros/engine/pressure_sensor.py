@@ -104,19 +104,20 @@ class PressureSensorSpec:
             lo, hi, unit = SENSOR_LIMITS[f.name]
             v = getattr(self, f.name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and lo <= v <= hi):
-                raise ValueError(f"cylinder-pressure sensor {f.name}={v!r} must be between {lo:g} and "
-                                 f"{hi:g}{' ' + unit if unit else ''}")
+                raise ValueError(f"cylinder-pressure sensor {f.name}={v!r} must be between "
+                                 f"{lo:g} and {hi:g}{' ' + unit if unit else ''}")
 
     @classmethod
     def ideal(cls, resolution: float = 0.2) -> "PressureSensorSpec":
-        """A perfect sensor and encoder sampling every ``resolution`` CAD."""
+        """Return a perfect sensor and encoder sampling every ``resolution`` CAD."""
         return cls(resolution=resolution, tdc_error=0.0, gain_error=0.0, offset_max=0.0,
                    offset_drift=0.0, noise=0.0, thermal_shock=0.0, full_scale=1000.0)
 
 
 def encoder_grid(theta_start: float, theta_end: float, resolution: float) -> np.ndarray:
-    """Encoder angles, CAD aTDC of the encoder's scale: multiples of ``resolution`` inside
-    [theta_start, theta_end].
+    """Return the encoder angles inside [theta_start, theta_end], CAD of the encoder's scale.
+
+    They are the multiples of ``resolution`` in that range.
 
     >>> encoder_grid(-1.0, 1.0, 0.5).tolist()
     [-1.0, -0.5, 0.0, 0.5, 1.0]
@@ -131,7 +132,7 @@ _LABEL_RE = re.compile(r"crank_angle: linspace\(([-+0-9.eE]+), ([-+0-9.eE]+), (\
 
 
 def grid_label(theta: np.ndarray, unit: str = "bar") -> str:
-    """The layout label that names an equally spaced crank grid (as on the true trace).
+    """Return the layout label that names an equally spaced crank grid (as on the true trace).
 
     >>> grid_label(np.linspace(-148.4, 137.0, 1428))
     'crank_angle: linspace(-148.4, 137, 1428) CAD aTDC; bar'
@@ -140,7 +141,7 @@ def grid_label(theta: np.ndarray, unit: str = "bar") -> str:
 
 
 def grid_from_label(label: str) -> np.ndarray:
-    """The crank grid a :func:`grid_label` names; ValueError if the label names none."""
+    """Return the crank grid a :func:`grid_label` names; ValueError if it names none."""
     m = _LABEL_RE.search(label)
     if not m:
         raise ValueError(f"layout label {label!r} does not name a crank grid "
@@ -149,7 +150,7 @@ def grid_from_label(label: str) -> np.ndarray:
 
 
 def sample_trace(theta, pressure, angles_true, gain=1.0, offset=0.0, noise=None, shock=None):
-    """The transducer's reading of one trace at the true angles of the encoder's samples.
+    """Return the transducer's reading of one trace at the true angles of the samples.
 
     Parameters
     ----------
@@ -195,15 +196,29 @@ class PressureSensor:
         key = (SEED_SALT,) if stream == 0 else (SEED_SALT, stream)
         self.rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
         margin = abs(spec.tdc_error)
-        self.angles = encoder_grid(self.theta[0] + margin, self.theta[-1] - margin, spec.resolution)
+        self.angles = encoder_grid(self.theta[0] + margin, self.theta[-1] - margin,
+                                   spec.resolution)
         self.gain = 1.0 + spec.gain_error * (2.0 * self.rng.random() - 1.0)
         self.offset = float(np.clip(self.rng.normal(0.0, spec.offset_max / 2.0), -spec.offset_max,
                                     spec.offset_max)) if spec.offset_max > 0 else 0.0
         self.label = grid_label(self.angles)
 
-    def measure(self, pressure: np.ndarray, burned_fraction: np.ndarray | None = None) -> np.ndarray:
-        """The measured trace (bar, on :attr:`angles`) of the cycle with true ``pressure`` on
-        :attr:`theta`; ``burned_fraction`` (same grid, 0-1) shapes the thermal shock."""
+    def measure(self, pressure: np.ndarray,
+                burned_fraction: np.ndarray | None = None) -> np.ndarray:
+        """Return the measured trace (bar, on :attr:`angles`) of one cycle.
+
+        Parameters
+        ----------
+        pressure : (K,) array
+            True pressure on :attr:`theta`, bar.
+        burned_fraction : (K,) array or None
+            Burned fraction on the same grid (0-1): shapes the thermal shock.
+
+        Returns
+        -------
+        (J,) array
+            The reading, bar; the offset takes its next step first.
+        """
         s = self.spec
         if s.offset_drift > 0:
             self.offset = float(np.clip(self.offset + self.rng.normal(0.0, s.offset_drift),

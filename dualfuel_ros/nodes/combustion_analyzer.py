@@ -31,8 +31,16 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 from dualfuel_ros.control import combustion_analysis as ca
 from dualfuel_ros.engine.pressure_sensor import grid_from_label, grid_label
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CYCLE_SUB_QOS, Health, bool_param, float_param,
-                                       int_param, run_node, str_param)
+from dualfuel_ros.nodes.common import (
+    CYCLE_PUB_QOS,
+    CYCLE_SUB_QOS,
+    Health,
+    bool_param,
+    float_param,
+    int_param,
+    run_node,
+    str_param,
+)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
 INPUTS = {"trace": topics.CYLINDER_PRESSURE_MEASURED, "p_ivc": topics.P_IVC, "t_ivc": topics.T_IVC,
@@ -45,8 +53,9 @@ class CombustionAnalyzerNode(Node):
 
     def __init__(self, **kwargs):
         super().__init__("combustion_analyzer", **kwargs)
-        self.method = str_param(self, "method", "gross", "heat release: gross (net + Woschni wall "
-                                "heat, gamma(T)), net (gamma(T)) or rassweiler_withrow", ca.METHODS)
+        self.method = str_param(self, "method", "gross", "heat release: gross (net + Woschni "
+                                "wall heat, gamma(T)), net (gamma(T)) or rassweiler_withrow",
+                                ca.METHODS)
         self.peg = str_param(self, "peg", "manifold", "pegging: manifold (the trace after IVC "
                              "referenced to /engine/p_ivc) or polytropic (least-squares fit)",
                              ca.PEG_METHODS)
@@ -58,21 +67,24 @@ class CombustionAnalyzerNode(Node):
         self.tdc_cycles = int_param(self, "tdc_cycles", 2, "motored cycles the TDC estimate "
                                     "averages (it is made at the first fired cycle if fewer came)",
                                     1, 100)
-        self.full_scale = float_param(self, "full_scale", ca.FULL_SCALE, "transducer full scale: a "
-                                      "trace reaching it is refused as saturated", 50.0, 1000.0, "bar")
+        self.full_scale = float_param(self, "full_scale", ca.FULL_SCALE, "transducer full "
+                                      "scale: a trace reaching it is refused as saturated",
+                                      50.0, 1000.0, "bar")
         self.ca50_source = str_param(self, "ca50_source", "sensor", "analyzer: also publish the "
                                      "analysed CA50 on /engine/ca50_measured (the plant must then "
                                      "not publish it)", CA50_SOURCES)
         self.pub = {name: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
                     for name, t in topics.COMBUSTION.items()}
-        self.pub_xb = self.create_publisher(Float64MultiArray, topics.BURNED_FRACTION, CYCLE_PUB_QOS)
+        self.pub_xb = self.create_publisher(Float64MultiArray, topics.BURNED_FRACTION,
+                                            CYCLE_PUB_QOS)
         self.pub_ca50 = (self.create_publisher(Float64, topics.CA50_MEASURED, CYCLE_PUB_QOS)
                          if self.ca50_source == "analyzer" else None)
         self.cycles = CycleAssembler(list(INPUTS.values()))
-        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data), CYCLE_SUB_QOS)
+        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data),
+                                              CYCLE_SUB_QOS)
                      for k, t in INPUTS.items() if k != "trace"]
-        self.subs.append(self.create_subscription(Float64MultiArray, topics.CYLINDER_PRESSURE_MEASURED,
-                                                  self._on_trace, CYCLE_SUB_QOS))
+        self.subs.append(self.create_subscription(
+            Float64MultiArray, topics.CYLINDER_PRESSURE_MEASURED, self._on_trace, CYCLE_SUB_QOS))
         self.grid: ca.AnalysisGrid | None = None
         self.label = ""
         self.motored: list[tuple] = []
@@ -97,7 +109,7 @@ class CombustionAnalyzerNode(Node):
         return self.grid
 
     def _estimate_tdc(self) -> None:
-        """The TDC offset from the motored cycles collected (Hohenberg's loss-angle method)."""
+        """Estimate the TDC offset from the motored cycles collected (loss-angle method)."""
         self.tdc_done = True
         if not self.motored:
             self.health.set("warn", f"no motored cycle to estimate TDC from: using tdc_offset "
@@ -112,9 +124,9 @@ class CombustionAnalyzerNode(Node):
             return
         self.tdc_offset = offset
         self.grid = ca.AnalysisGrid(self.grid.angles, offset)
-        self.get_logger().info(f"TDC offset {offset:+.3f} CAD from {len(self.motored)} motored cycles")
-        self.health.set("ok", f"TDC offset {offset:+.3f} CAD from {len(self.motored)} motored cycles",
-                        tdc_offset=f"{offset:.4f}")
+        text = f"TDC offset {offset:+.3f} CAD from {len(self.motored)} motored cycles"
+        self.get_logger().info(text)
+        self.health.set("ok", text, tdc_offset=f"{offset:.4f}")
 
     def _cycle(self, k: int, x: dict) -> None:
         label, trace = x["trace"]
@@ -125,8 +137,9 @@ class CombustionAnalyzerNode(Node):
             return self._publish(k, None, f"cycle {k}: {exc}", fired)
         inputs_ok = all(math.isfinite(x[n]) and x[n] > 0 for n in ("p_ivc", "t_ivc", "speed"))
         if not inputs_ok:
-            return self._publish(k, None, f"cycle {k}: IVC state not usable (p_ivc {x['p_ivc']!r}, "
-                                 f"t_ivc {x['t_ivc']!r}, speed {x['speed']!r})", fired)
+            return self._publish(k, None, f"cycle {k}: IVC state not usable (p_ivc "
+                                 f"{x['p_ivc']!r}, t_ivc {x['t_ivc']!r}, speed {x['speed']!r})",
+                                 fired)
         if not self.tdc_done:
             if not fired and trace.shape == grid.angles.shape and np.all(np.isfinite(trace)):
                 self.motored.append((trace, x["p_ivc"], x["t_ivc"], x["speed"]))
@@ -135,8 +148,8 @@ class CombustionAnalyzerNode(Node):
                 grid = self.grid
         result = ca.analyse_cycle(trace, grid, x["p_ivc"], x["t_ivc"], x["speed"], self.method,
                                   fired=fired, full_scale=self.full_scale, peg=self.peg)
-        self._publish(k, result, "" if result.valid or not fired else f"cycle {k}: {result.reason}",
-                      fired)
+        problem = "" if result.valid or not fired else f"cycle {k}: {result.reason}"
+        self._publish(k, result, problem, fired)
 
     def _publish(self, k: int, r, problem: str, fired: bool) -> None:
         nan = math.nan

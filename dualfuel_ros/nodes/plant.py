@@ -44,7 +44,8 @@ CP_PARAMS = {
     "resolution": "encoder step", "tdc_error": "encoder zero minus true TDC (constant)",
     "gain_error": "half-width of the uniform gain error (constant per run)",
     "offset_max": "bound of the drifting charge-amplifier offset",
-    "offset_drift": "SD of the offset's cycle-to-cycle step", "noise": "SD of white noise per sample",
+    "offset_drift": "SD of the offset's cycle-to-cycle step",
+    "noise": "SD of white noise per sample",
     "thermal_shock": "largest thermal-shock error during combustion (0 = none)",
     "full_scale": "transducer full scale (readings clipped)",
 }
@@ -86,10 +87,12 @@ class PlantNode(Node):
         cp_default = PressureSensorSpec()
         cylinder_pressure = PressureSensorSpec(**{
             name: float_param(self, f"sensors.cylinder_pressure.{name}", getattr(cp_default, name),
-                              f"cylinder-pressure sensor / crank encoder: {CP_PARAMS[name]}", lo, hi, unit)
+                              f"cylinder-pressure sensor / crank encoder: {CP_PARAMS[name]}",
+                              lo, hi, unit)
             for name, (lo, hi, unit) in SENSOR_LIMITS.items()})
-        self.ca50_source = str_param(self, "ca50_source", "sensor", "who publishes /engine/ca50_measured: "
-                                     "this plant's CA50 sensor, or the combustion_analyzer node from "
+        self.ca50_source = str_param(self, "ca50_source", "sensor", "who publishes "
+                                     "/engine/ca50_measured: this plant's CA50 sensor, or the "
+                                     "combustion_analyzer node from "
                                      "/engine/cylinder_pressure_measured", CA50_SOURCES)
         config = EngineConfig(
             seed=int_param(self, "seed", 0, "seed of sensor noise and cycle-to-cycle variability", 0, 2**31 - 1),

@@ -31,7 +31,8 @@ from dualfuel_ros.resources import config_path
 
 TARGETS = {
     "plant_single": 2000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
-    "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0, "analyzer_us_per_cycle": 150.0,
+    "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
+    "analyzer_us_per_cycle": 150.0,
 }
 FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
 CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
@@ -73,8 +74,11 @@ def plant_vectorised(points: int, repeats: int) -> float:
 
 
 def analyzer_us_per_cycle(cycles: int) -> float:
-    """Microseconds per cycle of the combustion analysis (pegging, filter, gross heat release,
-    burn angles, IMEP, peaks, checks) of measured fired traces, TDC offset already estimated."""
+    """Measure the combustion analysis of measured fired traces, microseconds per cycle.
+
+    Pegging, filter, gross heat release, burn angles, IMEP, peaks and checks; the TDC offset is
+    estimated beforehand, as the node does once per run.
+    """
     from dualfuel_ros.control import combustion_analysis as ca
     engine = Engine(Demand())
     runs = [engine.run_cycle(-4.0) for _ in range(2 + 20)]
@@ -173,7 +177,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     say("plant, vectorised over 256 operating points (best of 3)")
     results["plant_vectorised_256"] = best_of(lambda: plant_vectorised(256, 2 if quick else 8))
     say("combustion analyzer, one measured cycle at a time (best of 3)")
-    results["analyzer_us_per_cycle"] = min(analyzer_us_per_cycle(500 if quick else 5000) for _ in range(3))
+    results["analyzer_us_per_cycle"] = min(analyzer_us_per_cycle(500 if quick else 5000)
+                                           for _ in range(3))
     loop_cycles = 200 if quick else 1000
     case = bench_case(loop_cycles * 0.1)
     say("closed loop without ROS (best of 3)")
@@ -275,8 +280,8 @@ def table(r: dict) -> str:
 
 MESSAGES_PER_CYCLE = 32
 """Messages of one lockstep cycle in the benchmark graph: /clock, 7 from the test bench, 10 IVC
-inputs, 6 results and the true and measured pressure traces from the plant, the EGR estimate, 3 + 1 from the
-adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
+inputs, 6 results and the true and measured pressure traces from the plant, the EGR estimate,
+3 + 1 from the adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
 
 
 def reasons(r: dict) -> list[str]:

@@ -24,7 +24,8 @@ def _save(fig, path) -> Path:
 def parity(actual, predicted, name: str, path, subtitle: str = "", axis_names=None) -> Path:
     """Fig. 4-style parity plot: model vs engine with +-1 CAD dashed lines.
 
-    ``axis_names``: (x, y) axis labels instead of "<name> from the virtual engine/predicted"."""
+    ``axis_names``: (x, y) axis labels instead of "<name> from the virtual engine/predicted".
+    """
     actual, predicted = np.asarray(actual), np.asarray(predicted)
     err = predicted - actual
     lo = float(min(actual.min(), predicted.min())) - 1.0
@@ -128,19 +129,25 @@ def cylinder_figure(case, traces: dict, path) -> Path:
 
 
 def analysis_figure(example: dict, path) -> Path:
-    """One analysed cycle: measured and pegged trace on top, heat release and burned fraction below."""
+    """Draw one analysed cycle: the traces on top, heat release and burned fraction below.
+
+    ``example`` is :func:`dualfuel_ros.orchestration.analyzer_report.example_cycle`'s result.
+    """
     r = example["analysis"]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.5), dpi=120, sharex=True)
     theta = example["theta"]
-    ax1.plot(theta, example["measured"], color="0.6", lw=0.8, label="measured (sensor, encoder angles)")
+    ax1.plot(theta, example["measured"], color="0.6", lw=0.8,
+             label="measured (sensor, encoder angles)")
     ax1.plot(theta, example["pegged"], color="tab:blue", lw=1.0,
-             label=f"pegged ({r.offset:+.3f} bar), TDC-corrected ({example['tdc_offset']:+.3f} CAD)")
+             label=f"pegged ({r.offset:+.3f} bar), TDC-corrected "
+                   f"({example['tdc_offset']:+.3f} CAD)")
     ax1.set_ylabel("cylinder pressure (bar)")
     ax1.set_xlim(-40.0, 100.0)
     ax1.legend(fontsize=8)
     ax1.grid(alpha=0.3)
-    ax1.set_title(f"cycle {example['cycle']}: CA50 analysed {r.ca50:.2f}, true {example['ca50_true']:.2f} "
-                  f"CAD aTDC; IMEP {r.imep:.2f} bar, p_max {r.p_max:.1f} bar at {r.theta_p_max:.1f} CAD",
+    ax1.set_title(f"cycle {example['cycle']}: CA50 analysed {r.ca50:.2f}, true "
+                  f"{example['ca50_true']:.2f} CAD aTDC; IMEP {r.imep:.2f} bar, p_max "
+                  f"{r.p_max:.1f} bar at {r.theta_p_max:.1f} CAD",
                   fontsize=9)
     ax2.plot(r.theta, r.heat_release / 1e3, color="tab:red", lw=2.5, alpha=0.5,
              label="cumulative gross heat release (kJ)")

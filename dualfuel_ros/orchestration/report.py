@@ -158,12 +158,14 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
         say(f"{case.name}: {case.description}")
         res = run_case(case, out / case.name, progress=progress.step_text if progress else None)
         analyzer_results[name] = (case, res)
-        analyzer_traces[name] = {c: traces_from_bag(Path(r["bag"])) for c, r in res["runs"].items()}
+        analyzer_traces[name] = {c: traces_from_bag(Path(r["bag"]))
+                                 for c, r in res["runs"].items()}
     say("combustion analyzer: sensitivity over Table 2's range (no ROS)")
     sensitivity = analyzer_report.sensitivity()
     paper = load_paper_results()
     text = render(results, traces, cal, paper, coeffs, quick, time.perf_counter() - t0)
-    text += "\n".join(analyzer_report.render(analyzer_results, analyzer_traces, figures, sensitivity)) + "\n"
+    section = analyzer_report.render(analyzer_results, analyzer_traces, figures, sensitivity)
+    text += "\n".join(section) + "\n"
     path = out / "REPORT.md"
     path.write_text(text)
     (out / "report.json").write_text(json.dumps({k: v[1] for k, v in {**results, **{
