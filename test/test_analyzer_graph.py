@@ -31,9 +31,9 @@ def test_analyzer_case_records_the_measured_trace_and_an_analysed_ca50(analyzer_
     m = results["runs"]["adaptive"]
     assert m["cycles"] == 30 and m["late_soi"] == 0
     data = read_bag(out / "bag" / "adaptive")
-    for topic in (*T.PER_CYCLE, *T.ANALYZER_OUTPUTS):
+    for topic in map(T.resolve, (*T.PER_CYCLE, *T.ANALYZER_OUTPUTS)):
         assert len(data[topic]) == 30, f"{topic}: {len(data[topic])} messages for 30 cycles"
-    trace = data[T.CYLINDER_PRESSURE_MEASURED][5][1]
+    trace = data[T.resolve(T.CYLINDER_PRESSURE_MEASURED)][5][1]
     angles = grid_from_label(trace.layout.dim[0].label)
     assert len(trace.data) == angles.size == trace.layout.dim[0].size
     assert abs(angles[1] - angles[0] - 0.2) < 1e-9 and angles[0] > -148.5 and angles[-1] < 137.0
@@ -49,7 +49,7 @@ def test_analyzer_case_records_the_measured_trace_and_an_analysed_ca50(analyzer_
     for cond in m["conditions"]:
         sse = cond["steady_state_error"]
         assert -0.2 <= sse["min"] <= sse["max"] <= 0.2, sse
-    xb = data[T.BURNED_FRACTION]
+    xb = data[T.resolve(T.BURNED_FRACTION)]
     assert len(xb[0][1].data) == 0 and xb[10][1].data[0] == 0.0 and xb[10][1].data[-1] == 1.0
 
 
@@ -66,11 +66,68 @@ def test_refused_traces_hand_the_injector_to_feedforward(tmp_path):
     assert np.all(np.abs(tr["ca50"] - tr["ca50_ref"])[-10:] < 1.5)
     # after feedback_loss_cycles (3) without CA50 the injector follows the feedforward SOI
     np.testing.assert_allclose(tr["soi"][-3:], tr["soi_feedforward"][-3:], atol=0.15)
-    diags = [s for _, m in read_bag(tmp_path / "bag" / "adaptive", {T.DIAGNOSTICS})[T.DIAGNOSTICS]
-             for s in m.status]
+    bag = read_bag(tmp_path / "bag" / "adaptive", {T.DIAGNOSTICS})
+    diags = [s for _, m in bag[T.DIAGNOSTICS] for s in m.status]
     warn = 1  # diagnostic_msgs/DiagnosticStatus.WARN
     warns = [s.message for s in diags if s.name == "/combustion_analyzer"
              and (s.level[0] if isinstance(s.level, bytes) else s.level) == warn]
     assert any("saturated" in w and "no CA50" in w for w in warns), warns
     assert any("feedforward" in s.message for s in diags if s.name == "/adaptive_controller")
     assert results["runs"]["adaptive"]["late_soi"] == 0
+
+
+def test_analyzer_inputs_accept_default_qos_publishers():
+    """The analyzer as its own process, fed with rclpy-default-QoS publishers (a user's logger
+    replaying traces): a motored cycle gives the TDC offset, the fired one the analysed CA50
+    that the pure functions give."""
+    import math
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
+
+    from dualfuel_ros.control import combustion_analysis as ca
+    from dualfuel_ros.engine.plant import Demand, Engine, EngineConfig
+    from graph_helpers import start, stop, wait_for
+
+    engine = Engine(Demand(), EngineConfig(motored_cycles=1))
+    cycles = [engine.run_cycle(-5.0) for _ in range(2)]
+    angles = engine.pressure_sensor.angles
+    (i0, o0), (i1, o1) = cycles
+    tdc = ca.estimate_tdc_offset(angles, o0.pressure_measured[None], i0.p_ivc, i0.t_ivc, i0.speed)
+    expected = ca.analyse_cycle(o1.pressure_measured, ca.AnalysisGrid(angles, tdc), i1.p_ivc,
+                                i1.t_ivc, i1.speed)
+    assert expected.valid
+    proc = start(["combustion_analyzer", "--ros-args", "-p", "ca50_source:=analyzer",
+                  "-p", "tdc_cycles:=1"])
+    ctx = Context()
+    rclpy.init(context=ctx)
+    try:
+        node = Node("analyzer_feeder", context=ctx)
+        exe = SingleThreadedExecutor(context=ctx)
+        exe.add_node(node)
+        scalars = {T.P_IVC: "p_ivc", T.T_IVC: "t_ivc", T.SPEED: "speed", T.PHI_DI: "phi_di",
+                   T.PHI_NG: "phi_ng"}
+        pubs = {t: node.create_publisher(Float64, T.resolve(t), 10) for t in scalars}
+        pub_trace = node.create_publisher(Float64MultiArray, T.resolve(T.CYLINDER_PRESSURE_MEASURED), 10)
+        got = []
+        node.create_subscription(Float64, T.resolve(T.CA50_MEASURED), lambda m: got.append(m.data), 10)
+        spin = lambda: exe.spin_once(timeout_sec=0.02)  # noqa: E731
+        assert wait_for(lambda: all(p.get_subscription_count() for p in (*pubs.values(), pub_trace))
+                        and node.count_publishers(T.resolve(T.CA50_MEASURED)) > 0, 60, spin=spin)
+        for inputs, out in cycles:
+            for t, name in scalars.items():
+                pubs[t].publish(Float64(data=float(getattr(inputs, name))))
+            arr = Float64MultiArray()
+            arr.layout.dim = [MultiArrayDimension(label=engine.pressure_sensor.label,
+                                                  size=angles.size, stride=angles.size)]
+            arr.data = out.pressure_measured.tolist()
+            pub_trace.publish(arr)
+        assert wait_for(lambda: len(got) >= 2, 30, spin=spin), got
+        assert math.isnan(got[0]) and got[1] == pytest.approx(expected.ca50, abs=1e-6)
+        assert abs(got[1] - o1.ca50) < 0.15
+    finally:
+        rclpy.try_shutdown(context=ctx)
+        stop(proc)

@@ -33,7 +33,7 @@ from dualfuel_ros.engine.pressure_sensor import grid_from_label, grid_label
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
-    CYCLE_SUB_QOS,
+    CycleSubscription,
     Health,
     bool_param,
     float_param,
@@ -80,11 +80,10 @@ class CombustionAnalyzerNode(Node):
         self.pub_ca50 = (self.create_publisher(Float64, topics.CA50_MEASURED, CYCLE_PUB_QOS)
                          if self.ca50_source == "analyzer" else None)
         self.cycles = CycleAssembler(list(INPUTS.values()))
-        self.subs = [self.create_subscription(Float64, t, lambda m, t=t: self._on(t, m.data),
-                                              CYCLE_SUB_QOS)
+        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
                      for k, t in INPUTS.items() if k != "trace"]
-        self.subs.append(self.create_subscription(
-            Float64MultiArray, topics.CYLINDER_PRESSURE_MEASURED, self._on_trace, CYCLE_SUB_QOS))
+        self.subs.append(CycleSubscription(self, Float64MultiArray,
+                                           topics.CYLINDER_PRESSURE_MEASURED, self._on_trace))
         self.grid: ca.AnalysisGrid | None = None
         self.label = ""
         self.motored: list[tuple] = []

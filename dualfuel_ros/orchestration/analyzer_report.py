@@ -104,13 +104,16 @@ def sensitivity(n_points: int = 40, seed: int = 0) -> list[dict]:
             for label, spec, options in SCENARIOS]
 
 
-def example_cycle(bag, cycle: int) -> dict:
+def example_cycle(bag, cycle: int, namespace: str = "") -> dict:
     """Reanalyse one cycle of a run of the analyzer from its bag with the node's functions.
 
-    The TDC offset is estimated from the run's first two motored cycles, as the node does.
+    The TDC offset is estimated from the run's first two motored cycles, as the node does;
+    ``namespace`` is the run's (``dualfuel run --namespace``).
     """
     names = (T.P_IVC, T.T_IVC, T.SPEED, T.PHI_DI, T.CA50, T.COMBUSTION["ca50"])
-    data = read_bag(bag, {T.CYLINDER_PRESSURE_MEASURED, *names})
+    topic = {t: T.resolve(t, namespace) for t in (T.CYLINDER_PRESSURE_MEASURED, *names)}
+    data = read_bag(bag, set(topic.values()))
+    data = {t: data.get(name, []) for t, name in topic.items()}
     msgs = data[T.CYLINDER_PRESSURE_MEASURED]
     traces = [np.asarray(m.data) for _, m in msgs]
     angles = grid_from_label(msgs[0][1].layout.dim[0].label)
