@@ -134,6 +134,8 @@ class AnalysisGrid:
         peg = theta <= g.theta_ivc + PEG_WINDOW
         set_(self, "peg", slice(0, max(int(np.count_nonzero(peg)), 2)))
         set_(self, "peg_shape", (float(g.volume(g.theta_ivc)) / v[self.peg]) ** PEG_EXPONENT)
+        set_(self, "peg_count", self.peg_shape.size)
+        set_(self, "peg_shape_mean", float(np.mean(self.peg_shape)))
         n = max(int(round(SMOOTH_CAD / step)) | 1, 1)  # odd number of samples
         set_(self, "kernel", np.full(n, 1.0 / n))
         h = n // 2
@@ -164,7 +166,7 @@ def peg_offset(p, grid: AnalysisGrid, p_ivc: float) -> float:
     float
         Offset to subtract from ``p``, bar.
     """
-    return float(np.mean(p[grid.peg] - p_ivc * grid.peg_shape))
+    return float(p[grid.peg].sum()) / grid.peg_count - p_ivc * grid.peg_shape_mean
 
 
 def peg_offset_polytropic(p, grid: AnalysisGrid, window=(-100.0, -60.0), n=PEG_EXPONENT) -> float:
@@ -212,7 +214,8 @@ def smooth_window(p, grid: AnalysisGrid, sl: slice, offset: float = 0.0):
     The filter reads ``h`` samples beyond each end of ``sl``, h = half the filter width.
     """
     h = grid.kernel.size // 2
-    return np.convolve(p[sl.start - h:sl.stop + h], grid.kernel, mode="valid") - offset
+    # the kernel is symmetric: correlation is the convolution, and cheaper in numpy
+    return np.correlate(p[sl.start - h:sl.stop + h], grid.kernel, mode="valid") - offset
 
 
 def gamma_minus_one(t):
@@ -266,7 +269,8 @@ def woschni_wall_heat(p_mid, t_mid, grid: AnalysisGrid, speed: float, sl=slice(N
 
 
 def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float,
-                          method: str = "gross", sl=None, p_ivc: float = 0.0, t_ivc: float = 0.0):
+                          method: str = "gross", sl=None, p_ivc: float = 0.0, t_ivc: float = 0.0,
+                          dp=None):
     """Apparent heat release per step of a pegged trace, J (Heywood 1988, Eqn 9.27).
 
     ``net``: dQ = gamma/(gamma - 1) p dV + 1/(gamma - 1) V dp with gamma(T) at the mean gas
@@ -290,6 +294,8 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float,
         Samples of ``grid`` that ``p`` covers (default: :data:`HR_WINDOW`, ``grid.hr``).
     p_ivc, t_ivc : float
         IVC pressure (bar) and temperature (K) for Woschni's combustion term (0: left out).
+    dp : (n - 1,) array or None
+        ``p[1:] - p[:-1]`` if the caller has it already.
 
     Returns
     -------
@@ -298,7 +304,7 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float,
     """
     sl = grid.hr if sl is None else sl
     steps = slice(sl.start, sl.stop - 1)
-    dp = p[1:] - p[:-1]
+    dp = p[1:] - p[:-1] if dp is None else dp
     if method == "rassweiler_withrow":
         v = grid.volume[sl]
         ratio = (v[:-1] / v[1:]) ** RW_EXPONENT
@@ -434,10 +440,10 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
     if not fired:
         return refuse("motored cycle (no fuel)", **known)
     mass_r = p_ivc * 1e5 * grid.v_ivc / t_ivc
-    dq = apparent_heat_release(p, grid, mass_r, speed, method, hr, p_ivc, t_ivc)
+    dq = apparent_heat_release(p, grid, mass_r, speed, method, hr, p_ivc, t_ivc, dp)
     q = np.empty(p.size)
     q[0] = 0.0
-    np.cumsum(dq, out=q[1:])
+    np.add.accumulate(dq, out=q[1:])
     j_end = int(np.argmax(q))
     j0 = int(np.argmin(q[: j_end + 1]))
     q_total = float(q[j_end] - q[j0])
