@@ -199,3 +199,16 @@ def test_sensor_chain_errors_and_grid_label():
 def test_gamma_of_the_analysis_is_the_documented_fit():
     t = np.linspace(250.0, 3000.0, 500)
     np.testing.assert_allclose(ca.gamma_minus_one(t), gamma_of_temperature(t) - 1.0, atol=1e-12)
+
+
+def test_a_trace_with_a_huge_negative_offset_is_refused_without_warnings(synthetic):
+    theta, p = synthetic
+    angles, meas = sample(theta, p)
+    with np.errstate(all="raise"):
+        r = ca.analyse_cycle(meas - 50.0, ca.AnalysisGrid(angles), P_IVC, T_IVC, SPEED)
+    assert r.valid  # pegging removes any offset...
+    with np.errstate(all="raise"):
+        r = ca.analyse_cycle(meas, ca.AnalysisGrid(angles), P_IVC + 30.0, T_IVC, SPEED)
+    assert not r.valid and "implausible compression" in r.reason  # ...unless its reference is wrong
+    r = ca.analyse_cycle(meas, ca.AnalysisGrid(angles), -P_IVC, T_IVC, SPEED)
+    assert not r.valid and "IVC state not usable" in r.reason

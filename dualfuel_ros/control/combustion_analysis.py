@@ -21,7 +21,8 @@ measures anyway (P_IVC, T_IVC, speed), the chain is:
    plant's true CA50 (its sensitivity table); the default is the gross gamma(T) release.
 5. **results** (:func:`analyse_cycle`): burned-fraction curve, CA10/CA50/CA90, gross IMEP over
    IVC-EVO, peak pressure and its angle, maximum pressure-rise rate, with plausibility checks
-   (flatline, saturation, misfire, a burned fraction that does not rise through 0.5).
+   (flatline, saturation, an implausible compression exponent after pegging, misfire, a burned
+   fraction that does not rise through 0.5 once).
 
 All angles are CAD aTDC, pressures bar, volumes m^3, heat J.
 
@@ -143,6 +144,8 @@ class AnalysisGrid:
         lo, hi = max(int(lo), h), min(int(hi), theta.size - h)
         set_(self, "hr", slice(lo, hi))
         set_(self, "hr_ext", slice(lo - h, hi + h))  # the samples the filter of hr reads
+        i1, i2 = (int(i) for i in np.searchsorted(theta, POLYTROPIC_CHECK[0]))
+        set_(self, "n_check", (i1, i2, float(np.log(v[i1] / v[i2]))))
 
 
 def peg_offset(p, grid: AnalysisGrid, p_ivc: float) -> float:
@@ -373,6 +376,11 @@ MIN_RELEASE = 100.0
 FLAT_RANGE = 5.0
 """bar: a trace whose max - min is below this has no compression (flatline)."""
 
+POLYTROPIC_CHECK = ((-90.0, -50.0), (1.2, 1.5))
+"""Plausibility of the pegged compression (Brunt and Pond 1997): its polytropic exponent
+n = ln(p2/p1) / ln(V1/V2) between the two crank angles (CAD aTDC) must lie in the range; a wrong
+offset (pegging) or a grossly wrong TDC moves it out."""
+
 
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed: float,
                   method: str = "gross", fired: bool = True,
@@ -415,6 +423,8 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
 
     if p_raw.shape != grid.angles.shape:
         return refuse(f"trace has {p_raw.size} samples, its grid {grid.angles.size}")
+    if not all(math.isfinite(x) and x > 0.0 for x in (p_ivc, t_ivc, speed)):
+        return refuse(f"IVC state not usable (p_ivc {p_ivc!r}, t_ivc {t_ivc!r}, speed {speed!r})")
     top, bottom = float(p_raw.max()), float(p_raw.min())
     if not (math.isfinite(top) and math.isfinite(bottom)):
         return refuse("trace holds NaN or inf samples")
@@ -429,6 +439,12 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
         offset = peg_offset_polytropic(p_raw, grid)
     hr = grid.hr
     p = smooth_window(p_raw, grid, hr, offset)
+    i1, i2, log_v = grid.n_check
+    p1, p2 = p_raw[i1] - offset, p_raw[i2] - offset
+    n_lo, n_hi = POLYTROPIC_CHECK[1]
+    if not (p.min() > 0.0 and p1 > 0.0 and n_lo <= math.log(p2 / p1) / log_v <= n_hi):
+        return refuse(f"implausible compression after pegging (offset {offset:+.2f} bar): "
+                      "pegging or TDC wrong", offset=offset)
     i_max = int(np.argmax(p))
     theta = grid.theta[hr]
     dp = p[1:] - p[:-1]

@@ -14,8 +14,8 @@ analysed (dualfuel_ros.control.combustion_analysis). One message per cycle on ea
 - with ca50_source:=analyzer, /engine/ca50_measured: the analysed CA50, NaN for a cycle without
   a valid one, which the adaptive controller treats as lost feedback.
 
-A fired cycle without a valid CA50 (misfire, flatline, saturation, burned fraction not through
-0.5) is reported as a WARN on /diagnostics.
+A fired cycle without a valid CA50 (misfire, flatline, saturation, implausible compression after
+pegging, burned fraction not through 0.5 once) is reported as a WARN on /diagnostics.
 
     ros2 run dualfuel_ros combustion_analyzer --ros-args -p ca50_source:=analyzer
 """
