@@ -144,8 +144,10 @@ class AnalysisGrid:
         lo, hi = max(int(lo), h), min(int(hi), theta.size - h)
         set_(self, "hr", slice(lo, hi))
         set_(self, "hr_ext", slice(lo - h, hi + h))  # the samples the filter of hr reads
-        i1, i2 = (int(i) for i in np.searchsorted(theta, POLYTROPIC_CHECK[0]))
-        set_(self, "n_check", (i1, i2, float(np.log(v[i1] / v[i2]))))
+        (a1, a2), width, _ = POLYTROPIC_CHECK
+        i1, j1, i2, j2 = (int(i) for i in np.searchsorted(theta, (a1, a1 + width, a2, a2 + width)))
+        log_v = float(np.log(np.mean(v[i1:j1] ** -1.35) / np.mean(v[i2:j2] ** -1.35)) / -1.35)
+        set_(self, "n_check", (slice(i1, j1), slice(i2, j2), log_v))
 
 
 def peg_offset(p, grid: AnalysisGrid, p_ivc: float) -> float:
@@ -376,10 +378,10 @@ MIN_RELEASE = 100.0
 FLAT_RANGE = 5.0
 """bar: a trace whose max - min is below this has no compression (flatline)."""
 
-POLYTROPIC_CHECK = ((-90.0, -50.0), (1.2, 1.5))
+POLYTROPIC_CHECK = ((-90.0, -50.0), 4.0, (1.2, 1.5))
 """Plausibility of the pegged compression (Brunt and Pond 1997): its polytropic exponent
-n = ln(p2/p1) / ln(V1/V2) between the two crank angles (CAD aTDC) must lie in the range; a wrong
-offset (pegging) or a grossly wrong TDC moves it out."""
+n = ln(p2/p1) / ln(V1/V2) between the means over 4 CAD after the two crank angles (CAD aTDC) must
+lie in the range; a wrong offset (pegging) or a grossly wrong TDC moves it out."""
 
 
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed: float,
@@ -439,9 +441,10 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_ivc: float, t_ivc: float, speed:
         offset = peg_offset_polytropic(p_raw, grid)
     hr = grid.hr
     p = smooth_window(p_raw, grid, hr, offset)
-    i1, i2, log_v = grid.n_check
-    p1, p2 = p_raw[i1] - offset, p_raw[i2] - offset
-    n_lo, n_hi = POLYTROPIC_CHECK[1]
+    s1, s2, log_v = grid.n_check
+    p1 = float(p_raw[s1].sum()) / (s1.stop - s1.start) - offset
+    p2 = float(p_raw[s2].sum()) / (s2.stop - s2.start) - offset
+    n_lo, n_hi = POLYTROPIC_CHECK[2]
     if not (p.min() > 0.0 and p1 > 0.0 and n_lo <= math.log(p2 / p1) / log_v <= n_hi):
         return refuse(f"implausible compression after pegging (offset {offset:+.2f} bar): "
                       "pegging or TDC wrong", offset=offset)
