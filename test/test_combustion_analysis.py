@@ -3,6 +3,7 @@ trace, pegging, TDC estimation, plausibility checks, and the plant's traces unch
 sensor."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -212,3 +213,22 @@ def test_a_trace_with_a_huge_negative_offset_is_refused_without_warnings(synthet
     assert not r.valid and "implausible compression" in r.reason  # ...unless its reference is wrong
     r = ca.analyse_cycle(meas, ca.AnalysisGrid(angles), -P_IVC, T_IVC, SPEED)
     assert not r.valid and "IVC state not usable" in r.reason
+
+
+def test_case_keys_of_the_pressure_sensor_and_the_ca50_source(tmp_path):
+    from dualfuel_ros.cases import CaseError, load_case, parse_case
+    from dualfuel_ros.resources import config_path
+    for name in ("case1", "case4", "noise"):
+        assert load_case(config_path("cases", "analyzer", f"{name}.yaml")).ca50_source == "analyzer"
+    assert load_case(config_path("cases", "case1.yaml")).ca50_source == "sensor"
+    doc = {"name": "x", "duration": 1.0, "controllers": ["adaptive"], "ca50_source": "analyzer",
+           "initial": dict(speed=1200, p_im_gauge=2, t_im=300, phi_di=0.4, phi_ng=0.4, egr=0.25,
+                           ca50_ref=8)}
+    for bad, message in (({"ca50_source": "magic"}, "ca50_source='magic': must be one of"),
+                         ({"cylinders": 6}, "analyzer needs cylinders: 1"),
+                         ({"plant": {"sensors": {"cylinder_pressure": {"tdc_error": 5}}}},
+                          "plant.sensors.cylinder_pressure.tdc_error=5.0: must be between -2 and 2"),
+                         ({"plant": {"sensors": {"cylinder_pressure": {"gain": 1}}}},
+                          "plant.sensors.cylinder_pressure.gain=1: unknown key")):
+        with pytest.raises(CaseError, match=re.escape(message)):
+            parse_case({**doc, **bad}, "x.yaml")
