@@ -98,7 +98,8 @@ def resolve(topic: str, namespace: str = "") -> str:
 
 
 PER_CYLINDER = (P_IVC, T_IVC, X_R, CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
-                CYLINDER_PRESSURE_MEASURED, SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI)
+                CYLINDER_PRESSURE_MEASURED, SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA,
+                FEEDFORWARD_SOI)
 """Topics of which an N-cylinder graph has one per cylinder, under ``cyl<i>/``: the plant's
 per-cylinder signals and the controllers' outputs (one controller node per cylinder)."""
 
