@@ -135,6 +135,13 @@ class Case:
             v = new
         return v
 
+    def demand_at(self, t: float) -> dict:
+        """The operating-point demand to the plant at simulated time ``t`` (s): speed rpm, p_im
+        bar absolute, t_im K, phi_di, phi_ng, egr (the keys of ``engine.plant.Demand``)."""
+        return {"speed": self.value("speed", t), "p_im": self.value("p_im_gauge", t) + ATMOSPHERE,
+                "t_im": self.value("t_im", t), "phi_di": self.value("phi_di", t),
+                "phi_ng": self.value("phi_ng", t), "egr": self.value("egr", t)}
+
     def change_times(self) -> list[float]:
         """Instants at which an operating condition ends and the next begins."""
         return [ch.at for ch in self.changes]

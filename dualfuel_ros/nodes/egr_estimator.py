@@ -8,7 +8,7 @@ from __future__ import annotations
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from dualfuel_ros.control.egr_estimator import EgrEstimator
+from dualfuel_ros.control.steps import EgrStep
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CycleSubscription, Health, float_param, run_node
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
@@ -19,7 +19,7 @@ INPUTS = (topics.O2_AMBIENT, topics.O2_INTAKE, topics.O2_EXHAUST)
 class EgrEstimatorNode(Node):
     def __init__(self, **kwargs):
         super().__init__("egr_estimator", **kwargs)
-        self.estimator = EgrEstimator(
+        self.step = EgrStep(
             egr_initial=float_param(self, "egr_initial", 0.0, "estimate held until Eqn 69 is defined "
                                     "(e.g. while the engine is motored)", 0.0, 0.9),
             egr_max=float_param(self, "egr_max", 0.9, "estimates are clipped to [0, egr_max]", 0.01, 0.95))
@@ -32,12 +32,9 @@ class EgrEstimatorNode(Node):
 
     def _on(self, topic, value):
         for k, v in self.cycles.add(topic, value):
-            egr, status = self.estimator.update(v[topics.O2_AMBIENT], v[topics.O2_INTAKE], v[topics.O2_EXHAUST])
+            egr, level, message = self.step.step(k, *(v[t] for t in INPUTS))
             self.pub.publish(Float64(data=egr))
-            if status == "ok":
-                self.health.set("ok", "estimating", cycle=k, egr=f"{egr:.4f}")
-            else:
-                self.health.set("warn", f"cycle {k}: {status}", cycle=k, egr=f"{egr:.4f}")
+            self.health.set(level, message, cycle=k, egr=f"{egr:.4f}")
 
 
 def main(args=None):

@@ -19,7 +19,6 @@ reported.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -28,6 +27,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
+from dualfuel_ros.engine.commands import PlantCommands
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, MultiCylinderEngine, draw_deviations
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, EngineConfig
 from dualfuel_ros.engine.geometry import cycle_period
@@ -117,7 +117,7 @@ class PlantNode(Node):
             "keys take the defaults")))
         self.engine = MultiCylinderEngine(self.param_demand, config, n, deviations)
         self.n = n
-        self.held_soi = dict(self.engine.soi)
+        self.commands = PlantCommands(self.engine.soi)
 
         def cyl(name, c):
             return topics.in_cylinder(name, c, n)
@@ -163,7 +163,6 @@ class PlantNode(Node):
         self.state = "waiting"  # waiting -> need_demand -> need_soi -> ... -> finished
         self.since = time.monotonic()
         self.late_soi = 0
-        self.bad_soi = 0
         self.soi_delays: list[float] = []
         self._published_at: dict[int, float] = {}
         self._started_at = 0.0
@@ -226,11 +225,9 @@ class PlantNode(Node):
     def _on_demand(self, topic: str, value: float) -> None:
         for k, values in self.demands.add(topic, value):
             d = {name: values[t] for name, t in topics.DEMAND.items()}
-            try:
-                demand = Demand(**d)
-            except ValueError as exc:
-                self.health.set("warn", f"demand of cycle {k} rejected ({exc}); holding the previous one")
-                demand = self.engine.demand
+            demand, problem = self.commands.demand(d, self.engine.demand, k)
+            if problem:
+                self.health.set("warn", problem)
             self.demand_ready[k] = demand
         if self.state == "need_demand" and self.engine.index in self.demand_ready:
             self._start_cycle(self.demand_ready.pop(self.engine.index))
@@ -265,12 +262,9 @@ class PlantNode(Node):
         self._published_at[c] = time.perf_counter()
 
     def _on_soi(self, c: int, msg: Float64) -> None:
-        soi = msg.data
-        if not math.isfinite(soi):
-            self.bad_soi += 1
-            self.health.set("warn", f"{self._name(c)}SOI command {soi!r} rejected: holding "
-                            f"{self.held_soi[c]:.1f} CAD", bad_soi=self.bad_soi)
-            soi = self.held_soi[c]
+        soi, problem = self.commands.soi(c, msg.data)
+        if problem:
+            self.health.set("warn", f"{self._name(c)}{problem}", bad_soi=self.commands.bad_soi)
         if self.mode == "realtime" and self.state in ("need_demand", "need_soi"):
             # the injector takes the latest command before its deadline, also one sent before
             # the cylinder's IVC data (the adaptive law needs only engine-wide inputs and the
@@ -282,7 +276,7 @@ class PlantNode(Node):
             self.soi_now[c] = soi
             return
         if self.state != "need_soi" or c not in self.awaiting:
-            self.held_soi[c] = soi  # arrived between cycles (a periodic publisher?): next cycle
+            self.commands.applied(c, soi)  # arrived between cycles (a periodic publisher?): next cycle
             return
         self.soi_delays.append(time.perf_counter() - self._published_at[c])
         self.soi_now[c] = soi
@@ -298,8 +292,8 @@ class PlantNode(Node):
         self.late_by_cylinder[c] += 1
         extra = {f"late_soi_cyl{c}": self.late_by_cylinder[c]} if self.n > 1 else {}
         self.health.set("warn", f"{self._name(c)}{why} for cycle {self.engine.index}: holding "
-                        f"SOI {self.held_soi[c]:.1f} CAD", late_soi=self.late_soi, **extra)
-        self.soi_now[c] = self.held_soi[c]
+                        f"SOI {self.commands.held_soi[c]:.1f} CAD", late_soi=self.late_soi, **extra)
+        self.soi_now[c] = self.commands.held_soi[c]
 
     def _finish_all(self) -> None:
         """Lockstep: every cylinder in firing order, then the next cycle."""
@@ -309,7 +303,7 @@ class PlantNode(Node):
     def _finish(self, c: int, soi: float) -> None:
         out = self.engine.finish_cylinder(c, soi)
         self.awaiting.discard(c)
-        self.held_soi[c] = out.soi
+        self.commands.applied(c, out.soi)
         pub = self.pub_cyl[c]
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
                              (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):

@@ -15,10 +15,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CycleSubscription, Health, run_node, str_param
 from dualfuel_ros.resources import config_path
+from dualfuel_ros.simtime import clock_seconds
 
 
 def resolve_case(path: str) -> Path:
@@ -45,16 +45,10 @@ class EngineTestBenchNode(Node):
         self.health = Health(self)
         self.health.set("ok", f"playing {self.case.name}: {self.case.description}", case=self.case.name)
 
-    def demands_at(self, t: float) -> dict:
-        c = self.case
-        return {"speed": c.value("speed", t), "p_im": c.value("p_im_gauge", t) + ATMOSPHERE,
-                "t_im": c.value("t_im", t), "phi_di": c.value("phi_di", t), "phi_ng": c.value("phi_ng", t),
-                "egr": c.value("egr", t)}
-
     def _on_clock(self, msg: Clock):
-        t = msg.clock.sec + msg.clock.nanosec * 1e-9
+        t = clock_seconds(msg.clock.sec, msg.clock.nanosec)
         self.pub_ref.publish(Float64(data=self.case.value("ca50_ref", t)))
-        for key, value in self.demands_at(t).items():
+        for key, value in self.case.demand_at(t).items():
             self.pub[key].publish(Float64(data=value))
         self.cycle += 1
         self.health.values.update(cycle=str(self.cycle), time=f"{t:.3f}")

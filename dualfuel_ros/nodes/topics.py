@@ -53,6 +53,13 @@ DEMAND = {
     "egr": "bench/demand/egr",            # EGR valve command, mass fraction
 }
 
+SIGNALS = {
+    "ca50_ref": CA50_REF, "speed": SPEED, "phi_ng": PHI_NG, "phi_di": PHI_DI, "p_ivc": P_IVC,
+    "t_ivc": T_IVC, "egr": EGR_ESTIMATE, "ca50": CA50_MEASURED, "soi_applied": SOI_APPLIED,
+    "soi_feedforward": FEEDFORWARD_SOI, "soi_adaptive": ADAPTIVE_SOI,
+}
+"""The topic of each signal a controller step (dualfuel_ros.control.steps) reads or writes."""
+
 PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
 """Published by the plant at IVC of each cycle, before it needs the SOI."""
 

@@ -20,13 +20,11 @@ import numpy as np
 
 from dualfuel_ros.cases import load_case, materialise
 from dualfuel_ros.orchestration.graph import run_graph
-from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
-from dualfuel_ros.control.egr_estimator import EgrEstimator
-from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.cycle import closed_cycle
-from dualfuel_ros.engine.plant import ATMOSPHERE, Demand, Engine
-from dualfuel_ros.model.coefficients import load_coefficients
+from dualfuel_ros.engine.geometry import cycle_period
+from dualfuel_ros.engine.plant import Demand, Engine
+from dualfuel_ros.orchestration.loop import run_loop
 from dualfuel_ros.resources import config_path
 
 TARGETS = {
@@ -97,29 +95,12 @@ def analyzer_us_per_cycle(cycles: int) -> float:
 
 
 def loop_without_ros(case, cycles: int) -> float:
-    """The graph's work in a plain Python loop: schedule, plant, EGR estimator, the feedforward
-    controller driving and the adaptive one in shadow mode."""
-    coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
-    engine, est = Engine(Demand()), EgrEstimator()
-    ff = FeedforwardController(coeffs)
-    a0, b0 = model_parameters(-5.0, 3.0, 350.0, 0.25, coeffs.x_r_mean, coeffs)
-    ad = AdaptiveController(coeffs, float(a0), float(b0))
+    """The graph's work without DDS (orchestration/loop.py): schedule, plant, EGR estimator, the
+    feedforward controller driving and the adaptive one in shadow mode; ``cycles`` of them."""
+    case = dataclasses.replace(case, duration=cycles * float(cycle_period(case.initial["speed"])))
     t0 = time.perf_counter()
-    for _ in range(cycles):
-        t = engine.time
-        demand = Demand(speed=case.value("speed", t), p_im=case.value("p_im_gauge", t) + ATMOSPHERE,
-                        t_im=case.value("t_im", t), phi_di=case.value("phi_di", t),
-                        phi_ng=case.value("phi_ng", t), egr=case.value("egr", t))
-        ref = case.value("ca50_ref", t)
-        i = engine.start_cycle(demand)
-        egr, _ = est.update(i.o2_ambient, i.o2_intake, i.o2_exhaust)
-        soi = engine.soi
-        if i.fired:
-            soi, _ = ff.command(ref, i.speed, i.phi_ng, i.phi_di, egr, i.p_ivc, i.t_ivc)
-            ad.command(ref, i.speed, i.phi_ng, i.phi_di)
-        out = engine.finish_cycle(soi)
-        ad.observe(out.ca50_measured, soi)
-    return _rate(cycles, time.perf_counter() - t0)
+    run = run_loop(case, "feedforward")
+    return _rate(len(run.traces["time"]), time.perf_counter() - t0)
 
 
 def graph(case, **kwargs) -> dict:

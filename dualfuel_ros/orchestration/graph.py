@@ -39,6 +39,7 @@ from rclpy.parameter import Parameter
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.cases import Case
+from dualfuel_ros.orchestration.loop import run_controllers
 from dualfuel_ros.orchestration.recording import BagRecorder
 from dualfuel_ros.orchestration.ros_context import shared_context
 from dualfuel_ros.engine.multicylinder import firing_order
@@ -72,9 +73,7 @@ class GraphRun:
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
     """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``)."""
-    controllers = [CONTROLLER_NODE[controller]]
-    if case.shadow:
-        controllers += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
+    controllers = [CONTROLLER_NODE[c] for c in run_controllers(case, controller)]
     if case.cylinders > 1:
         controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
     analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []

@@ -1,0 +1,261 @@
+"""One engine cycle of each ECU function, without ROS: what a node does with a cycle's inputs.
+
+The nodes (``dualfuel_ros.nodes``) and the loop without DDS (``orchestration/loop.py``) call the
+same classes, so a run through the graph and a run of the loop compute the same SOIs.
+
+Signals are named, not given as topics: ``ca50_ref``, ``speed``, ``phi_ng``, ``phi_di``,
+``p_ivc``, ``t_ivc``, ``egr`` (the EGR *estimate*), ``ca50`` (the *measured* CA50),
+``soi_applied`` and each controller's output (``soi_feedforward``, ``soi_adaptive``, ...). A
+signal with a lag of 1 carries the previous cycle's value (None in cycle 0).
+
+Controllers are registered by the name case files use (:data:`REGISTRY`); another controller
+plugs in with :func:`register` (or one line in :data:`REGISTRY`).
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+
+from dualfuel_ros.control.actuator import SoiActuator
+from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
+from dualfuel_ros.control.egr_estimator import EgrEstimator
+from dualfuel_ros.control.feedforward import FeedforwardController
+from dualfuel_ros.control.input_guard import InputGuard
+from dualfuel_ros.control.supervisor import FeedbackSupervisor
+from dualfuel_ros.model.coefficients import ModelCoefficients
+
+
+class ControllerStep:
+    """Per-cycle logic shared by the SOI controllers: input guard, motored hold, actuator.
+
+    Subclasses set :attr:`OUTPUT` (the signal name of their SOI), :attr:`INPUTS` and
+    :attr:`LAGS`, and implement :meth:`compute`.
+
+    Parameters
+    ----------
+    coeffs : ModelCoefficients
+        Coefficients of the CA50 model (Eqn 22) the control law uses.
+    actuator : SoiActuator
+        SOI limits and resolution of the commands.
+    soi_initial : float
+        SOI (CAD aTDC) answered while the engine is motored and before the first command.
+    """
+
+    OUTPUT = ""
+    INPUTS: tuple = ()
+    LAGS: dict = {}
+
+    def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
+                 soi_initial: float = -5.0):
+        self.coeffs = coeffs
+        self.actuator = actuator or SoiActuator()
+        self.soi_initial = float(soi_initial)
+        self.soi = self.soi_initial
+        self.guard = InputGuard()
+
+    def inputs(self) -> tuple[tuple, dict]:
+        """(signal names, signal -> lag) of the cycle this controller needs."""
+        return tuple(self.INPUTS), dict(self.LAGS)
+
+    def step(self, k: int, named: dict) -> tuple[float, str, str]:
+        """Cycle ``k``: (SOI in CAD aTDC, health level "ok"/"warn", health message)."""
+        soi, level, message = self.compute(k, dict(named))
+        self.soi = soi
+        return soi, level, message
+
+    def compute(self, k: int, named: dict) -> tuple[float, str, str]:
+        """The control law of cycle ``k`` (subclasses)."""
+        raise NotImplementedError
+
+    def usable_inputs(self, k: int, named: dict):
+        """The cycle's inputs after the plausibility guard: (inputs, problems, hold).
+
+        ``hold`` is None, or the (soi, level, message) to answer with instead of computing: the
+        engine is motored (no fuel), or an input has had no valid value yet. Rejected values are
+        replaced by their last good value and named in ``problems``.
+        """
+        if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
+            return {}, [], (self.soi, "ok", f"cycle {k}: motored, holding SOI")
+        x, problems = {}, []
+        for name, value in named.items():
+            if value is None:
+                continue
+            res = self.guard.check(name, value)
+            x[name] = res.value
+            if not res.ok:
+                problems.append(res.reason)
+        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
+            return x, problems, (self.soi, "warn",
+                                 f"cycle {k}: no valid input yet ({'; '.join(problems)}): holding SOI")
+        return x, problems, None
+
+
+class FeedforwardStep(ControllerStep):
+    """The feedforward controller's cycle: Eqn 71 from the IVC state and the EGR estimate."""
+
+    OUTPUT = "soi_feedforward"
+    INPUTS = ("ca50_ref", "speed", "phi_ng", "phi_di", "p_ivc", "t_ivc", "egr")
+
+    def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
+                 soi_initial: float = -5.0):
+        super().__init__(coeffs, actuator, soi_initial)
+        self.law = FeedforwardController(coeffs, self.actuator, soi_initial=self.soi_initial)
+
+    def compute(self, k, named):
+        """Eqn 71, limited and quantised; holds the SOI when the inputs are unusable."""
+        x, problems, hold = self.usable_inputs(k, named)
+        if hold:
+            return hold
+        phi_ng = max(x["phi_ng"], 1e-6)
+        try:
+            soi, saturated = self.law.command(x["ca50_ref"], x["speed"], phi_ng, x["phi_di"],
+                                              x["egr"], x["p_ivc"], x["t_ivc"])
+        except ValueError as exc:
+            return self.soi, "warn", f"cycle {k}: {exc}: holding SOI"
+        if problems:
+            return soi, "warn", f"cycle {k}: " + "; ".join(problems)
+        if saturated:
+            return soi, "warn", f"cycle {k}: SOI saturated at {soi:.1f} CAD"
+        return soi, "ok", "controlling"
+
+
+ADAPTIVE_NOMINAL = {"soi": -5.0, "p_ivc": 3.0, "t_ivc": 350.0, "egr": 0.25}
+"""Operating point (CAD aTDC, bar, K, fraction) at which the adaptive controller's initial
+alpha_bar, beta_bar are computed from Eqns 24-25."""
+
+
+class AdaptiveStep(ControllerStep):
+    """The adaptive controller's cycle: Eqns 29, 40, 41 from the previous cycle's measured CA50.
+
+    Besides the cycle's reference and operating point it needs the previous cycle's measured
+    CA50 and the SOI the injector applied to it (the observer learns from that SOI, so a lost or
+    clamped command, or another controller driving in shadow mode, cannot wind it up); with
+    ``fallback_to_feedforward``, the feedforward controller's SOI of this cycle, which takes the
+    injector (bumplessly) while the CA50 feedback is lost.
+
+    Parameters
+    ----------
+    coeffs, actuator, soi_initial
+        As :class:`ControllerStep`.
+    error_signal : str
+        Observer error: "reference" (y - y_d, Eqns 40-41) or "prediction" (y - y_bar, Eqn 30).
+    nominal : dict, optional
+        soi, p_ivc, t_ivc, egr of the initial alpha_bar, beta_bar (default
+        :data:`ADAPTIVE_NOMINAL`).
+    fallback_to_feedforward : bool
+        Hand the injector to ``soi_feedforward`` when the feedback is lost.
+    feedback_loss_cycles : int
+        Cycles without a valid CA50 after which the feedback counts as lost.
+    handover_decay : float
+        Per-cycle decay of the bumpless handover's SOI offset.
+    """
+
+    OUTPUT = "soi_adaptive"
+    INPUTS = ("ca50_ref", "speed", "phi_ng", "phi_di", "ca50", "soi_applied")
+    LAGS = {"ca50": 1, "soi_applied": 1}
+
+    def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
+                 soi_initial: float = -5.0, error_signal: str = "reference",
+                 nominal: dict | None = None, fallback_to_feedforward: bool = False,
+                 feedback_loss_cycles: int = 3, handover_decay: float = 0.8):
+        super().__init__(coeffs, actuator, soi_initial)
+        n = {**ADAPTIVE_NOMINAL, **(nominal or {})}
+        alpha0, beta0 = model_parameters(n["soi"], n["p_ivc"], n["t_ivc"], n["egr"],
+                                         coeffs.x_r_mean, coeffs)
+        self.law = AdaptiveController(coeffs, float(alpha0), float(beta0), self.actuator,
+                                      error_signal)
+        self.fallback_enabled = bool(fallback_to_feedforward)
+        self.supervisor = FeedbackSupervisor(loss_cycles=feedback_loss_cycles, decay=handover_decay)
+        self._realign = False
+
+    def inputs(self):
+        """The signals of :attr:`INPUTS`, plus ``soi_feedforward`` with the fallback."""
+        names, lags = super().inputs()
+        if self.fallback_enabled:
+            names += (FeedforwardStep.OUTPUT,)
+        return names, lags
+
+    def compute(self, k, named):
+        """Observe the previous cycle's CA50, then command this cycle's SOI (Eqn 29)."""
+        notes = []
+        y = named.pop("ca50")
+        u_applied = named.pop("soi_applied", None)
+        u_ff = named.pop(FeedforwardStep.OUTPUT, None)
+        if y is not None and self.law.pending:
+            valid = self.guard.check("ca50", y).ok
+            if self.supervisor.feedback(valid) == "returned":
+                self._realign = True  # align to the applied SOI once this cycle's inputs are known
+                self.law.observe(math.nan)
+            elif not self.law.observe(y if valid else math.nan, u_applied):
+                notes.append(f"no valid CA50 for cycle {k - 1} ({y!r}): no adaptation")
+        return self._command(k, named, notes, u_ff)
+
+    def _command(self, k, named, notes, u_ff=None):
+        x, problems, hold = self.usable_inputs(k, named)
+        if hold:
+            return hold
+        notes += problems
+        phi_ng = max(x["phi_ng"], 1e-6)
+        if self._realign:
+            self._realign = False
+            self.law.align(self.soi, x["ca50_ref"], x["speed"], phi_ng, x["phi_di"])
+            notes.append("CA50 feedback returned: adaptive control resumed from the applied SOI")
+        try:
+            soi, saturated = self.law.command(x["ca50_ref"], x["speed"], phi_ng, x["phi_di"])
+        except ValueError as exc:
+            return self.soi, "warn", f"cycle {k}: {exc}: holding SOI"
+        if self.supervisor.fallback:
+            if self.fallback_enabled and u_ff is not None and math.isfinite(u_ff):
+                soi, _ = self.actuator.apply(self.supervisor.command(soi, u_ff))
+                notes.append(f"CA50 feedback lost for {self.supervisor.missing} cycles: injector "
+                             f"on the feedforward SOI (offset {self.supervisor.offset:+.2f} CAD, "
+                             "decaying)")
+            else:
+                notes.append(f"CA50 feedback lost for {self.supervisor.missing} cycles: open loop "
+                             "on the last adapted parameters")
+        if saturated:
+            notes.append(f"SOI saturated at {soi:.1f} CAD (observer uses the applied SOI)")
+        if notes:
+            return soi, "warn", f"cycle {k}: " + "; ".join(notes)
+        return soi, "ok", "controlling"
+
+
+class EgrStep:
+    """The EGR estimator's cycle: Eqn 69 from the three O2 sensors, held while undefined."""
+
+    INPUTS = ("o2_ambient", "o2_intake", "o2_exhaust")
+    OUTPUT = "egr"
+
+    def __init__(self, egr_initial: float = 0.0, egr_max: float = 0.9):
+        self.estimator = EgrEstimator(egr_initial=egr_initial, egr_max=egr_max)
+
+    def step(self, k: int, o2_ambient: float, o2_intake: float,
+             o2_exhaust: float) -> tuple[float, str, str]:
+        """Cycle ``k``: (EGR estimate, health level, health message)."""
+        egr, status = self.estimator.update(o2_ambient, o2_intake, o2_exhaust)
+        if status == "ok":
+            return egr, "ok", "estimating"
+        return egr, "warn", f"cycle {k}: {status}"
+
+
+REGISTRY = {
+    "feedforward": "dualfuel_ros.control.steps:FeedforwardStep",
+    "adaptive": "dualfuel_ros.control.steps:AdaptiveStep",
+}
+"""Controller name (as in case files) -> "module:class" of its :class:`ControllerStep`."""
+
+
+def register(name: str, target: str) -> None:
+    """Add a controller: ``register("combined", "dualfuel_ros.control.combined:CombinedStep")``."""
+    REGISTRY[name] = target
+
+
+def step_class(name: str) -> type:
+    """The :class:`ControllerStep` subclass registered as ``name``; ValueError if unknown."""
+    try:
+        module, cls = REGISTRY[name].split(":")
+    except KeyError:
+        raise ValueError(f"controller {name!r} is not registered; known: "
+                         f"{', '.join(REGISTRY)}") from None
+    return getattr(importlib.import_module(module), cls)

@@ -1,0 +1,204 @@
+"""The closed loop of a case without DDS: the graph's per-cycle work in one plain Python loop.
+
+Each cycle does what the nodes do, with the same code (``engine.plant.Engine``,
+``engine.commands.PlantCommands``, ``Case.demand_at``, ``control.steps``), in the order the
+lockstep graph does it: the test bench's demand and reference at the cycle's /clock time, the
+plant's IVC report, the EGR estimate, every controller of the run (the driving one and, with
+``shadow``, the others) in the order their inputs allow, then the closed cycle with the driving
+controller's SOI. For the same case and controller it gives the CA50 and SOI traces of
+``dualfuel run`` bit for bit (test/test_loop.py), about ten times faster, so sweeps use it.
+
+Beyond what a case file can say, a scenario may add errors the plant does not model as sensors
+(``signal_errors``: bias and relative scale on the controllers' phi_di, phi_ng and EGR-estimate
+inputs) and a controller model that differs from the default calibration (``coeffs``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dualfuel_ros.cases import CONTROLLERS, Case
+from dualfuel_ros.control.steps import ControllerStep, EgrStep, step_class
+from dualfuel_ros.engine.commands import PlantCommands
+from dualfuel_ros.engine.plant import ATMOSPHERE, SENSOR_NAMES, Demand, Engine, EngineConfig
+from dualfuel_ros.engine.sensors import Fault, SensorSpec
+from dualfuel_ros.model.coefficients import ModelCoefficients, load_coefficients
+from dualfuel_ros.resources import config_path
+from dualfuel_ros.simtime import as_clocked
+
+DEFAULT_PARAMS = "model_calibrated.yaml"
+"""The controllers' default model coefficients (the nodes' default too)."""
+
+SIGNAL_ERROR_TARGETS = ("phi_di", "phi_ng", "egr")
+"""Controller inputs a scenario may corrupt with ``signal_errors`` (``egr`` is the estimate)."""
+
+PLANT_SIGNALS = ("speed", "phi_ng", "phi_di", "p_ivc", "t_ivc")
+"""The plant's IVC report that the controllers read."""
+
+LAGGED = {"ca50": "ca50_measured", "soi_applied": "soi"}
+"""Signals the controllers read from the previous cycle: signal -> field of CycleOutputs."""
+
+
+def run_controllers(case: Case, controller: str) -> list[str]:
+    """The controllers of one run: ``controller`` driving, then (with ``case.shadow``) the
+    others, in shadow mode."""
+    return [controller] + ([c for c in CONTROLLERS if c != controller] if case.shadow else [])
+
+
+def plant_setup(case: Case) -> tuple[Demand, EngineConfig]:
+    """The plant's first demand and configuration for ``case`` (what the plant node builds
+    from the parameters ``dualfuel run`` gives it)."""
+    init = case.initial
+    demand = Demand(speed=float(init["speed"]), p_im=float(init["p_im_gauge"] + ATMOSPHERE),
+                    t_im=float(init["t_im"]), phi_di=float(init["phi_di"]),
+                    phi_ng=float(init["phi_ng"]), egr=float(init["egr"]))
+    plant = case.plant
+    sensors = {}
+    for name in SENSOR_NAMES:
+        spec = {"noise": 0.0, "bias": 0.0, "lag": 0.0,
+                **{k: float(v) for k, v in plant.get("sensors", {}).get(name, {}).items()}}
+        if any(spec.values()):
+            sensors[name] = SensorSpec(**spec)
+    faults = tuple(Fault(type=f["type"], start=float(f["start"]), end=float(f["end"]),
+                         sensor=f.get("sensor", ""), value=float(f.get("value", 0.0)))
+                   for f in case.faults)
+    config = EngineConfig(seed=case.seed, motored_cycles=plant.get("motored_cycles", 2),
+                          ignition_variability=float(plant.get("ignition_variability", 0.0)),
+                          burn_variability=float(plant.get("burn_variability", 0.0)),
+                          sensors=sensors, faults=faults)
+    return demand, config
+
+
+def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerStep]]:
+    """Controllers in an order in which each one's same-cycle inputs are already computed."""
+    known = {"ca50_ref", "egr", *PLANT_SIGNALS}
+    todo, done = dict(steps), []
+    while todo:
+        ready = [n for n, s in todo.items()
+                 if all(i in known or i in s.inputs()[1] for i in s.inputs()[0])]
+        if not ready:
+            raise ValueError(f"controllers {sorted(todo)} wait for each other's SOI in the same cycle")
+        for n in ready:
+            done.append((n, todo.pop(n)))
+            known.add(steps[n].OUTPUT)
+    return done
+
+
+def make_steps(names: list[str], coeffs: ModelCoefficients) -> dict[str, ControllerStep]:
+    """The registered step of each controller, configured as ``dualfuel run`` configures its
+    node (the adaptive controller falls back to the feedforward one when that one runs)."""
+    steps = {}
+    for n in names:
+        cls = step_class(n)
+        if n == "adaptive":
+            steps[n] = cls(coeffs, fallback_to_feedforward="feedforward" in names)
+        else:
+            steps[n] = cls(coeffs)
+    return steps
+
+
+@dataclass
+class SignalError:
+    """An error on a controller input: measured = true * (1 + scale) + bias."""
+
+    bias: float = 0.0
+    scale: float = 0.0
+
+    def apply(self, value: float) -> float:
+        """The corrupted value (NaN stays NaN)."""
+        return value * (1.0 + self.scale) + self.bias
+
+
+TRACE_KEYS = ("time", "ca50", "ca50_measured", "ca50_ref", "soi", "soi_applied", "soi_adaptive",
+              "soi_feedforward", "speed", "phi_ng", "phi_di", "p_ivc", "t_ivc", "x_r", "egr",
+              "egr_estimate", "soc", "imep", "alpha", "beta")
+"""Per-cycle traces of a loop run: the keys of ``orchestration.run.traces_from_bag``."""
+
+
+@dataclass
+class LoopRun:
+    """Per-cycle arrays of one run (index k = cycle k) and the controllers' last messages."""
+
+    controller: str
+    traces: dict = field(default_factory=dict)
+    warnings: int = 0
+
+
+def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = None,
+             signal_errors: dict | None = None) -> LoopRun:
+    """Run ``case`` with ``controller`` driving the injector, without ROS.
+
+    Parameters
+    ----------
+    case : Case
+        The schedule, plant settings and faults (as for ``dualfuel run``).
+    controller : str
+        The driving controller (a name of ``control.steps.REGISTRY``).
+    coeffs : ModelCoefficients, optional
+        The controllers' CA50 model; default ``config/params/model_calibrated.yaml``.
+    signal_errors : dict, optional
+        ``{signal: SignalError}`` for signals of :data:`SIGNAL_ERROR_TARGETS`.
+
+    Returns
+    -------
+    LoopRun with the traces of :data:`TRACE_KEYS` (NaN where a signal does not exist, e.g.
+    ``alpha`` without the adaptive controller).
+    """
+    coeffs = coeffs or load_coefficients(config_path("params", DEFAULT_PARAMS))
+    errors = dict(signal_errors or {})
+    unknown = set(errors) - set(SIGNAL_ERROR_TARGETS)
+    if unknown:
+        raise ValueError(f"signal_errors on {sorted(unknown)}: allowed {SIGNAL_ERROR_TARGETS}")
+    demand0, config = plant_setup(case)
+    engine = Engine(demand0, config)
+    commands = PlantCommands(config.initial_soi)
+    egr_step = EgrStep()
+    names = run_controllers(case, controller)
+    steps = order_steps(make_steps(names, coeffs))
+    rows = {k: [] for k in TRACE_KEYS}
+    last = None
+    warnings = 0
+    while True:
+        k = engine.index
+        t = as_clocked(engine.time)
+        demand, _ = commands.demand(case.demand_at(t), engine.demand, k)
+        signals = {"ca50_ref": case.value("ca50_ref", t)}
+        i = engine.start_cycle(demand)
+        for name in PLANT_SIGNALS:
+            signals[name] = float(getattr(i, name))
+        signals["egr"], _, _ = egr_step.step(k, i.o2_ambient, i.o2_intake, i.o2_exhaust)
+        egr_estimate = signals["egr"]
+        for name, err in errors.items():
+            signals[name] = err.apply(signals[name])
+        for name, attr in LAGGED.items():
+            signals[name] = None if last is None else float(getattr(last, attr))
+        soi_cmd = math.nan
+        for name, step in steps:
+            needed, _ = step.inputs()
+            soi, level, _ = step.step(k, {n: signals[n] for n in needed})
+            warnings += level != "ok"
+            signals[step.OUTPUT] = soi
+            if name == controller:
+                soi_cmd = soi
+        soi, _ = commands.soi(soi_cmd)
+        out = engine.finish_cycle(soi)
+        commands.applied(out.soi)
+        last = out
+        adaptive = dict(steps).get("adaptive")
+        for key, value in (
+                ("time", t), ("ca50", out.ca50), ("ca50_measured", out.ca50_measured),
+                ("ca50_ref", signals["ca50_ref"]), ("soi", soi_cmd), ("soi_applied", out.soi),
+                ("soi_adaptive", signals.get("soi_adaptive", math.nan)),
+                ("soi_feedforward", signals.get("soi_feedforward", math.nan)),
+                ("speed", i.speed), ("phi_ng", i.phi_ng), ("phi_di", i.phi_di), ("p_ivc", i.p_ivc),
+                ("t_ivc", i.t_ivc), ("x_r", i.x_r), ("egr", i.egr), ("egr_estimate", egr_estimate),
+                ("soc", out.soc), ("imep", out.imep),
+                ("alpha", adaptive.law.alpha_bar if adaptive else math.nan),
+                ("beta", adaptive.law.beta_bar if adaptive else math.nan)):
+            rows[key].append(float(value))
+        if engine.time >= case.duration - 1e-9:
+            break
+    return LoopRun(controller, {k: np.array(v) for k, v in rows.items()}, warnings)
