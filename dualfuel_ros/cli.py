@@ -73,6 +73,32 @@ def _cmd_bench(args) -> int:
     return 0
 
 
+def _cmd_sweep(args) -> int:
+    from dualfuel_ros.orchestration.progress import Progress
+    from dualfuel_ros.orchestration.sweep import run_sweep
+    from dualfuel_ros.sweeps import SweepError, load_sweep
+    progress = Progress("sweep")
+    try:
+        sweep = load_sweep(args.sweep)
+        out = Path(args.out or f"out/sweeps/{sweep.name}")
+        info = run_sweep(sweep, out, workers=args.workers, scheduler=args.scheduler,
+                         progress=progress)
+    except SweepError as exc:
+        raise UserError(str(exc)) from None
+    except KeyboardInterrupt:
+        print(f"dualfuel sweep: interrupted; finished scenarios are kept in {out}/parts; run the "
+              "same command again to finish the sweep", file=sys.stderr)
+        return 130
+    rate = f", {info['scenarios_per_s']:.2f} scenarios/s on {info['workers']} workers" \
+        if info["scenarios_per_s"] else ""
+    print(f"{info['scenarios']} scenarios ({info['already_done']} already done, {info['ran']} run "
+          f"in {info['wall_s']:.1f} s{rate}), {info['rows']} rows"
+          + (f", {info['errors']} refused runs" if info["errors"] else ""))
+    print(f"wrote {info['parquet']}, {info['csv']}, {info['summary']} and "
+          f"{len(info['figures'])} figures in {out / 'figures'}")
+    return 0
+
+
 def _cmd_echo(args) -> int:
     from dualfuel_ros.orchestration.echo import echo
     return echo(args.topic, count=1 if args.once else args.n, wait=args.wait, namespace=args.namespace)
@@ -142,6 +168,22 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run the whole graph under /NS (its topics /NS/engine/..., its clock /NS/clock), "
                    "e.g. to run two graphs in one ROS domain")
     p.set_defaults(func=_cmd_run)
+
+    p = sub.add_parser("sweep", help="many closed-loop scenarios from a sweep file, on Dask",
+                       description="Run every scenario of a sweep file (config/sweeps/) with every "
+                       "controller in the closed loop without DDS, on an embedded Dask LocalCluster "
+                       "or an existing scheduler; write DIR/results.parquet, DIR/results.csv, "
+                       "DIR/summary.md and DIR/figures/. Rerunning resumes: finished scenarios "
+                       "(DIR/parts/) are kept.")
+    p.add_argument("sweep", help="sweep file (YAML), e.g. config/sweeps/table4_closed_loop.yaml")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default out/sweeps/<sweep name>)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+                       help="worker processes of the embedded LocalCluster (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="an existing Dask scheduler, e.g. tcp://host:8786")
+    p.set_defaults(func=_cmd_sweep)
 
     p = sub.add_parser("report", help="reproduce the paper: calibration, all cases, noise test, REPORT.md",
                        description="Run the calibration, the six cases of Table A for both controllers and "

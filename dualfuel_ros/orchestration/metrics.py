@@ -7,7 +7,8 @@ With e(k) = CA50(k) - CA50_ref(k):
   (the mean of e over that last second);
 - overshoot: the largest excursion of CA50 beyond the reference after the change, in the
   direction of approach (reference changes and the start), or either way (disturbances);
-- transient extremes: min and max CA50 from the change until settling.
+- transient extremes: min and max CA50 from the change until settling;
+- CA50 error SD: standard deviation of e over the condition's fired cycles.
 """
 
 from __future__ import annotations
@@ -66,6 +67,7 @@ def condition_metrics(time, ca50, ref, start, end, t_end, direction):
         "transient_min": _f(float(yt.min())) if yt.size else None,
         "transient_max": _f(float(yt.max())) if yt.size else None,
         "max_abs_error": float(np.max(np.abs(e[ok]))) if ok.any() else None,
+        "error_sd": float(np.std(e[ok])) if ok.any() else None,
     }
 
 

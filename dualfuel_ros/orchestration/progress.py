@@ -32,3 +32,14 @@ class Progress:
     def step(self, what: str, done: int, total: int) -> None:
         if done >= total or self.elapsed() - self._last >= self.every:
             self.say(f"{what} {done}/{total}")
+
+    def bar(self, what: str, done: int, total: int, seconds: float, width: int = 30) -> None:
+        """A progress bar with rate and ETA, e.g. ``scenarios [#####.....] 300/1000
+        12.5/s ETA 56 s``, at most every ``every`` seconds unless final."""
+        if done < total and self.elapsed() - self._last < self.every:
+            return
+        rate = done / seconds if seconds > 0 else 0.0
+        eta = (total - done) / rate if rate > 0 else float("inf")
+        filled = int(width * done / total) if total else width
+        self.say(f"{what} [{'#' * filled}{'.' * (width - filled)}] {done}/{total} "
+                 f"{rate:.2f}/s ETA {eta:.0f} s")
