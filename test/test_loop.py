@@ -1,0 +1,103 @@
+"""The loop without DDS (orchestration/loop.py) against `dualfuel run`: bit-identical traces.
+
+Scenarios are sampled from a Monte Carlo sweep (random operating points, transitions, sensor
+errors, variability, plant seeds) plus the sensor-dropout fault case, which exercises the
+adaptive controller's hand-over to the feedforward SOI."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from dualfuel_ros.cases import CONTROLLERS, load_case, materialise
+from dualfuel_ros.control.steps import REGISTRY, ControllerStep, step_class
+from dualfuel_ros.orchestration.loop import order_steps, run_loop
+from dualfuel_ros.resources import config_path
+from dualfuel_ros.sweeps import parse_sweep, scenario_case, scenarios
+
+BIN = Path(sys.executable).parent
+
+SAMPLED = {
+    "name": "sampled", "cases": ["case1"], "controllers": "all", "duration": 3.0, "seed": 7,
+    "scenarios": 2,
+    "variants": [{
+        "name": "random",
+        "operating_point": {"speed": {"uniform": [1200, 1500]}, "p_im_gauge": {"uniform": [1.9, 3.3]},
+                            "t_im": {"uniform": [330, 365]}, "phi_di": {"uniform": [0.2, 0.5]},
+                            "phi_ng": {"uniform": [0.2, 0.7]}, "egr": {"uniform": [0.0, 0.5]}},
+        "transitions": {"count": 2, "ramp": {"uniform": [0.0, 0.5]},
+                        "set": {"speed": {"uniform": [1200, 1500]}, "ca50_ref": {"uniform": [6, 10]},
+                                "egr": {"uniform": [0.0, 0.5]}}},
+        "sensors": {"p_ivc": {"bias": {"normal": [0.0, 0.05]}, "noise": 0.01},
+                    "t_ivc": {"bias": {"uniform": [-5, 5]}}, "ca50": {"noise": {"uniform": [0, 0.5]}}},
+        "plant": {"ignition_variability": {"uniform": [0, 0.05]}, "seed": "random"}}],
+}
+
+
+def sampled_cases(tmp_path):
+    sweep = parse_sweep(SAMPLED, str(tmp_path / "sampled.yaml"))
+    cases = [scenario_case(s) for s in scenarios(sweep)]
+    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml"))]
+
+
+def _run_graph(case, out):
+    path = materialise(case, out).path
+    proc = subprocess.run([str(BIN / "dualfuel"), "run", path, "--out", str(out)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+def test_loop_and_dualfuel_run_give_identical_traces(tmp_path):
+    from dualfuel_ros.orchestration.run import traces_from_bag
+    cases = sampled_cases(tmp_path)
+    assert len({(c.initial["speed"], c.seed) for c in cases}) == len(cases)  # really different
+    for case in cases:
+        out = tmp_path / case.name
+        _run_graph(case, out)
+        for controller in case.controllers:
+            graph = traces_from_bag(out / "bag" / controller)
+            loop = run_loop(case, controller).traces
+            assert len(graph["ca50"]) == len(loop["ca50"]) > 20
+            for key in ("ca50", "soi", "soi_applied", "time", "soi_adaptive", "soi_feedforward"):
+                assert np.array_equal(graph[key], loop[key], equal_nan=True), (case.name, controller, key)
+            assert np.isfinite(loop["ca50"][2:]).all()
+
+
+def test_the_loop_notices_a_different_plant():
+    """The comparison above can fail: another seed gives another CA50 trace."""
+    import dataclasses
+    case = load_case(config_path("cases", "noise.yaml"))
+    case = dataclasses.replace(case, duration=1.0)
+    a = run_loop(case, "adaptive").traces
+    b = run_loop(dataclasses.replace(case, seed=case.seed + 1), "adaptive").traces
+    assert not np.array_equal(a["ca50"], b["ca50"], equal_nan=True)
+
+
+def test_every_case_controller_has_a_registered_step():
+    for name in CONTROLLERS:
+        assert issubclass(step_class(name), ControllerStep), name
+    assert set(CONTROLLERS) <= set(REGISTRY)
+    with pytest.raises(ValueError, match="not registered"):
+        step_class("nonexistent")
+
+
+def test_controllers_run_in_the_order_their_inputs_allow():
+    from dualfuel_ros.model.coefficients import load_coefficients
+    from dualfuel_ros.orchestration.loop import make_steps
+    coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    steps = make_steps(["adaptive", "feedforward"], coeffs)
+    assert [n for n, _ in order_steps(steps)] == ["feedforward", "adaptive"]
+
+    class Waits(ControllerStep):
+        OUTPUT = "soi_waits"
+        INPUTS = ("ca50_ref", "soi_other")
+
+    class Other(ControllerStep):
+        OUTPUT = "soi_other"
+        INPUTS = ("soi_waits",)
+
+    with pytest.raises(ValueError, match="wait for each other"):
+        order_steps({"a": Waits(coeffs), "b": Other(coeffs)})
