@@ -9,7 +9,8 @@ A sweep file is YAML (``config/sweeps/``)::
     controllers: all            # or a list of registered controllers
     duration: 10.0              # optional: replaces each base case's duration, s
     seed: 0                     # seed of every random draw (each scenario draws independently)
-    scenarios: 1                # draws per variant and base case (default 1)
+    scenarios: 1                # draws per variant and base case (default 1; a variant may
+                                # set its own ``scenarios``)
     variants:                   # named perturbation sets (default: one, "nominal", unperturbed)
       - name: p_ivc+0.05bar
         sensors: {p_ivc: {bias: 0.05}}
@@ -53,7 +54,8 @@ from dualfuel_ros.resources import config_path
 
 TOP_KEYS = {"name", "description", "cases", "controllers", "duration", "seed", "scenarios",
             "variants"}
-VARIANT_KEYS = {"name", "sensors", "signals", "model", "plant", "operating_point", "transitions"}
+VARIANT_KEYS = {"name", "scenarios", "sensors", "signals", "model", "plant", "operating_point",
+                "transitions"}
 SENSOR_KEYS = ("noise", "bias", "lag")
 SIGNAL_TARGETS = ("phi_di", "phi_ng", "egr")
 ERROR_KEYS = ("bias", "scale")
@@ -173,6 +175,13 @@ class Variant:
     operating_point: dict = field(default_factory=dict)   # signal -> Dist
     transitions: dict | None = None      # {"count": int, "ramp": Dist, "set": {signal: Dist}}
     random_seed: bool = False
+    scenarios: int | None = None         # draws of this variant (default: the sweep's)
+
+
+def _count(path, key, value):
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= MAX_SCENARIOS:
+        raise _err(path, key, value, f"must be a whole number 1-{MAX_SCENARIOS}")
+    return value
 
 
 def _variant(path, i, doc, duration) -> Variant:
@@ -183,6 +192,7 @@ def _variant(path, i, doc, duration) -> Variant:
     name = doc.get("name")
     if not isinstance(name, str) or not NAME.match(name):
         raise _err(path, f"{where}name", name, "must be a name of letters, digits and _ . + -")
+    draws = _count(path, f"{where}scenarios", doc["scenarios"]) if "scenarios" in doc else None
     pert = {}
     if "sensors" in doc:
         pert.update(_errors(path, f"{where}sensors.", doc["sensors"], SENSOR_NAMES, SENSOR_KEYS,
@@ -223,7 +233,7 @@ def _variant(path, i, doc, duration) -> Variant:
         transitions = {"count": count, "ramp": ramp, "set": sets}
     prefix = where
     pert = {k[len(prefix):]: v for k, v in pert.items()}
-    return Variant(name, pert, op, transitions, random_seed)
+    return Variant(name, pert, op, transitions, random_seed, draws)
 
 
 @dataclass(frozen=True)
@@ -242,7 +252,11 @@ class Sweep:
 
     def scenario_count(self) -> int:
         """Scenarios in the sweep (each runs every controller)."""
-        return len(self.cases) * len(self.variants) * self.scenarios
+        return len(self.cases) * sum(self.draws(v) for v in self.variants)
+
+    def draws(self, variant: Variant) -> int:
+        """Scenarios of ``variant`` per base case."""
+        return variant.scenarios or self.scenarios
 
     def fingerprint(self) -> str:
         """Hash of everything that decides the results (not the file's comments or layout)."""
@@ -310,9 +324,7 @@ def parse_sweep(doc, path: str = "<sweep>") -> Sweep:
     seed = doc.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise _err(path, "seed", seed, "must be a whole number >= 0")
-    scenarios = doc.get("scenarios", 1)
-    if isinstance(scenarios, bool) or not isinstance(scenarios, int) or not 1 <= scenarios <= MAX_SCENARIOS:
-        raise _err(path, "scenarios", scenarios, f"must be a whole number 1-{MAX_SCENARIOS}")
+    scenarios = _count(path, "scenarios", doc.get("scenarios", 1))
     raw_variants = doc.get("variants", [{"name": "nominal"}])
     if not isinstance(raw_variants, list) or not raw_variants:
         raise _err(path, "variants", raw_variants, "must be a non-empty list of variants")
@@ -369,7 +381,7 @@ def scenarios(sweep: Sweep):
     scenario is the same whichever worker runs it and whatever else has run."""
     for ci, case in enumerate(sweep.cases):
         for vi, variant in enumerate(sweep.variants):
-            for draw in range(sweep.scenarios):
+            for draw in range(sweep.draws(variant)):
                 rng = np.random.default_rng([sweep.seed, ci, vi, draw])
                 yield _scenario(sweep, case, variant, draw, rng)
 

@@ -40,7 +40,10 @@ SAMPLED = {
 def sampled_cases(tmp_path):
     sweep = parse_sweep(SAMPLED, str(tmp_path / "sampled.yaml"))
     cases = [scenario_case(s) for s in scenarios(sweep)]
-    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml"))]
+    import dataclasses
+    drive = load_case(config_path("cases", "drive_cycle.yaml"))
+    drive = dataclasses.replace(drive, duration=30.0, changes=tuple(c for c in drive.changes if c.at < 28.0))
+    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml")), drive]
 
 
 def _run_graph(case, out):

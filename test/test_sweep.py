@@ -229,3 +229,47 @@ def test_a_killed_worker_loses_no_scenario(tmp_path, dask_cluster):
     rows = _table(out)
     assert len({r["scenario"] for r in rows}) == 16 and len(rows) == 16 * 2
     assert json.loads((out / "sweep.json").read_text())["ran"] == 16
+
+
+def test_shipped_sweeps_are_valid_and_as_documented():
+    from dualfuel_ros.cases import CONTROLLERS
+    from dualfuel_ros.resources import config_path
+    t4 = load_sweep(config_path("sweeps", "table4_closed_loop.yaml"))
+    assert t4.controllers == CONTROLLERS                     # every controller present
+    assert len(t4.cases) == 6 and t4.scenario_count() == 6 * (1 + 12 + 2 + 32)
+    singles = [v for v in t4.variants if len(v.perturbations) == 1]
+    assert len(singles) == 12
+    assert {v.name for v in t4.variants} >= {"nominal", "all+", "all-", "all_mixed_signs"}
+    mc = load_sweep(config_path("sweeps", "monte_carlo.yaml"))
+    assert mc.scenario_count() >= 1000 and all(c.duration == 10.0 for c in mc.cases)
+    table2 = {"speed": (1200, 1500), "p_im_gauge": (2.85 - 1.01325, 4.37 - 1.01325),
+              "phi_di": (0.2, 0.5), "phi_ng": (0.2, 0.7), "egr": (0.0, 0.5)}
+    for s in list(scenarios(mc))[:200]:
+        points = [s.case_doc["initial"]] + [ch["set"] for ch in s.case_doc["changes"]]
+        for p in points:
+            for k, (lo, hi) in table2.items():
+                assert lo - 1e-9 <= p[k] <= hi + 1e-9, (s.id, k, p[k])
+        assert len(s.case_doc["changes"]) == 2
+    dc = load_sweep(config_path("sweeps", "drive_cycle.yaml"))
+    assert dc.cases[0].name == "drive_cycle" and dc.scenario_count() == 8
+
+
+def test_variant_scenarios_override_the_sweep_count(tmp_path):
+    path = sweep_file(tmp_path / "v.yaml", scenarios=2,
+                      variants=[{"name": "a"}, {"name": "b", "scenarios": 5,
+                                                "sensors": {"ca50": {"noise": {"uniform": [0, 1]}}}}])
+    sweep = load_sweep(path)
+    assert sweep.scenario_count() == 7
+    assert [s.variant for s in scenarios(sweep)].count("b") == 5
+
+
+def test_drive_cycle_case_is_the_generators_output_and_long_enough():
+    from dualfuel_ros.cases import load_case
+    from dualfuel_ros.orchestration import drive_cycle
+    from dualfuel_ros.resources import config_path
+    path = config_path("cases", "drive_cycle.yaml")
+    assert path.read_text() == drive_cycle.text()
+    case = load_case(path)
+    assert case.duration >= 600.0 and len(case.changes) > 50
+    speeds = [ch.values["speed"] for ch in case.changes]
+    assert min(speeds) == 800.0 and max(speeds) > 1600.0   # idle and freeway

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from dualfuel_ros.cases import load_case, materialise
 from dualfuel_ros.orchestration.graph import run_graph
@@ -31,6 +32,7 @@ TARGETS = {
     "plant_single": 2000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
     "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
     "analyzer_us_per_cycle": 150.0,
+    "sweep_speedup": 1.7, "sweep_1000_s": 300.0,
 }
 FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
 CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
@@ -103,6 +105,32 @@ def loop_without_ros(case, cycles: int) -> float:
     return _rate(len(run.traces["time"]), time.perf_counter() - t0)
 
 
+def sweep_scaling(scenario_count: int, duration: float = 10.0, worker_counts=(1, 2)) -> dict:
+    """Sweep throughput (scenarios/s, each scenario = every controller in the loop without DDS)
+    on an embedded LocalCluster of 1 and of 2 worker processes: the same ``scenario_count``
+    scenarios of config/sweeps/monte_carlo.yaml (``duration`` s each), timed from submission to
+    the last result, after a warm-up task per worker (cluster start-up excluded)."""
+    from distributed import wait
+
+    from dualfuel_ros.orchestration.sweep import dask_client, run_scenario
+    from dualfuel_ros.sweeps import parse_sweep, scenarios
+    path = config_path("sweeps", "monte_carlo.yaml")
+    doc = {**yaml.safe_load(path.read_text()), "scenarios": scenario_count, "duration": duration}
+    todo = list(scenarios(parse_sweep(doc, str(path))))
+    warm = [dataclasses.replace(todo[0], case_doc={**todo[0].case_doc, "duration": 0.3,
+                                                   "changes": []})]
+    out = {"scenarios": len(todo), "scenario_seconds": duration}
+    for n in worker_counts:
+        with dask_client(workers=n) as client:
+            wait(client.map(run_scenario, warm * n, pure=False))
+            t0 = time.perf_counter()
+            wait(client.map(run_scenario, todo, pure=False))
+            out[f"workers_{n}_per_s"] = _rate(len(todo), time.perf_counter() - t0)
+    out["speedup_2_over_1"] = out["workers_2_per_s"] / out["workers_1_per_s"]
+    out["projected_1000_s"] = 1000.0 / out["workers_2_per_s"]
+    return out
+
+
 def graph(case, **kwargs) -> dict:
     """One lockstep (or real-time) run of the graph without recording; the plant's own timing."""
     with tempfile.TemporaryDirectory() as tmp:
@@ -164,6 +192,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     case = bench_case(loop_cycles * 0.1)
     say("closed loop without ROS (best of 3)")
     results["loop_without_ros"] = best_of(lambda: loop_without_ros(case, loop_cycles))
+    say("sweep throughput on 1 and 2 local Dask workers (loop without DDS)")
+    results["sweep_scaling"] = sweep_scaling(16 if quick else 60, 4.0 if quick else 10.0)
     for kind in ("events", "single"):
         say(f"closed loop through the ROS graph, lockstep, one process, {kind} executor")
         results[f"graph_inprocess_{kind}"] = graph(case, executor=kind)
@@ -217,6 +247,16 @@ def table(r: dict) -> str:
                      f"<= {TARGETS['analyzer_us_per_cycle']:.0f}",
                      verdict(us, TARGETS["analyzer_us_per_cycle"], higher=False)))
     rows.append(("closed loop without ROS, cycles/s", f"{base:.0f}", "-", "ratio 1.00"))
+    sw = r.get("sweep_scaling")
+    if sw:
+        rows.append((f"sweep, {sw['scenarios']} x {sw['scenario_seconds']:g}-s scenarios: 1 / 2 "
+                     "workers, scenarios/s (speed-up)",
+                     f"{sw['workers_1_per_s']:.2f} / {sw['workers_2_per_s']:.2f} "
+                     f"({sw['speedup_2_over_1']:.2f}x)", f">= {TARGETS['sweep_speedup']:.1f}x",
+                     verdict(sw["speedup_2_over_1"], TARGETS["sweep_speedup"])))
+        rows.append(("sweep: 1000 such scenarios on 2 workers (projected), s",
+                     f"{sw['projected_1000_s']:.0f}", f"<= {TARGETS['sweep_1000_s']:.0f}",
+                     verdict(sw["projected_1000_s"], TARGETS["sweep_1000_s"], higher=False)))
     for key, label, target in (("graph_inprocess_events", "graph in one process, EventsExecutor", "graph_inprocess"),
                                ("graph_inprocess_single", "graph in one process, SingleThreadedExecutor", "graph_inprocess"),
                                ("graph_processes", "graph with --processes", "graph_processes")):

@@ -73,13 +73,13 @@ def run_scenario(scenario: Scenario) -> list[dict]:
     row per controller with ``error`` set, instead of stopping the sweep.
     """
     t0 = time.perf_counter()
-    case = scenario_case(scenario)
     head = {"scenario": scenario.id, "variant": scenario.variant, "case": scenario.base,
-            "draw": scenario.draw, "seed": case.seed}
+            "draw": scenario.draw, "seed": int(scenario.case_doc.get("seed", 0))}
     pert = {f"pert.{k}": float(v) for k, v in scenario.values.items()}
     rows = []
     for controller in scenario.controllers:
         try:
+            case = scenario_case(scenario)
             signal_errors, coeffs = loop_errors(scenario)
             run = run_loop(case, controller, coeffs, signal_errors)
         except ValueError as exc:
@@ -276,7 +276,8 @@ def summary_markdown(rows: list[dict], sweep: Sweep) -> str:
     errors = len(rows) - len(ok)
     lines = [f"# Sweep {sweep.name}", "", sweep.description, "",
              f"{sweep.scenario_count()} scenarios ({len(sweep.cases)} base cases x "
-             f"{len(sweep.variants)} variants x {sweep.scenarios} draws), controllers "
+             f"{len(sweep.variants)} variants, {sweep.scenarios} draw(s) each unless the variant "
+             "says otherwise), controllers "
              f"{', '.join(sweep.controllers)}: {len(ok)} rows (scenario x controller x operating "
              f"condition){f', {errors} refused runs' if errors else ''}. Error e = CA50 - "
              "reference, CAD; steady-state error: mean of e over the last second of a condition; "

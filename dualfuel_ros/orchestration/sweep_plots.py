@@ -21,7 +21,7 @@ def _finite(values):
 def distributions(rows, variants, controllers, path) -> Path:
     """Box plots of each metric per variant, one box per controller."""
     fig, axes = plt.subplots(len(DISTRIBUTION_METRICS), 1, dpi=110,
-                             figsize=(max(6.0, 0.9 * len(variants) * len(controllers) + 2), 11))
+                             figsize=(min(16.0, max(6.0, 0.5 * len(variants) * len(controllers) + 2)), 11))
     width = 0.8 / len(controllers)
     for ax, (metric, label) in zip(axes, DISTRIBUTION_METRICS):
         for j, ctrl in enumerate(controllers):
