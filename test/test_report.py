@@ -116,8 +116,10 @@ def test_bench_runs_and_reports_every_quantity(tmp_path, capfd):
     results = json.loads(out.read_text())
     for key in ("plant_single", "plant_vectorised_256", "loop_without_ros", "graph_inprocess_events",
                 "graph_inprocess_single", "graph_processes", "realtime_1500", "calibration_data_s",
-                "six_cylinder_lockstep", "six_cylinder_realtime_1500", "six_cylinder_realtime_2400"):
+                "six_cylinder_lockstep", "six_cylinder_realtime_1500", "six_cylinder_realtime_2400",
+                "sweep_scaling"):
         assert key in results
     assert results["realtime_1500"]["cycles"] == 15
     assert "SOI delay p50 / p99 / max" in text and "ratio to no ROS" in text
     assert "six cylinders, real time 2400 rpm" in text and results["six_cylinder_realtime_2400"]["cycles"] == 20
+    assert results["sweep_scaling"]["workers_2_per_s"] > 0 and "1 / 2 workers" in text

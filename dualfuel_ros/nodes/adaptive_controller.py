@@ -27,6 +27,14 @@ class AdaptiveNode(SoiControllerNode):
     def make_step(self, coeffs, actuator, soi_initial):
         """The step with this node's parameters; with the feedforward fallback it also takes the
         feedforward controller's SOI of this cycle."""
+        fallback = dict(
+            fallback_to_feedforward=bool_param(
+                self, "fallback_to_feedforward", False, "when CA50 feedback is lost, hand the injector "
+                "to /control/feedforward/soi (needs the feedforward controller running)"),
+            feedback_loss_cycles=int_param(self, "feedback_loss_cycles", 3, "cycles without a valid CA50 "
+                                           "after which the feedback counts as lost", 1, 1000),
+            handover_decay=float_param(self, "handover_decay", 0.8, "per-cycle decay of the SOI offset "
+                                       "that makes the handover bumpless", 0.0, 0.99))
         error_signal = str_param(self, "error_signal", "reference", "observer error: reference = y - y_d "
                                  "(Eqns 40-41), prediction = y - y_bar (Eqn 30)", AdaptiveController.ERROR_SIGNALS)
         nominal = {name: float_param(self, f"initial.{name}", ADAPTIVE_NOMINAL[name], f"operating point at "
@@ -35,15 +43,7 @@ class AdaptiveNode(SoiControllerNode):
                    for name, desc, lo, hi, unit in (
                        ("soi", "SOI", -45.0, 25.0, "CAD aTDC"), ("p_ivc", "P_IVC", 0.5, 10.0, "bar"),
                        ("t_ivc", "T_IVC", 250.0, 600.0, "K"), ("egr", "EGR", 0.0, 0.9, ""))}
-        return AdaptiveStep(
-            coeffs, actuator, soi_initial, error_signal, nominal,
-            fallback_to_feedforward=bool_param(
-                self, "fallback_to_feedforward", False, "when CA50 feedback is lost, hand the injector "
-                "to /control/feedforward/soi (needs the feedforward controller running)"),
-            feedback_loss_cycles=int_param(self, "feedback_loss_cycles", 3, "cycles without a valid CA50 "
-                                           "after which the feedback counts as lost", 1, 1000),
-            handover_decay=float_param(self, "handover_decay", 0.8, "per-cycle decay of the SOI offset "
-                                       "that makes the handover bumpless", 0.0, 0.99))
+        return AdaptiveStep(coeffs, actuator, soi_initial, error_signal, nominal, **fallback)
 
     def after_step(self):
         self.pub_alpha.publish(Float64(data=self.step.law.alpha_bar))
