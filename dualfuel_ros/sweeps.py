@@ -47,7 +47,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dualfuel_ros.cases import CONTROLLERS, SIGNALS, CaseError, case_document, load_case, parse_case
+from dualfuel_ros.cases import (
+    CONTROLLERS,
+    SIGNALS,
+    CaseError,
+    case_document,
+    load_case,
+    parse_case,
+)
 from dualfuel_ros.engine.plant import SENSOR_NAMES
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES
 from dualfuel_ros.resources import config_path
@@ -103,17 +110,19 @@ def _number(path, key, value, lo=-math.inf, hi=math.inf, unit=""):
         raise _err(path, key, value, "must be a number")
     value = float(value)
     if not math.isfinite(value) or not lo <= value <= hi:
-        raise _err(path, key, value, f"must be between {lo:g} and {hi:g}{' ' + unit if unit else ''}")
+        u = f" {unit}" if unit else ""
+        raise _err(path, key, value, f"must be between {lo:g} and {hi:g}{u}")
     return value
 
 
 def _dist(path, key, value, lo=-math.inf, hi=math.inf, unit="", bounded=False) -> Dist:
-    """A number or a one-key mapping {uniform|normal|choice: [...]} inside [lo, hi]."""
+    """Read a number or a one-key mapping {uniform|normal|choice: [...]} inside [lo, hi]."""
     if not isinstance(value, dict):
         return Dist("const", (_number(path, key, value, lo, hi, unit),))
     allowed = ("uniform", "choice") if bounded else DISTRIBUTIONS
     if len(value) != 1 or next(iter(value)) not in allowed:
-        raise _err(path, key, value, f"must be a number or one of {{{': [...]}, {'.join(allowed)}: [...]}}")
+        forms = ", ".join(f"{{{a}: [...]}}" for a in allowed)
+        raise _err(path, key, value, f"must be a number or one of {forms}")
     kind, args = next(iter(value.items()))
     where = f"{key}.{kind}"
     if not isinstance(args, list) or not args:
@@ -121,7 +130,8 @@ def _dist(path, key, value, lo=-math.inf, hi=math.inf, unit="", bounded=False) -
     if kind == "choice":
         return Dist(kind, tuple(_number(path, where, a, lo, hi, unit) for a in args))
     if len(args) != 2:
-        raise _err(path, where, args, "must be [low, high]" if kind == "uniform" else "must be [mean, sd]")
+        form = "[low, high]" if kind == "uniform" else "[mean, sd]"
+        raise _err(path, where, args, f"must be {form}")
     if kind == "uniform":
         a, b = (_number(path, where, a, lo, hi, unit) for a in args)
         if not a < b:
@@ -208,10 +218,12 @@ def _variant(path, i, doc, duration) -> Variant:
         for k, v in plant.items():
             if k == "seed":
                 if v != "random":
-                    raise _err(path, f"{where}plant.seed", v, "must be 'random' (a seed per scenario)")
+                    raise _err(path, f"{where}plant.seed", v,
+                               "must be 'random' (a seed per scenario)")
                 random_seed = True
             else:
-                pert[f"{where}plant.{k}"] = _dist(path, f"{where}plant.{k}", v, 0.0, 0.5, bounded=True)
+                pert[f"{where}plant.{k}"] = _dist(path, f"{where}plant.{k}", v, 0.0, 0.5,
+                                                  bounded=True)
     op = _signals(path, f"{where}operating_point.", doc.get("operating_point", {}) or {})
     transitions = None
     if "transitions" in doc:
@@ -221,15 +233,17 @@ def _variant(path, i, doc, duration) -> Variant:
         if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= 1000:
             raise _err(path, f"{where}transitions.count", count, "must be a whole number 1-1000")
         if "set" not in tr:
-            raise _err(path, f"{where}transitions.set", None, "missing: the signals each change sets")
+            raise _err(path, f"{where}transitions.set", None,
+                       "missing: the signals each change sets")
         sets = _signals(path, f"{where}transitions.set.", tr["set"])
         if not sets:
             raise _err(path, f"{where}transitions.set", tr["set"], "must name at least one signal")
         ramp = _dist(path, f"{where}transitions.ramp", tr.get("ramp", 0.0), 0.0, 3600.0, "s",
                      bounded=True)
-        if duration is not None and ramp.bounds()[1] >= duration / (count + 1):
+        interval = duration / (count + 1) if duration is not None else math.inf
+        if ramp.bounds()[1] >= interval:
             raise _err(path, f"{where}transitions.ramp", tr.get("ramp"),
-                       f"must stay below the interval between changes, {duration / (count + 1):g} s")
+                       f"must stay below the interval between changes, {interval:g} s")
         transitions = {"count": count, "ramp": ramp, "set": sets}
     prefix = where
     pert = {k[len(prefix):]: v for k, v in pert.items()}
@@ -263,7 +277,8 @@ class Sweep:
         doc = {"cases": [case_document(c) for c in self.cases], "controllers": self.controllers,
                "seed": self.seed, "scenarios": self.scenarios, "duration": self.duration,
                "variants": [repr(v) for v in self.variants]}
-        return hashlib.sha256(json.dumps(doc, sort_keys=True, default=str).encode()).hexdigest()[:16]
+        text = json.dumps(doc, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def perturbation_keys(self) -> list[str]:
         """Every perturbation key any variant sets (a column of the results each)."""
@@ -299,7 +314,8 @@ def parse_sweep(doc, path: str = "<sweep>") -> Sweep:
     raw_cases = doc["cases"]
     if isinstance(raw_cases, str):
         raw_cases = [raw_cases]
-    if not isinstance(raw_cases, list) or not raw_cases or not all(isinstance(c, str) for c in raw_cases):
+    if not isinstance(raw_cases, list) or not raw_cases \
+            or not all(isinstance(c, str) for c in raw_cases):
         raise _err(path, "cases", doc["cases"], "must be a list of case names or case-file paths")
     cases = []
     for c in raw_cases:
@@ -350,7 +366,8 @@ def load_sweep(path) -> Sweep:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        raise SweepError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+        problem = getattr(exc, "problem", exc)
+        raise SweepError(f"{path}: not valid YAML{where}: {problem}") from None
     return parse_sweep(doc, str(path))
 
 
@@ -364,8 +381,11 @@ def _with(case, **changes):
 
 @dataclass(frozen=True)
 class Scenario:
-    """One closed-loop scenario: a case to run with every controller, plus the errors the loop
-    adds (``signals``, ``model``), and the drawn value of every perturbation."""
+    """One closed-loop scenario, to run with every controller.
+
+    It is a case, plus the errors the loop adds (``signals``, ``model``), with the drawn value of
+    every perturbation.
+    """
 
     id: str
     variant: str
@@ -377,8 +397,11 @@ class Scenario:
 
 
 def scenarios(sweep: Sweep):
-    """Every scenario of the sweep, in a fixed order; each draws from its own generator, so a
-    scenario is the same whichever worker runs it and whatever else has run."""
+    """Yield every scenario of the sweep, in a fixed order.
+
+    Each draws from its own generator, so a scenario is the same whichever worker runs it and
+    whatever else has run.
+    """
     for ci, case in enumerate(sweep.cases):
         for vi, variant in enumerate(sweep.variants):
             for draw in range(sweep.draws(variant)):
@@ -417,5 +440,5 @@ def _scenario(sweep, case, variant, draw, rng) -> Scenario:
 
 
 def scenario_case(scenario: Scenario):
-    """The scenario as a Case (what ``dualfuel run`` can run, without the loop-only errors)."""
+    """Return the scenario as a Case: what ``dualfuel run`` can run (no loop-only errors)."""
     return parse_case(scenario.case_doc, f"<scenario {scenario.id}>")

@@ -65,11 +65,11 @@ class ControllerStep:
         return soi, level, message
 
     def compute(self, k: int, named: dict) -> tuple[float, str, str]:
-        """The control law of cycle ``k`` (subclasses)."""
+        """Compute the control law of cycle ``k`` (subclasses)."""
         raise NotImplementedError
 
     def usable_inputs(self, k: int, named: dict):
-        """The cycle's inputs after the plausibility guard: (inputs, problems, hold).
+        """Check the cycle's inputs: (inputs after the plausibility guard, problems, hold).
 
         ``hold`` is None, or the (soi, level, message) to answer with instead of computing: the
         engine is motored (no fuel), or an input has had no valid value yet. Rejected values are
@@ -86,8 +86,9 @@ class ControllerStep:
             if not res.ok:
                 problems.append(res.reason)
         if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
+            why = "; ".join(problems)
             return x, problems, (self.soi, "warn",
-                                 f"cycle {k}: no valid input yet ({'; '.join(problems)}): holding SOI")
+                                 f"cycle {k}: no valid input yet ({why}): holding SOI")
         return x, problems, None
 
 
@@ -166,11 +167,12 @@ class AdaptiveStep(ControllerStep):
         self.law = AdaptiveController(coeffs, float(alpha0), float(beta0), self.actuator,
                                       error_signal)
         self.fallback_enabled = bool(fallback_to_feedforward)
-        self.supervisor = FeedbackSupervisor(loss_cycles=feedback_loss_cycles, decay=handover_decay)
+        self.supervisor = FeedbackSupervisor(loss_cycles=feedback_loss_cycles,
+                                             decay=handover_decay)
         self._realign = False
 
     def inputs(self):
-        """The signals of :attr:`INPUTS`, plus ``soi_feedforward`` with the fallback."""
+        """Name the signals of :attr:`INPUTS`, plus ``soi_feedforward`` with the fallback."""
         names, lags = super().inputs()
         if self.fallback_enabled:
             names += (FeedforwardStep.OUTPUT,)
@@ -252,7 +254,7 @@ def register(name: str, target: str) -> None:
 
 
 def step_class(name: str) -> type:
-    """The :class:`ControllerStep` subclass registered as ``name``; ValueError if unknown."""
+    """Return the :class:`ControllerStep` subclass registered as ``name`` (ValueError if none)."""
     try:
         module, cls = REGISTRY[name].split(":")
     except KeyError:

@@ -19,14 +19,18 @@ from dualfuel_ros.nodes.controller_base import SoiControllerNode
 
 
 class AdaptiveNode(SoiControllerNode):
+    """The adaptive controller node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("adaptive_controller", **kwargs)
         self.pub_alpha = self.create_publisher(Float64, topics.ADAPTIVE_ALPHA, CYCLE_PUB_QOS)
         self.pub_beta = self.create_publisher(Float64, topics.ADAPTIVE_BETA, CYCLE_PUB_QOS)
 
     def make_step(self, coeffs, actuator, soi_initial):
-        """The step with this node's parameters; with the feedforward fallback it also takes the
-        feedforward controller's SOI of this cycle."""
+        """Build the step from this node's parameters.
+
+        With the feedforward fallback it also takes the feedforward controller's SOI of the cycle.
+        """
         fallback = dict(
             fallback_to_feedforward=bool_param(
                 self, "fallback_to_feedforward", False, "when CA50 feedback is lost, hand the injector "
@@ -46,6 +50,7 @@ class AdaptiveNode(SoiControllerNode):
         return AdaptiveStep(coeffs, actuator, soi_initial, error_signal, nominal, **fallback)
 
     def after_step(self):
+        """Publish the observer's alpha_bar and beta_bar after each cycle."""
         self.pub_alpha.publish(Float64(data=self.step.law.alpha_bar))
         self.pub_beta.publish(Float64(data=self.step.law.beta_bar))
 

@@ -45,7 +45,7 @@ class SoiControllerNode(Node):
                         mode="driving injector" if self.drive else "shadow")
 
     def make_step(self, coeffs, actuator, soi_initial) -> ControllerStep:
-        """The controller's per-cycle logic, built from the node's parameters (subclasses)."""
+        """Build the controller's per-cycle logic from the node's parameters (subclasses)."""
         raise NotImplementedError
 
     def after_step(self) -> None:

@@ -1,5 +1,7 @@
-"""feedforward_controller: model-based SOI, Eqn 71, from the measured IVC state, the EGR estimate
-and the reference CA50. The per-cycle logic is ``dualfuel_ros.control.steps.FeedforwardStep``.
+"""feedforward_controller: model-based SOI, Eqn 71.
+
+From the measured IVC state, the EGR estimate and the reference CA50. The per-cycle logic is
+``dualfuel_ros.control.steps.FeedforwardStep``.
 
     ros2 run dualfuel_ros feedforward_controller --ros-args --params-file config/params/model_paper.yaml
 """
@@ -12,10 +14,13 @@ from dualfuel_ros.nodes.controller_base import SoiControllerNode
 
 
 class FeedforwardNode(SoiControllerNode):
+    """The feedforward controller node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("feedforward_controller", **kwargs)
 
     def make_step(self, coeffs, actuator, soi_initial):
+        """Build the feedforward step (it has no parameters of its own)."""
         return FeedforwardStep(coeffs, actuator, soi_initial)
 
 

@@ -1,5 +1,6 @@
-"""The drive-cycle case (config/cases/drive_cycle.yaml): ten minutes of heavy-duty transient
-operation, generated from a seeded description so anyone can rebuild it.
+"""The drive-cycle case, config/cases/drive_cycle.yaml: ten minutes of heavy-duty transients.
+
+It is generated from a seeded description, so anyone can rebuild it.
 
 It follows the structure of the US EPA heavy-duty FTP transient engine cycle (40 CFR 86,
 Appendix I (f)): four segments, New York Non-Freeway (light urban traffic, frequent stops),
@@ -37,7 +38,7 @@ SEGMENTS = (
 
 
 def signals(speed_pct: float, load_pct: float) -> dict:
-    """Case signals for a normalised speed and load (0-100 %), rounded as a case file holds them."""
+    """Map a normalised speed and load (0-100 %) to case signals, rounded as in a case file."""
     load = load_pct / 100.0
     return {"speed": round(800.0 + 10.0 * speed_pct, 1), "p_im_gauge": round(0.3 + 2.7 * load, 3),
             "t_im": round(305.0 + 25.0 * load, 1), "phi_di": round(0.15 + 0.2 * load, 4),
@@ -65,7 +66,7 @@ def events(rng: np.random.Generator):
 
 
 def document() -> dict:
-    """The drive-cycle case file as a YAML document."""
+    """Build the drive-cycle case file as a YAML document."""
     rng = np.random.default_rng(SEED)
     changes = [{"at": at, "ramp": ramp, "set": signals(s, ld)} for at, ramp, s, ld in events(rng)
                if at > 0.0]
@@ -76,16 +77,17 @@ def document() -> dict:
             "shadow": True, "initial": signals(0.0, 2.0), "changes": changes}
 
 
-HEADER = """# Heavy-duty transient drive cycle: 600 s in the four segments of the US EPA heavy-duty FTP
-# transient engine cycle (NYNF, LANF, LAFY, NYNF; 40 CFR 86 Appendix I (f)), each compressed to
-# 150 s, normalised speed/load mapped to this engine (see dualfuel_ros/orchestration/drive_cycle.py).
-# Generated, do not edit: python -m dualfuel_ros.orchestration.drive_cycle > config/cases/drive_cycle.yaml
+HEADER = """# Heavy-duty transient drive cycle: 600 s in the four segments of the US EPA heavy-duty
+# FTP transient engine cycle (NYNF, LANF, LAFY, NYNF; 40 CFR 86 Appendix I (f)), each
+# compressed to 150 s, normalised speed/load mapped to this engine (see
+# dualfuel_ros/orchestration/drive_cycle.py). Generated, do not edit:
+#   python -m dualfuel_ros.orchestration.drive_cycle > config/cases/drive_cycle.yaml
 # Run: dualfuel run config/cases/drive_cycle.yaml
 """
 
 
 def text() -> str:
-    """The file's text: the header comment and the document."""
+    """Return the file's text: the header comment and the document."""
     return HEADER + yaml.safe_dump(document(), sort_keys=False, default_flow_style=None, width=99)
 
 

@@ -43,14 +43,18 @@ LAGGED = {"ca50": "ca50_measured", "soi_applied": "soi"}
 
 
 def run_controllers(case: Case, controller: str) -> list[str]:
-    """The controllers of one run: ``controller`` driving, then (with ``case.shadow``) the
-    others, in shadow mode."""
+    """List the controllers of one run.
+
+    ``controller`` drives; with ``case.shadow`` the others follow, in shadow mode.
+    """
     return [controller] + ([c for c in CONTROLLERS if c != controller] if case.shadow else [])
 
 
 def plant_setup(case: Case) -> tuple[Demand, EngineConfig]:
-    """The plant's first demand and configuration for ``case`` (what the plant node builds
-    from the parameters ``dualfuel run`` gives it)."""
+    """Return the plant's first demand and configuration for ``case``.
+
+    They are what the plant node builds from the parameters ``dualfuel run`` gives it.
+    """
     init = case.initial
     demand = Demand(speed=float(init["speed"]), p_im=float(init["p_im_gauge"] + ATMOSPHERE),
                     t_im=float(init["t_im"]), phi_di=float(init["phi_di"]),
@@ -73,14 +77,15 @@ def plant_setup(case: Case) -> tuple[Demand, EngineConfig]:
 
 
 def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerStep]]:
-    """Controllers in an order in which each one's same-cycle inputs are already computed."""
+    """Order the controllers so that each one's same-cycle inputs are computed before it."""
     known = {"ca50_ref", "egr", *PLANT_SIGNALS}
     todo, done = dict(steps), []
     while todo:
         ready = [n for n, s in todo.items()
                  if all(i in known or i in s.inputs()[1] for i in s.inputs()[0])]
         if not ready:
-            raise ValueError(f"controllers {sorted(todo)} wait for each other's SOI in the same cycle")
+            raise ValueError(f"controllers {sorted(todo)} wait for each other's SOI in the "
+                             "same cycle")
         for n in ready:
             done.append((n, todo.pop(n)))
             known.add(steps[n].OUTPUT)
@@ -88,8 +93,10 @@ def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerS
 
 
 def make_steps(names: list[str], coeffs: ModelCoefficients) -> dict[str, ControllerStep]:
-    """The registered step of each controller, configured as ``dualfuel run`` configures its
-    node (the adaptive controller falls back to the feedforward one when that one runs)."""
+    """Build the registered step of each controller, as ``dualfuel run`` configures its node.
+
+    The adaptive controller falls back to the feedforward one when that one runs.
+    """
     steps = {}
     for n in names:
         cls = step_class(n)
@@ -108,7 +115,7 @@ class SignalError:
     scale: float = 0.0
 
     def apply(self, value: float) -> float:
-        """The corrupted value (NaN stays NaN)."""
+        """Return the corrupted value (NaN stays NaN)."""
         return value * (1.0 + self.scale) + self.bias
 
 

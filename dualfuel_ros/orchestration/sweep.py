@@ -67,7 +67,7 @@ def _num(x):
 
 
 def run_scenario(scenario: Scenario) -> list[dict]:
-    """The rows of one scenario: every controller, every operating condition (runs on a worker).
+    """Run one scenario (on a worker): a row per controller and operating condition.
 
     A scenario the loop refuses (e.g. a model error that makes Eqn 22 meaningless) gives one
     row per controller with ``error`` set, instead of stopping the sweep.
@@ -120,8 +120,11 @@ def _write_atomic(path: Path, text: str) -> None:
 
 @contextmanager
 def dask_client(workers: int | None = None, scheduler: str | None = None):
-    """A Dask distributed client: of an embedded LocalCluster with ``workers`` processes (one
-    thread each; default: one per core), or of the scheduler at ``scheduler``."""
+    """Connect a Dask distributed client, to a cluster of our own or to ``scheduler``.
+
+    Without ``scheduler``: an embedded LocalCluster of ``workers`` processes (one thread each;
+    default one per core).
+    """
     import logging
 
     from distributed import Client, LocalCluster
@@ -249,9 +252,11 @@ def write_results(rows: list[dict], out: Path, sweep: Sweep) -> dict:
             data[c] = pa.array(["" if v is None else v for v in values], pa.string())
         elif all(isinstance(v, bool) or v is None for v in values):
             data[c] = pa.array(values, pa.bool_())
+        elif any(isinstance(v, float) for v in values):
+            data[c] = pa.array([math.nan if v is None else float(v) for v in values],
+                               pa.float64())
         else:
-            data[c] = pa.array([math.nan if v is None else float(v) for v in values], pa.float64()) \
-                if any(isinstance(v, float) for v in values) else pa.array(values, pa.int64())
+            data[c] = pa.array(values, pa.int64())
     table = pa.table(data)
     pq.write_table(table, out / "results.parquet")
     pacsv.write_csv(table, out / "results.csv")
@@ -296,6 +301,7 @@ def summary_markdown(rows: list[dict], sweep: Sweep) -> str:
             extra = ""
             if metric == "settling_cycles":
                 extra = f" ({len(sel) - n} unsettled)"
-            lines.append(f"| {variant} | {ctrl} | {n}{extra} | " + " | ".join(_percentile_row(values)) + " |")
+            cells = " | ".join(_percentile_row(values))
+            lines.append(f"| {variant} | {ctrl} | {n}{extra} | {cells} |")
         lines.append("")
     return "\n".join(lines)

@@ -1,5 +1,7 @@
-"""Figures of a sweep: metric distributions per variant and controller, errors against each
-perturbation (PNG, matplotlib Agg)."""
+"""Figures of a sweep (PNG, matplotlib Agg).
+
+Metric distributions per variant and controller; errors against each perturbation.
+"""
 
 from __future__ import annotations
 
@@ -20,13 +22,14 @@ def _finite(values):
 
 def distributions(rows, variants, controllers, path) -> Path:
     """Box plots of each metric per variant, one box per controller."""
-    fig, axes = plt.subplots(len(DISTRIBUTION_METRICS), 1, dpi=110,
-                             figsize=(min(16.0, max(6.0, 0.5 * len(variants) * len(controllers) + 2)), 11))
+    width_in = min(16.0, max(6.0, 0.5 * len(variants) * len(controllers) + 2))
+    fig, axes = plt.subplots(len(DISTRIBUTION_METRICS), 1, dpi=110, figsize=(width_in, 11))
     width = 0.8 / len(controllers)
     for ax, (metric, label) in zip(axes, DISTRIBUTION_METRICS):
         for j, ctrl in enumerate(controllers):
-            data = [_finite(r[metric] for r in rows if r["variant"] == v and r["controller"] == ctrl)
-                    or [math.nan] for v in variants]
+            data = [_finite(r[metric] for r in rows
+                            if r["variant"] == v and r["controller"] == ctrl) or [math.nan]
+                    for v in variants]
             pos = [i + (j - (len(controllers) - 1) / 2) * width for i in range(len(variants))]
             bp = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
                             showfliers=True, flierprops={"markersize": 2})
@@ -48,7 +51,8 @@ def against_perturbations(rows, keys, controllers, path) -> Path:
     n = len(keys)
     cols = min(3, n)
     nrows = math.ceil(n / cols)
-    fig, axes = plt.subplots(nrows, cols, dpi=110, figsize=(4.2 * cols, 3.2 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, cols, dpi=110, figsize=(4.2 * cols, 3.2 * nrows),
+                             squeeze=False)
     for ax, key in zip(axes.flat, keys):
         for j, ctrl in enumerate(controllers):
             sel = [r for r in rows if r["controller"] == ctrl]
@@ -75,6 +79,7 @@ def figures(rows, sweep, folder) -> list[Path]:
     varying = [k for k in keys if len({r.get(k, 0.0) for r in ok}) > 1][:MAX_SCATTER_KEYS]
     inputs = [k for k in ok[0] if k.startswith("in.") and len({r[k] for r in ok}) > 1]
     if varying or inputs:
-        out.append(against_perturbations(ok, varying + inputs[:max(0, MAX_SCATTER_KEYS - len(varying))],
-                                         list(sweep.controllers), folder / "error_vs_perturbation.png"))
+        keys = varying + inputs[:max(0, MAX_SCATTER_KEYS - len(varying))]
+        out.append(against_perturbations(ok, keys, list(sweep.controllers),
+                                         folder / "error_vs_perturbation.png"))
     return out
