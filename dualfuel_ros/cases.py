@@ -151,14 +151,20 @@ def _err(path, key, value, allowed):
     return CaseError(f"{path}: {key}={value!r}: {allowed}")
 
 
-def _number(path, key, value, lo=-math.inf, hi=math.inf, unit=""):
+def number(path, key, value, lo=-math.inf, hi=math.inf, unit="", error: type = None) -> float:
+    """Check that ``value`` is a number in [lo, hi]; ``error`` (default :class:`CaseError`)
+    names the file, key, value and range otherwise."""
+    error = error or CaseError
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _err(path, key, value, "must be a number")
+        raise error(f"{path}: {key}={value!r}: must be a number")
     value = float(value)
     if not math.isfinite(value) or not lo <= value <= hi:
         u = f" {unit}" if unit else ""
-        raise _err(path, key, value, f"must be between {lo:g} and {hi:g}{u}")
+        raise error(f"{path}: {key}={value!r}: must be between {lo:g} and {hi:g}{u}")
     return value
+
+
+_number = number
 
 
 def _unknown(path, where, got: dict, allowed: set):
@@ -348,20 +354,26 @@ def _fault(path, i, f, duration) -> dict:
     return out
 
 
-def load_case(path) -> Case:
-    """Read and validate a case file; :class:`CaseError` names the problem."""
-    path = Path(path)
+def read_yaml(path: Path, kind: str = "case file", error: type = None):
+    """Load the YAML document of ``path``; ``error`` (default :class:`CaseError`) names the file
+    and, for invalid YAML, the line and column."""
+    error = error or CaseError
     try:
         text = path.read_text()
     except OSError as exc:
-        raise CaseError(f"{path}: cannot read case file: {exc.strerror or exc}") from None
+        raise error(f"{path}: cannot read {kind}: {exc.strerror or exc}") from None
     try:
-        doc = yaml.safe_load(text)
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        raise CaseError(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
-    return parse_case(doc, str(path))
+        raise error(f"{path}: not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+
+
+def load_case(path) -> Case:
+    """Read and validate a case file; :class:`CaseError` names the problem."""
+    path = Path(path)
+    return parse_case(read_yaml(path), str(path))
 
 
 def case_document(case: Case) -> dict:

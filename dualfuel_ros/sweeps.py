@@ -45,7 +45,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 from dualfuel_ros.cases import (
     CONTROLLERS,
@@ -53,7 +52,9 @@ from dualfuel_ros.cases import (
     CaseError,
     case_document,
     load_case,
+    number,
     parse_case,
+    read_yaml,
 )
 from dualfuel_ros.engine.plant import SENSOR_NAMES
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES
@@ -106,13 +107,7 @@ class Dist:
 
 
 def _number(path, key, value, lo=-math.inf, hi=math.inf, unit=""):
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise _err(path, key, value, "must be a number")
-    value = float(value)
-    if not math.isfinite(value) or not lo <= value <= hi:
-        u = f" {unit}" if unit else ""
-        raise _err(path, key, value, f"must be between {lo:g} and {hi:g}{u}")
-    return value
+    return number(path, key, value, lo, hi, unit, error=SweepError)
 
 
 def _dist(path, key, value, lo=-math.inf, hi=math.inf, unit="", bounded=False) -> Dist:
@@ -357,18 +352,7 @@ def parse_sweep(doc, path: str = "<sweep>") -> Sweep:
 def load_sweep(path) -> Sweep:
     """Read and validate a sweep file; :class:`SweepError` names the problem."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SweepError(f"{path}: cannot read sweep file: {exc.strerror or exc}") from None
-    try:
-        doc = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark else ""
-        problem = getattr(exc, "problem", exc)
-        raise SweepError(f"{path}: not valid YAML{where}: {problem}") from None
-    return parse_sweep(doc, str(path))
+    return parse_sweep(read_yaml(path, "sweep file", SweepError), str(path))
 
 
 def _with(case, **changes):
