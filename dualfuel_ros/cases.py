@@ -136,8 +136,10 @@ class Case:
         return v
 
     def demand_at(self, t: float) -> dict:
-        """The operating-point demand to the plant at simulated time ``t`` (s): speed rpm, p_im
-        bar absolute, t_im K, phi_di, phi_ng, egr (the keys of ``engine.plant.Demand``)."""
+        """Return the operating-point demand to the plant at simulated time ``t`` (s).
+
+        Keys as ``engine.plant.Demand``: speed rpm, p_im bar absolute, t_im K, phi_di, phi_ng, egr.
+        """
         return {"speed": self.value("speed", t), "p_im": self.value("p_im_gauge", t) + ATMOSPHERE,
                 "t_im": self.value("t_im", t), "phi_di": self.value("phi_di", t),
                 "phi_ng": self.value("phi_ng", t), "egr": self.value("egr", t)}
@@ -152,8 +154,10 @@ def _err(path, key, value, allowed):
 
 
 def number(path, key, value, lo=-math.inf, hi=math.inf, unit="", error: type = None) -> float:
-    """Check that ``value`` is a number in [lo, hi]; ``error`` (default :class:`CaseError`)
-    names the file, key, value and range otherwise."""
+    """Check that ``value`` is a number in [lo, hi].
+
+    Otherwise ``error`` (default :class:`CaseError`) names the file, key, value and range.
+    """
     error = error or CaseError
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise error(f"{path}: {key}={value!r}: must be a number")
@@ -355,8 +359,11 @@ def _fault(path, i, f, duration) -> dict:
 
 
 def read_yaml(path: Path, kind: str = "case file", error: type = None):
-    """Load the YAML document of ``path``; ``error`` (default :class:`CaseError`) names the file
-    and, for invalid YAML, the line and column."""
+    """Load the YAML document of ``path``.
+
+    ``error`` (default :class:`CaseError`) names the file and, for invalid YAML, the line and
+    column.
+    """
     error = error or CaseError
     try:
         text = path.read_text()
