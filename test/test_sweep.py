@@ -130,10 +130,11 @@ def test_ctrl_c_then_rerun_finishes_without_recomputing(tmp_path):
     path = sweep_file(tmp_path / "resume.yaml", scenarios=6, duration=3.0)
     out = tmp_path / "out"
     proc = subprocess.Popen([str(BIN / "dualfuel"), "sweep", str(path), "--out", str(out), "--workers", "1"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     try:
         assert _wait(lambda: len(list((out / "parts").glob("*.json"))) >= 2, 120, proc), proc.communicate()
-        proc.send_signal(signal.SIGINT)
+        os.killpg(proc.pid, signal.SIGINT)   # as Ctrl-C in a terminal: the workers get it too
         _, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:

@@ -140,7 +140,8 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
         return
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           dashboard_address=None, silence_logs=logging.ERROR)
+                           dashboard_address=None, silence_logs=logging.ERROR,
+                           preload=["dualfuel_ros.orchestration.dask_worker_setup"])
     client = Client(cluster)
     try:
         yield client
