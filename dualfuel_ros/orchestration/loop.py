@@ -6,7 +6,8 @@ lockstep graph does it: the test bench's demand and reference at the cycle's /cl
 plant's IVC report, the EGR estimate, every controller of the run (the driving one and, with
 ``shadow``, the others) in the order their inputs allow, then the closed cycle with the driving
 controller's SOI. For the same case and controller it gives the CA50 and SOI traces of
-``dualfuel run`` bit for bit (test/test_loop.py), about ten times faster, so sweeps use it.
+``dualfuel run`` bit for bit (test/test_loop.py), without the cost of the graph's messages
+(``dualfuel bench`` compares the two); sweeps use it.
 
 Beyond what a case file can say, a scenario may add errors the plant does not model as sensors
 (``signal_errors``: bias and relative scale on the controllers' phi_di, phi_ng and EGR-estimate
