@@ -54,6 +54,19 @@ class ControllerStep:
         self.soi = self.soi_initial
         self.guard = InputGuard()
 
+    @classmethod
+    def for_run(cls, coeffs: ModelCoefficients, controllers) -> "ControllerStep":
+        """Build the step as ``dualfuel run`` configures its node in a graph of ``controllers``.
+
+        Parameters
+        ----------
+        coeffs : ModelCoefficients
+            The CA50 model of the controllers.
+        controllers : sequence of str
+            Every controller of the run (the driving one and those in shadow mode).
+        """
+        return cls(coeffs)
+
     def inputs(self) -> tuple[tuple, dict]:
         """(signal names, signal -> lag) of the cycle this controller needs."""
         return tuple(self.INPUTS), dict(self.LAGS)
@@ -170,6 +183,11 @@ class AdaptiveStep(ControllerStep):
         self.supervisor = FeedbackSupervisor(loss_cycles=feedback_loss_cycles,
                                              decay=handover_decay)
         self._realign = False
+
+    @classmethod
+    def for_run(cls, coeffs, controllers):
+        """Build the step with the feedforward fallback when the feedforward controller runs."""
+        return cls(coeffs, fallback_to_feedforward="feedforward" in controllers)
 
     def inputs(self):
         """Name the signals of :attr:`INPUTS`, plus ``soi_feedforward`` with the fallback."""

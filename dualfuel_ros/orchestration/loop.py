@@ -96,16 +96,10 @@ def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerS
 def make_steps(names: list[str], coeffs: ModelCoefficients) -> dict[str, ControllerStep]:
     """Build the registered step of each controller, as ``dualfuel run`` configures its node.
 
-    The adaptive controller falls back to the feedforward one when that one runs.
+    Each step class knows that configuration (``ControllerStep.for_run``): e.g. the adaptive
+    controller falls back to the feedforward one when that one runs.
     """
-    steps = {}
-    for n in names:
-        cls = step_class(n)
-        if n == "adaptive":
-            steps[n] = cls(coeffs, fallback_to_feedforward="feedforward" in names)
-        else:
-            steps[n] = cls(coeffs)
-    return steps
+    return {n: step_class(n).for_run(coeffs, names) for n in names}
 
 
 @dataclass
