@@ -43,7 +43,9 @@ def sampled_cases(tmp_path):
     import dataclasses
     drive = load_case(config_path("cases", "drive_cycle.yaml"))
     drive = dataclasses.replace(drive, duration=30.0, changes=tuple(c for c in drive.changes if c.at < 28.0))
-    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml")), drive]
+    six = load_case(config_path("cases", "six_cylinder", "case1.yaml"))
+    six = dataclasses.replace(six, duration=1.5, changes=(), seed=3)
+    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml")), drive, six]
 
 
 def _run_graph(case, out):
@@ -61,12 +63,15 @@ def test_loop_and_dualfuel_run_give_identical_traces(tmp_path):
         out = tmp_path / case.name
         _run_graph(case, out)
         for controller in case.controllers:
-            graph = traces_from_bag(out / "bag" / controller)
+            graph = traces_from_bag(out / "bag" / controller, cylinders=case.cylinders)
             loop = run_loop(case, controller).traces
-            assert len(graph["ca50"]) == len(loop["ca50"]) > 20
-            for key in ("ca50", "soi", "soi_applied", "time", "soi_adaptive", "soi_feedforward"):
-                assert np.array_equal(graph[key], loop[key], equal_nan=True), (case.name, controller, key)
-            assert np.isfinite(loop["ca50"][2:]).all()
+            assert np.array_equal(graph["time"], loop["time"]) and len(loop["time"]) > 10
+            pairs = [(graph, loop)] if case.cylinders == 1 else \
+                [(graph["cylinders"][c], loop["cylinders"][c]) for c in range(1, case.cylinders + 1)]
+            for g, lp in pairs:
+                for key in ("ca50", "soi", "soi_applied", "soi_adaptive", "soi_feedforward"):
+                    assert np.array_equal(g[key], lp[key], equal_nan=True), (case.name, controller, key)
+                assert np.isfinite(lp["ca50"][2:]).all()
 
 
 def test_the_loop_notices_a_different_plant():

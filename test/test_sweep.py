@@ -274,3 +274,16 @@ def test_drive_cycle_case_is_the_generators_output_and_long_enough():
     assert case.duration >= 600.0 and len(case.changes) > 50
     speeds = [ch.values["speed"] for ch in case.changes]
     assert min(speeds) == 800.0 and max(speeds) > 1600.0   # idle and freeway
+
+
+def test_a_six_cylinder_base_case_gives_rows_per_cylinder(tmp_path):
+    path = sweep_file(tmp_path / "six.yaml", scenarios=1, duration=1.5,
+                      cases=["six_cylinder/case1.yaml"])
+    out = tmp_path / "out"
+    proc = dualfuel("sweep", path, "--out", out, "--workers", 1)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rows = _table(out)
+    assert len(rows) == 2 * 2 * 6 and {r["cylinder"] for r in rows} == set(range(1, 7))
+    # the cylinders differ (deviations), so their errors do
+    errors = {r["steady_state_error"] for r in rows if r["controller"] == "feedforward"}
+    assert len(errors) > 2

@@ -24,7 +24,8 @@ import numpy as np
 from dualfuel_ros.cases import CONTROLLERS, Case
 from dualfuel_ros.control.steps import ControllerStep, EgrStep, step_class
 from dualfuel_ros.engine.commands import PlantCommands
-from dualfuel_ros.engine.plant import ATMOSPHERE, SENSOR_NAMES, Demand, Engine, EngineConfig
+from dualfuel_ros.engine.multicylinder import MultiCylinderEngine, draw_deviations
+from dualfuel_ros.engine.plant import ATMOSPHERE, SENSOR_NAMES, Demand, EngineConfig
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.model.coefficients import ModelCoefficients, load_coefficients
 from dualfuel_ros.resources import config_path
@@ -36,8 +37,13 @@ DEFAULT_PARAMS = "model_calibrated.yaml"
 SIGNAL_ERROR_TARGETS = ("phi_di", "phi_ng", "egr")
 """Controller inputs a scenario may corrupt with ``signal_errors`` (``egr`` is the estimate)."""
 
-PLANT_SIGNALS = ("speed", "phi_ng", "phi_di", "p_ivc", "t_ivc")
-"""The plant's IVC report that the controllers read."""
+WIDE_SIGNALS = ("speed", "phi_ng", "phi_di")
+"""The plant's engine-wide IVC report that the controllers read."""
+
+CYLINDER_SIGNALS = ("p_ivc", "t_ivc")
+"""The plant's per-cylinder IVC report that the controllers read."""
+
+PLANT_SIGNALS = WIDE_SIGNALS + CYLINDER_SIGNALS
 
 LAGGED = {"ca50": "ca50_measured", "soi_applied": "soi"}
 """Signals the controllers read from the previous cycle: signal -> field of CycleOutputs."""
@@ -51,8 +57,8 @@ def run_controllers(case: Case, controller: str) -> list[str]:
     return [controller] + ([c for c in CONTROLLERS if c != controller] if case.shadow else [])
 
 
-def plant_setup(case: Case) -> tuple[Demand, EngineConfig]:
-    """Return the plant's first demand and configuration for ``case``.
+def plant_setup(case: Case) -> tuple[Demand, EngineConfig, tuple]:
+    """Return the plant's first demand, configuration and cylinder deviations for ``case``.
 
     They are what the plant node builds from the parameters ``dualfuel run`` gives it.
     """
@@ -74,7 +80,9 @@ def plant_setup(case: Case) -> tuple[Demand, EngineConfig]:
                           ignition_variability=float(plant.get("ignition_variability", 0.0)),
                           burn_variability=float(plant.get("burn_variability", 0.0)),
                           sensors=sensors, faults=faults)
-    return demand, config
+    variation = dict(case.cylinder_variation) if case.cylinders > 1 else {}
+    seed = variation.pop("seed", 0)
+    return demand, config, draw_deviations(case.cylinders, variation, seed)
 
 
 def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerStep]]:
@@ -114,15 +122,25 @@ class SignalError:
         return value * (1.0 + self.scale) + self.bias
 
 
-TRACE_KEYS = ("time", "ca50", "ca50_measured", "ca50_ref", "soi", "soi_applied", "soi_adaptive",
-              "soi_feedforward", "speed", "phi_ng", "phi_di", "p_ivc", "t_ivc", "x_r", "egr",
-              "egr_estimate", "soc", "imep", "alpha", "beta")
+WIDE_TRACES = ("time", "ca50_ref", "speed", "phi_ng", "phi_di", "egr", "egr_estimate")
+"""Engine-wide per-cycle traces."""
+
+CYLINDER_TRACES = ("ca50", "ca50_measured", "soi", "soi_applied", "soi_adaptive",
+                   "soi_feedforward", "p_ivc", "t_ivc", "x_r", "soc", "imep", "alpha", "beta")
+"""Per-cylinder per-cycle traces."""
+
+TRACE_KEYS = WIDE_TRACES + CYLINDER_TRACES
 """Per-cycle traces of a loop run: the keys of ``orchestration.run.traces_from_bag``."""
 
 
 @dataclass
 class LoopRun:
-    """Per-cycle arrays of one run (index k = cycle k) and the controllers' last messages."""
+    """Per-cycle arrays of one run (index k = cycle k) and the count of controller warnings.
+
+    ``traces`` is laid out as ``orchestration.run.traces_from_bag`` lays out a bag: every key
+    at the top level for one cylinder; with N > 1 the per-cylinder ones in
+    ``traces["cylinders"][c]`` (c = 1 ... N) and ``traces["ca50_spread"]``.
+    """
 
     controller: str
     traces: dict = field(default_factory=dict)
@@ -131,12 +149,12 @@ class LoopRun:
 
 def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = None,
              signal_errors: dict | None = None) -> LoopRun:
-    """Run ``case`` with ``controller`` driving the injector, without ROS.
+    """Run ``case`` with ``controller`` driving the injectors, without ROS.
 
     Parameters
     ----------
     case : Case
-        The schedule, plant settings and faults (as for ``dualfuel run``).
+        The schedule, plant settings, cylinders and faults (as for ``dualfuel run``).
     controller : str
         The driving controller (a name of ``control.steps.REGISTRY``).
     coeffs : ModelCoefficients, optional
@@ -154,53 +172,72 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
     unknown = set(errors) - set(SIGNAL_ERROR_TARGETS)
     if unknown:
         raise ValueError(f"signal_errors on {sorted(unknown)}: allowed {SIGNAL_ERROR_TARGETS}")
-    demand0, config = plant_setup(case)
-    engine = Engine(demand0, config)
-    commands = PlantCommands(config.initial_soi)
+    demand0, config, deviations = plant_setup(case)
+    engine = MultiCylinderEngine(demand0, config, case.cylinders, deviations)
+    commands = PlantCommands(engine.soi)
     egr_step = EgrStep()
     names = run_controllers(case, controller)
-    steps = order_steps(make_steps(names, coeffs))
-    rows = {k: [] for k in TRACE_KEYS}
-    last = None
+    cylinders = range(1, case.cylinders + 1)
+    steps = {c: order_steps(make_steps(names, coeffs)) for c in cylinders}  # a node set each
+    wide = {k: [] for k in WIDE_TRACES}
+    per = {c: {k: [] for k in CYLINDER_TRACES} for c in cylinders}
+    last = {c: None for c in cylinders}
     warnings = 0
     while True:
         k = engine.index
         t = as_clocked(engine.time)
         demand, _ = commands.demand(case.demand_at(t), engine.demand, k)
+        w = engine.start_cycle(demand)
         signals = {"ca50_ref": case.value("ca50_ref", t)}
-        i = engine.start_cycle(demand)
-        for name in PLANT_SIGNALS:
-            signals[name] = float(getattr(i, name))
-        signals["egr"], _, _ = egr_step.step(k, i.o2_ambient, i.o2_intake, i.o2_exhaust)
+        for name in WIDE_SIGNALS:
+            signals[name] = float(getattr(w, name))
+        signals["egr"], _, _ = egr_step.step(k, w.o2_ambient, w.o2_intake, w.o2_exhaust)
         egr_estimate = signals["egr"]
+        for name, value in (("time", t), ("ca50_ref", signals["ca50_ref"]), ("speed", w.speed),
+                            ("phi_ng", w.phi_ng), ("phi_di", w.phi_di), ("egr", w.egr),
+                            ("egr_estimate", egr_estimate)):
+            wide[name].append(float(value))
         for name, err in errors.items():
             signals[name] = err.apply(signals[name])
-        for name, attr in LAGGED.items():
-            signals[name] = None if last is None else float(getattr(last, attr))
-        soi_cmd = math.nan
-        for name, step in steps:
-            needed, _ = step.inputs()
-            soi, level, _ = step.step(k, {n: signals[n] for n in needed})
-            warnings += level != "ok"
-            signals[step.OUTPUT] = soi
-            if name == controller:
-                soi_cmd = soi
-        soi, _ = commands.soi(soi_cmd)
-        out = engine.finish_cycle(soi)
-        commands.applied(out.soi)
-        last = out
-        adaptive = dict(steps).get("adaptive")
-        for key, value in (
-                ("time", t), ("ca50", out.ca50), ("ca50_measured", out.ca50_measured),
-                ("ca50_ref", signals["ca50_ref"]), ("soi", soi_cmd), ("soi_applied", out.soi),
-                ("soi_adaptive", signals.get("soi_adaptive", math.nan)),
-                ("soi_feedforward", signals.get("soi_feedforward", math.nan)),
-                ("speed", i.speed), ("phi_ng", i.phi_ng), ("phi_di", i.phi_di), ("p_ivc", i.p_ivc),
-                ("t_ivc", i.t_ivc), ("x_r", i.x_r), ("egr", i.egr), ("egr_estimate", egr_estimate),
-                ("soc", out.soc), ("imep", out.imep),
-                ("alpha", adaptive.law.alpha_bar if adaptive else math.nan),
-                ("beta", adaptive.law.beta_bar if adaptive else math.nan)):
-            rows[key].append(float(value))
+        soi_now = {}
+        for c in cylinders:
+            i = w.cylinders[c - 1]
+            sig = dict(signals, p_ivc=float(i.p_ivc), t_ivc=float(i.t_ivc))
+            for name, attr in LAGGED.items():
+                sig[name] = None if last[c] is None else float(getattr(last[c], attr))
+            for name, step in steps[c]:
+                needed, _ = step.inputs()
+                soi, level, _ = step.step(k, {n: sig[n] for n in needed})
+                warnings += level != "ok"
+                sig[step.OUTPUT] = soi
+                if name == controller:
+                    soi_now[c] = soi
+            adaptive = dict(steps[c]).get("adaptive")
+            row = per[c]
+            row["soi"].append(soi_now[c])
+            for key in ("soi_adaptive", "soi_feedforward"):
+                row[key].append(float(sig.get(key, math.nan)))
+            for key in ("p_ivc", "t_ivc", "x_r"):
+                row[key].append(float(getattr(i, key)))
+            row["alpha"].append(adaptive.law.alpha_bar if adaptive else math.nan)
+            row["beta"].append(adaptive.law.beta_bar if adaptive else math.nan)
+        for c in engine.order:
+            soi, _ = commands.soi(c, soi_now[c])
+            out = engine.finish_cylinder(c, soi)
+            commands.applied(c, out.soi)
+            last[c] = out
+            row = per[c]
+            for key, value in (("ca50", out.ca50), ("ca50_measured", out.ca50_measured),
+                               ("soi_applied", out.soi), ("soc", out.soc), ("imep", out.imep)):
+                row[key].append(float(value))
         if engine.time >= case.duration - 1e-9:
             break
-    return LoopRun(controller, {k: np.array(v) for k, v in rows.items()}, warnings)
+    traces = {k: np.array(v) for k, v in wide.items()}
+    arrays = {c: {k: np.array(v) for k, v in per[c].items()} for c in cylinders}
+    if case.cylinders == 1:
+        traces.update(arrays[1])
+    else:
+        traces["cylinders"] = arrays
+        ca50 = np.array([a["ca50"] for a in arrays.values()])
+        traces["ca50_spread"] = ca50.max(axis=0) - ca50.min(axis=0)
+    return LoopRun(controller, traces, warnings)

@@ -67,7 +67,7 @@ def _num(x):
 
 
 def run_scenario(scenario: Scenario) -> list[dict]:
-    """Run one scenario (on a worker): a row per controller and operating condition.
+    """Run one scenario (on a worker): a row per controller, cylinder and operating condition.
 
     A scenario the loop refuses (e.g. a model error that makes Eqn 22 meaningless) gives one
     row per controller with ``error`` set, instead of stopping the sweep.
@@ -83,32 +83,45 @@ def run_scenario(scenario: Scenario) -> list[dict]:
             signal_errors, coeffs = loop_errors(scenario)
             run = run_loop(case, controller, coeffs, signal_errors)
         except ValueError as exc:
-            rows.append({**head, "controller": controller, "condition": -1, **pert,
-                         "error": str(exc)})
+            rows.append({**head, "controller": controller, "cylinder": 0, "condition": -1,
+                         **pert, "error": str(exc)})
             continue
         tr = run.traces
-        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
-                        np.isfinite(tr["ca50"]), case)
-        for ci, c in enumerate(m["conditions"]):
-            sse = c.get("steady_state_error") or {}
-            t_end = c.get("end_time", case.duration)
-            rows.append({
-                **head, "controller": controller, "condition": ci,
-                "start_time": _num(c.get("start_time")), "end_time": _num(t_end),
-                **{f"in.{s}": float(case.value(s, t_end)) for s in SIGNALS}, **pert,
-                "steady_state_error": _num(sse.get("mean")),
-                "abs_steady_state_error": abs(_num(sse.get("mean"))),
-                "steady_state_error_min": _num(sse.get("min")),
-                "steady_state_error_max": _num(sse.get("max")),
-                "settling_cycles": _num(c.get("settling_cycles")),
-                "settled": c.get("settling_cycles") is not None,
-                "overshoot": _num(c.get("overshoot")), "error_sd": _num(c.get("error_sd")),
-                "max_abs_error": _num(c.get("max_abs_error")), "cycles": int(c["cycles"]),
-                "run_error_sd": _num(m["error_sd"]), "soi_min": _num(m["soi_min"]),
-                "soi_max": _num(m["soi_max"]), "warnings": run.warnings, "error": ""})
+        if case.cylinders == 1:
+            per, fired = {1: tr}, np.isfinite(tr["ca50"])
+        else:  # as dualfuel run: a cycle counts as fired when every cylinder has a CA50
+            per = tr["cylinders"]
+            fired = np.all([np.isfinite(v["ca50"]) for v in per.values()], axis=0)
+        for cyl, tc in per.items():
+            m = run_metrics(tr["time"], tc["ca50"], tr["ca50_ref"], tc["soi"], fired, case)
+            rows += _rows(m, case, {**head, "controller": controller, "cylinder": cyl}, pert,
+                          run.warnings)
     wall = time.perf_counter() - t0
     for r in rows:
         r["scenario_wall_s"] = wall
+    return rows
+
+
+def _rows(m: dict, case, head: dict, pert: dict, warnings: int) -> list[dict]:
+    """One row per operating condition of one run's (one cylinder's) metrics ``m``."""
+    rows = []
+    for ci, c in enumerate(m["conditions"]):
+        sse = c.get("steady_state_error") or {}
+        t_end = c.get("end_time", case.duration)
+        rows.append({
+            **head, "condition": ci,
+            "start_time": _num(c.get("start_time")), "end_time": _num(t_end),
+            **{f"in.{s}": float(case.value(s, t_end)) for s in SIGNALS}, **pert,
+            "steady_state_error": _num(sse.get("mean")),
+            "abs_steady_state_error": abs(_num(sse.get("mean"))),
+            "steady_state_error_min": _num(sse.get("min")),
+            "steady_state_error_max": _num(sse.get("max")),
+            "settling_cycles": _num(c.get("settling_cycles")),
+            "settled": c.get("settling_cycles") is not None,
+            "overshoot": _num(c.get("overshoot")), "error_sd": _num(c.get("error_sd")),
+            "max_abs_error": _num(c.get("max_abs_error")), "cycles": int(c["cycles"]),
+            "run_error_sd": _num(m["error_sd"]), "soi_min": _num(m["soi_min"]),
+            "soi_max": _num(m["soi_max"]), "warnings": warnings, "error": ""})
     return rows
 
 
