@@ -97,19 +97,26 @@ def analyzer_us_per_cycle(cycles: int) -> float:
 
 
 def loop_without_ros(case, cycles: int) -> float:
-    """The graph's work without DDS (orchestration/loop.py): schedule, plant, EGR estimator, the
-    feedforward controller driving and the adaptive one in shadow mode; ``cycles`` of them."""
-    case = dataclasses.replace(case, duration=cycles * float(cycle_period(case.initial["speed"])))
+    """Measure the graph's work without DDS (orchestration/loop.py), cycles per second.
+
+    Schedule, plant, EGR estimator, the feedforward controller driving and the adaptive one in
+    shadow mode, for ``cycles`` cycles.
+    """
+    period = float(cycle_period(case.initial["speed"]))
+    case = dataclasses.replace(case, duration=cycles * period)
     t0 = time.perf_counter()
     run = run_loop(case, "feedforward")
     return _rate(len(run.traces["time"]), time.perf_counter() - t0)
 
 
 def sweep_scaling(scenario_count: int, duration: float = 10.0, worker_counts=(1, 2)) -> dict:
-    """Sweep throughput (scenarios/s, each scenario = every controller in the loop without DDS)
-    on an embedded LocalCluster of 1 and of 2 worker processes: the same ``scenario_count``
-    scenarios of config/sweeps/monte_carlo.yaml (``duration`` s each), timed from submission to
-    the last result, after a warm-up task per worker (cluster start-up excluded)."""
+    """Measure sweep throughput on an embedded LocalCluster of 1 and of 2 worker processes.
+
+    Scenarios per second (a scenario = every controller in the loop without DDS): the same
+    ``scenario_count`` scenarios of config/sweeps/monte_carlo.yaml (``duration`` s each), timed
+    from submission to the last result, after a warm-up task per worker (cluster start-up
+    excluded).
+    """
     from distributed import wait
 
     from dualfuel_ros.orchestration.sweep import dask_client, run_scenario
