@@ -25,6 +25,9 @@ A variant may hold, each value a number or a distribution (``{uniform: [lo, hi]}
   x_r_mean) against the calibration;
 - ``plant.{ignition_variability, burn_variability}``: cycle-to-cycle variability; ``plant.seed:
   random`` draws the plant's noise seed per scenario (default: the base case's seed);
+- ``plant.cylinder_variation.<deviation>``: the SD of a cylinder-to-cylinder deviation of a
+  multi-cylinder base case (``engine.multicylinder.VARIATION``); ``plant.cylinder_seed: random``
+  draws the cylinders' deviations anew per scenario;
 - ``operating_point.<signal>``: the first operating condition (signals of a case's ``initial``);
 - ``transitions: {count, ramp, set: {<signal>: ...}}``: replaces the base case's changes with
   ``count`` changes at equal intervals, each setting every signal of ``set`` to a new draw, over
@@ -56,6 +59,7 @@ from dualfuel_ros.cases import (
     parse_case,
     read_yaml,
 )
+from dualfuel_ros.engine.multicylinder import VARIATION
 from dualfuel_ros.engine.plant import SENSOR_NAMES
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES
 from dualfuel_ros.resources import config_path
@@ -67,7 +71,8 @@ VARIANT_KEYS = {"name", "scenarios", "sensors", "signals", "model", "plant", "op
 SENSOR_KEYS = ("noise", "bias", "lag")
 SIGNAL_TARGETS = ("phi_di", "phi_ng", "egr")
 ERROR_KEYS = ("bias", "scale")
-PLANT_KEYS = ("ignition_variability", "burn_variability", "seed")
+PLANT_KEYS = ("ignition_variability", "burn_variability", "seed", "cylinder_variation",
+              "cylinder_seed")
 TRANSITION_KEYS = {"count", "ramp", "set"}
 DISTRIBUTIONS = ("uniform", "normal", "choice")
 NAME = re.compile(r"^[A-Za-z0-9_.+-]+$")
@@ -86,13 +91,15 @@ def _err(path, key, value, allowed):
 class Dist:
     """A value of a perturbation: a constant or a distribution to draw from."""
 
-    kind: str          # "const", "uniform", "normal", "choice"
+    kind: str          # "const", "uniform", "normal", "choice", "seed" (a random seed)
     args: tuple
 
     def draw(self, rng: np.random.Generator) -> float:
         """One value (a constant draws nothing, so it does not shift the other draws)."""
         if self.kind == "const":
             return self.args[0]
+        if self.kind == "seed":
+            return float(rng.integers(0, 2**31 - 1))
         if self.kind == "uniform":
             return float(rng.uniform(*self.args))
         if self.kind == "normal":
@@ -211,11 +218,21 @@ def _variant(path, i, doc, duration) -> Variant:
         plant = _mapping(path, f"{where}plant", doc["plant"])
         _unknown(path, f"{where}plant.", plant, PLANT_KEYS)
         for k, v in plant.items():
-            if k == "seed":
+            if k in ("seed", "cylinder_seed"):
                 if v != "random":
-                    raise _err(path, f"{where}plant.seed", v,
+                    raise _err(path, f"{where}plant.{k}", v,
                                "must be 'random' (a seed per scenario)")
-                random_seed = True
+                if k == "seed":
+                    random_seed = True
+                else:
+                    pert[f"{where}plant.cylinder_seed"] = Dist("seed", ())
+            elif k == "cylinder_variation":
+                w = f"{where}plant.cylinder_variation."
+                _unknown(path, w, _mapping(path, w.rstrip("."), v), VARIATION)
+                for key, value in v.items():
+                    _, lo, hi, unit, _ = VARIATION[key]
+                    pert[f"{w}{key}"] = _dist(path, f"{w}{key}", value, lo, hi, unit,
+                                              bounded=True)
             else:
                 pert[f"{where}plant.{k}"] = _dist(path, f"{where}plant.{k}", v, 0.0, 0.5,
                                                   bounded=True)
@@ -341,6 +358,12 @@ def parse_sweep(doc, path: str = "<sweep>") -> Sweep:
         raise _err(path, "variants", raw_variants, "must be a non-empty list of variants")
     shortest = min(c.duration for c in cases)
     variants = tuple(_variant(path, i, v, shortest) for i, v in enumerate(raw_variants))
+    for i, v in enumerate(variants):
+        cyl = [k for k in v.perturbations if k.startswith("plant.cylinder_")]
+        single = [c.name for c in cases if c.cylinders == 1]
+        if cyl and single:
+            raise _err(path, f"variants[{i}].{cyl[0]}", raw_variants[i]["plant"],
+                       f"needs base cases with cylinders: 2-6 (single-cylinder: {single[0]})")
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -412,6 +435,10 @@ def _scenario(sweep, case, variant, draw, rng) -> Scenario:
         part = key.split(".")
         if part[0] == "sensors":
             sensors.setdefault(part[1], {})[part[2]] = v
+        elif key == "plant.cylinder_seed":
+            doc.setdefault("cylinder_variation", {})["seed"] = int(v)
+        elif part[0] == "plant" and part[1] == "cylinder_variation":
+            doc.setdefault("cylinder_variation", {})[part[2]] = v
         elif part[0] == "plant":
             plant[part[1]] = v
     if sensors:

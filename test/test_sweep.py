@@ -54,6 +54,11 @@ def dualfuel(*args, timeout=300):
     ({"variants": [{"name": "a b"}]}, "variants[0].name", "letters"),
     ({"variants": [{"name": "a", "transitions": {"count": 3, "ramp": 1.0, "set": {"speed": 1300}}}]},
      "variants[0].transitions.ramp", "interval"),
+    ({"variants": [{"name": "a", "plant": {"cylinder_variation": {"injector_timing": 1.0}}}]},
+     "variants[0].plant.cylinder_variation.injector_timing", "needs base cases with cylinders"),
+    ({"cases": ["six_cylinder/case1.yaml"],
+      "variants": [{"name": "a", "plant": {"cylinder_variation": {"injector_timing": 9.0}}}]},
+     "variants[0].plant.cylinder_variation.injector_timing", "between 0 and 3"),
 ])
 def test_bad_sweep_files_are_refused_with_file_key_value_and_what_is_allowed(tmp_path, change, key, allowed):
     path = sweep_file(tmp_path / "bad.yaml", **change)
@@ -277,8 +282,15 @@ def test_drive_cycle_case_is_the_generators_output_and_long_enough():
 
 
 def test_a_six_cylinder_base_case_gives_rows_per_cylinder(tmp_path):
+    variants = [{"name": "nominal"},
+                {"name": "spread", "plant": {"cylinder_seed": "random",
+                                             "cylinder_variation": {"injector_timing": 2.0}}}]
     path = sweep_file(tmp_path / "six.yaml", scenarios=1, duration=1.5,
-                      cases=["six_cylinder/case1.yaml"])
+                      cases=["six_cylinder/case1.yaml"], variants=variants)
+    sweep = load_sweep(path)
+    spread = [s for s in scenarios(sweep) if s.variant == "spread"][0]
+    assert spread.case_doc["cylinder_variation"]["injector_timing"] == 2.0
+    assert spread.case_doc["cylinder_variation"]["seed"] != 0
     out = tmp_path / "out"
     proc = dualfuel("sweep", path, "--out", out, "--workers", 1)
     assert proc.returncode == 0, proc.stderr[-3000:]

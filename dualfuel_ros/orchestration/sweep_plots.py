@@ -76,7 +76,8 @@ def figures(rows, sweep, folder) -> list[Path]:
     variants = [v.name for v in sweep.variants if any(r["variant"] == v.name for r in ok)]
     out = [distributions(ok, variants, list(sweep.controllers), folder / "distributions.png")]
     keys = [f"pert.{k}" for k in sweep.perturbation_keys()]
-    varying = [k for k in keys if len({r.get(k, 0.0) for r in ok}) > 1][:MAX_SCATTER_KEYS]
+    varying = [k for k in keys if len({r.get(k, 0.0) for r in ok}) > 1
+               and not k.endswith("seed")][:MAX_SCATTER_KEYS]
     inputs = [k for k in ok[0] if k.startswith("in.") and len({r[k] for r in ok}) > 1]
     if varying or inputs:
         keys = varying + inputs[:max(0, MAX_SCATTER_KEYS - len(varying))]
