@@ -338,6 +338,10 @@ def parse_sweep(doc, path: str = "<sweep>") -> Sweep:
         if duration is not None:
             case = _with(case, duration=duration)
         cases.append(case)
+    analyzed = [c.name for c in cases if c.ca50_source != "sensor"]
+    if analyzed:
+        raise _err(path, "cases", analyzed[0], "ca50_source: analyzer is not supported in sweeps "
+                   "yet (the loop without DDS has no combustion analyzer); allowed: sensor")
     if len({c.name for c in cases}) != len(cases):
         raise _err(path, "cases", raw_cases, "must name distinct cases")
     ctrls = doc["controllers"]

@@ -17,7 +17,7 @@ inputs) and a controller model that differs from the default calibration (``coef
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -26,6 +26,7 @@ from dualfuel_ros.control.steps import ControllerStep, EgrStep, step_class
 from dualfuel_ros.engine.commands import PlantCommands
 from dualfuel_ros.engine.multicylinder import MultiCylinderEngine, draw_deviations
 from dualfuel_ros.engine.plant import ATMOSPHERE, SENSOR_NAMES, Demand, EngineConfig
+from dualfuel_ros.engine.pressure_sensor import PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.model.coefficients import ModelCoefficients, load_coefficients
 from dualfuel_ros.resources import config_path
@@ -80,6 +81,9 @@ def plant_setup(case: Case) -> tuple[Demand, EngineConfig, tuple]:
                           ignition_variability=float(plant.get("ignition_variability", 0.0)),
                           burn_variability=float(plant.get("burn_variability", 0.0)),
                           sensors=sensors, faults=faults)
+    cp = plant.get("sensors", {}).get("cylinder_pressure", {})
+    config = replace(config, cylinder_pressure=PressureSensorSpec(
+        **{k: float(v) for k, v in cp.items()}))
     variation = dict(case.cylinder_variation) if case.cylinders > 1 else {}
     seed = variation.pop("seed", 0)
     return demand, config, draw_deviations(case.cylinders, variation, seed)
@@ -167,6 +171,9 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
     LoopRun with the traces of :data:`TRACE_KEYS` (NaN where a signal does not exist, e.g.
     ``alpha`` without the adaptive controller).
     """
+    if case.ca50_source != "sensor":
+        raise ValueError(f"{case.path}: ca50_source={case.ca50_source!r}: the loop without DDS "
+                         "has no combustion analyzer yet; allowed: sensor")
     coeffs = coeffs or load_coefficients(config_path("params", DEFAULT_PARAMS))
     errors = dict(signal_errors or {})
     unknown = set(errors) - set(SIGNAL_ERROR_TARGETS)
