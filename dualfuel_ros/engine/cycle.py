@@ -322,7 +322,8 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     grid = grid_geometry(theta, geometry)
     theta = grid.theta
     soi = np.broadcast_to(np.asarray(soi, dtype=float), charge.mass.shape)
-    t_mot, p_mot, _ = solve_first_law(theta, charge, geometry=geometry, t_wall=t_wall)
+    t_mot, p_mot, _ = solve_first_law(theta, charge, geometry=geometry, passes=MOTORED_PASSES,
+                                      t_wall=t_wall)
     soc, ng_share = livengood_wu_soc(theta, p_mot, t_mot, soi, charge.speed, charge.phi_di,
                                      charge.phi_ng, charge.x_o2, delay_scale)
     fired = charge.q_fuel > 0.0

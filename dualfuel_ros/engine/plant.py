@@ -19,8 +19,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from dualfuel_ros.engine import gas_exchange as gx
+from dualfuel_ros.engine import kernel
 from dualfuel_ros.engine.airpath import EGR_TRANSPORT_DELAY, MANIFOLD_TIME_CONSTANT, EgrPath
-from dualfuel_ros.engine.cycle import CycleResult, closed_cycle, crank_grid
+from dualfuel_ros.engine.cycle import CycleResult, crank_grid
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry, cycle_period
 from dualfuel_ros.engine.pressure_sensor import PressureSensor, PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, FaultySensor, SensorSpec
@@ -115,12 +116,12 @@ def compose_charge(demand: Demand, fired: bool, residual_mass: float, residual_t
         The trapped charge and T_IVC, K.
     """
     p_ivc = demand.p_im
-    pv = p_ivc * 1e5 * geometry.volume(geometry.theta_ivc)
+    pv = p_ivc * 1e5 * kernel._v_ivc(geometry)
     t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
     for _ in range(4):
         y_r = residual_mass * r_gas * t_ivc / pv
-        t_ivc = float(gx.ivc_temperature(demand.t_im, residual_t, y_r))
-    comp = gx.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng, egr,
+        t_ivc = float(kernel.ivc_temperature(demand.t_im, residual_t, y_r))
+    comp = kernel.trapped_charge(p_ivc, t_ivc, demand.speed, demand.phi_di, demand.phi_ng, egr,
                              x_o2_egr, residual_mass, residual_o2, fired, geometry)
     return comp, t_ivc
 
@@ -130,7 +131,7 @@ def residual_state(res: CycleResult, p_im: float, geometry: EngineGeometry = TAB
 
     :func:`gas_exchange.residual_gas` at the exhaust back-pressure of intake pressure ``p_im``.
     """
-    m_r, t_r = gx.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * p_im, geometry)
+    m_r, t_r = kernel.residual_gas(res.p_evo, res.t_evo, gx.BACKPRESSURE_RATIO * p_im, geometry)
     return float(m_r[0]), float(t_r[0])
 
 
@@ -322,7 +323,7 @@ class Engine:
         x_o2_exhaust = X_O2_AIR
         for _ in range(6):
             comp, t_ivc = self._compose(self.demand, fired=True)
-            res = closed_cycle(comp.charge, np.array([self.config.initial_soi]), self.geometry, self.theta)
+            res = kernel.closed_cycle(comp.charge, self.config.initial_soi, self.geometry, self.theta)
             self._residual_mass, self._residual_t = self._residual(res, self.demand)
             x_o2_exhaust = self._residual_o2 = float(comp.x_o2_exhaust[0])
             self.airpath = EgrPath(self.demand.egr, x_o2_exhaust, self.config.egr_delay,
@@ -418,8 +419,8 @@ class Engine:
             soi = self.soi  # the command never reached the injector: it holds the previous SOI
         applied, clamped = injector_soi(soi)
         scale_ign, scale_burn = variability_scales(self.rng, self.config)
-        res = closed_cycle(comp.charge, np.array([applied]), self.geometry, self.theta,
-                           delay_scale=scale_ign, burn_scale=scale_burn)
+        res = kernel.closed_cycle(comp.charge, applied, self.geometry, self.theta,
+                                  delay_scale=scale_ign, burn_scale=scale_burn)
         ca50 = float(res.ca50[0])
         out = CycleOutputs(
             index=self.index, time=self.time, soi=applied, soi_clamped=clamped,
@@ -497,11 +498,13 @@ def steady_state(speed, p_ivc, t_ivc, phi_di, phi_ng, egr, soi, geometry: Engine
     theta = crank_grid(geometry)
     p_exh = gx.BACKPRESSURE_RATIO * p_ivc
     x_o2 = np.full(speed.shape, 0.12)
-    m_r, _ = gx.residual_gas(np.full(speed.shape, 9.0), np.full(speed.shape, 1000.0), p_exh, geometry)
+    m_r, _ = kernel.residual_gas(np.full(speed.shape, 9.0), np.full(speed.shape, 1000.0), p_exh,
+                                 geometry)
     for _ in range(iterations):
-        comp = gx.trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2, m_r, x_o2, True, geometry)
-        res = closed_cycle(comp.charge, soi, geometry, theta)
-        m_r, _ = gx.residual_gas(res.p_evo, res.t_evo, p_exh, geometry)
+        comp = kernel.trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2, m_r, x_o2,
+                                     True, geometry)
+        res = kernel.closed_cycle(comp.charge, soi, geometry, theta)
+        m_r, _ = kernel.residual_gas(res.p_evo, res.t_evo, p_exh, geometry)
         x_o2 = comp.x_o2_exhaust
     out = dict(zip(STEADY_COLUMNS, cols))
     out.update(soc=res.soc, ca50=res.ca50, x_r=comp.x_r, imep=res.imep,

@@ -1,0 +1,622 @@
+"""Compiled closed cycle and gas exchange (numba): one sequential march of both traces.
+
+The physics of :mod:`dualfuel_ros.engine.cycle` (the numpy reference, kept as it is): single-zone
+first law with Woschni wall heat, gamma(T), the two-phase Livengood-Wu SOC and the double Wiebe.
+The reference solves a whole trace at once and repeats the solution (Picard passes), because the
+wall heat and gamma of a step depend on the step's own temperature. This kernel marches the grid
+once, step by step, with the reference's integrating-factor step
+
+    T_{i+1} = T_i exp(-dg_i) + exp(-dg_i / 2) (gamma_m - 1) (dQ_comb,i - dQ_wall,i) / (m R),
+    dg_i = (gamma_m - 1) d ln V_i,
+
+where gamma_m and dQ_wall,i belong to the step's mid-point state. Two ways to get that state:
+
+- ``corrections`` >= 1: the reference's own mid-point equations (T_m = (T_i + T_{i+1}) / 2,
+  p_m = (p_i + p_{i+1}) / 2, Woschni as in :func:`heat_transfer.woschni_coefficient`), solved on
+  each step by that many fixed-point evaluations. This converges to the limit of the reference's
+  Picard passes (the tests check the two to 1e-6).
+- ``corrections`` = 0 (:data:`CORRECTIONS`, the default): one evaluation per step at the mid-point
+  temperature extrapolated (quadratically) from the three previous grid points, so that no
+  transcendental function sits on the step-to-step dependency chain, and with Woschni's
+  p^0.8 T^-0.55 written through the ideal-gas law as (m R / V_m)^0.8 T_m^0.25, whose grid part
+  (V_m^-0.8 times the wall area and the step) is computed once per grid. The difference from the
+  converged reference is second order in the step: at 0.2 CAD below 1e-3 CAD in SOC and CA50 and
+  1e-3 (relative) in pressure over Table 2 (test/test_kernel.py checks 0.02 CAD and 0.2 %).
+
+One march instead of two: the Livengood-Wu integral (Eqn 7, both phases) is summed on the
+motored trace as it is marched; at SOC the fired trace branches off the motored one (before SOC
+they are the same trace) and both are marched side by side to EVO, the motored one because
+Woschni's combustion term needs the motored pressure.
+
+The compiled functions are cached on disk (numba ``cache=True``; :func:`_cache_dir_fallback`
+finds a writable cache directory for an installed package), so only the first run on a machine
+pays the compilation. If numba is missing or cannot compile, or ``DUALFUEL_KERNEL=numpy`` is set,
+the numpy reference runs and one warning says so; :func:`kernel_name` tells which one runs.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from dualfuel_ros.engine import cycle as ref
+from dualfuel_ros.engine import gas_exchange as gx
+from dualfuel_ros.engine import heat_release as hr
+from dualfuel_ros.engine import heat_transfer as ht
+from dualfuel_ros.engine import ignition as ig
+from dualfuel_ros.engine import thermo as th
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
+
+CORRECTIONS = 0
+"""Mid-point evaluations per step of the plant's kernel (0: one, extrapolated; see the module
+docstring)."""
+
+KERNEL_ENV = "DUALFUEL_KERNEL"
+"""Environment variable choosing the implementation: ``numba`` (default) or ``numpy``."""
+
+# constants bound as module globals: numba freezes them into the compiled code
+_W_C1, _W_C2, _T_WALL = ht.WOSCHNI_C1, ht.WOSCHNI_C2_COMBUSTION, ht.T_WALL
+_WOSCHNI_COEFF = ht.WOSCHNI_COEFF
+_WIEBE_A, _M_P, _M_D = hr.WIEBE_A, hr.PREMIXED_SHAPE + 1.0, hr.DIFFUSION_SHAPE + 1.0
+_X_O2_AIR = th.X_O2_AIR
+_NG_A_MS, _NG_T_ACT = ig.NG_A_MS, ig.NG_T_ACT
+_ASSANIS_A_MS, _ASSANIS_PHI_EXP = ig.ASSANIS_A_MS, ig.ASSANIS_PHI_EXP
+_ASSANIS_P_EXP, _ASSANIS_T_ACT = ig.ASSANIS_P_EXP, ig.ASSANIS_T_ACT
+_IGN_O2_EXP, _NG_INHIBITION = ig.O2_EXPONENT, ig.NG_INHIBITION
+_WATSON_A, _WATSON_B, _WATSON_C = hr.WATSON_A, hr.WATSON_B, hr.WATSON_C
+_SPEED_EXP, _BURN_O2_EXP = hr.SPEED_EXPONENT, hr.O2_EXPONENT
+_PILOT_EXP, _NG_EXP = hr.PILOT_EXPONENT, hr.NG_EXPONENT
+_PREMIXED_DURATION, _DIFFUSION_DURATION = hr.PREMIXED_DURATION, hr.DIFFUSION_DURATION
+_R_AIR, _R_CH4, _R_BURNED = th.R_AIR, th.R_CH4, th.R_BURNED
+_AFR_ST_NG, _AFR_ST_DIESEL = th.AFR_ST_NG, th.AFR_ST_DIESEL
+_O2_PER_NG, _O2_PER_DIESEL = th.O2_PER_NG, th.O2_PER_DIESEL
+_LHV_NG, _LHV_DIESEL = th.LHV_NG, th.LHV_DIESEL
+_DIESEL_EFFICIENCY, _INTAKE_WALL_HEATING = gx.DIESEL_EFFICIENCY, gx.INTAKE_WALL_HEATING
+_NG_SLIP, _NG_SLIP_DECAY = gx.NG_SLIP_AT_LEAN_LIMIT, gx.NG_SLIP_DECAY
+_EXP_UNDERFLOW = 37.5
+"""exp(-x) < 2^-54 beyond this: 1 - exp(-x) is exactly 1.0 in double precision."""
+
+
+def _cache_dir_fallback() -> None:
+    """Point numba's cache (NUMBA_CACHE_DIR, unless the user set it) at a writable directory when
+    the package's own ``__pycache__`` is not writable (an installed, read-only package)."""
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    pycache = Path(__file__).resolve().parent / "__pycache__"
+    if os.access(pycache if pycache.exists() else pycache.parent, os.W_OK):
+        return
+    uid = os.getuid() if hasattr(os, "getuid") else 0
+    for base in (Path.home() / ".cache", Path(tempfile.gettempdir())):
+        target = base / f"dualfuel_ros-numba-{uid}"
+        try:
+            target.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if os.access(target, os.W_OK):
+            os.environ["NUMBA_CACHE_DIR"] = str(target)
+            return
+
+
+def _load_numba():
+    """numba's ``njit`` and "", or None and the reason the compiled kernel is not used."""
+    wanted = os.environ.get(KERNEL_ENV, "numba").strip().lower() or "numba"
+    if wanted == "numpy":
+        return None, f"{KERNEL_ENV}=numpy"
+    if wanted != "numba":
+        return None, f"{KERNEL_ENV}={wanted!r} is not one of numba, numpy"
+    _cache_dir_fallback()
+    try:
+        from numba import njit
+    except Exception as exc:  # not installed, or a numba/numpy/llvmlite mismatch
+        return None, f"numba could not be imported ({type(exc).__name__}: {exc})"
+    return njit, ""
+
+
+_njit, _reason = _load_numba()
+
+
+def _jit(fn):
+    return _njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})(fn) if _njit is not None else fn
+
+
+# -- compiled building blocks --------------------------------------------------------------------
+@_jit
+def _exp_small(x):
+    """exp(x) for |x| < 0.01 by its Taylor series to x^5 (relative error < 2e-15)."""
+    return 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))))
+
+
+@_jit
+def _gamma_m1(t):
+    """gamma(T) - 1 of :func:`thermo.gamma_of_temperature`."""
+    return min(max(0.40 - 8.0e-5 * (t - 300.0), 0.24), 0.40)
+
+
+@_jit
+def _advance(t0, gm1, dlnv, heat, mr):
+    """The integrating-factor step: T_{i+1} from T_i, gamma - 1 and the net heat of the step."""
+    e_half = _exp_small(-0.5 * gm1 * dlnv)
+    return t0 * e_half * e_half + e_half * heat * gm1 / mr
+
+
+@_jit
+def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref, p_mot_mid, cw,
+                corrections):
+    """Step i of the trace (tr, pr) on the reference's mid-point equations, ``corrections``
+    fixed-point evaluations from a linear extrapolation; returns (T_{i+1}, dQ_wall)."""
+    t0, p0 = tr[i], pr[i]
+    t1 = 2.0 * t0 - tr[i - 1] if i > 0 else t0
+    q_wall = 0.0
+    for _ in range(corrections + (3 if i < 3 else 0)):
+        t_mid = 0.5 * (t0 + t1)
+        p_mid = 0.5 * (p0 + mr * t1 / v1 * 1e-5)
+        w = w_motion
+        if burning:
+            w += c2_ref * max(100.0 * (p_mid - p_mot_mid), 0.0)
+        h = cw * (100.0 * p_mid * w) ** 0.8 * math.exp(-0.55 * math.log(t_mid))
+        q_wall = h * area * (t_mid - _T_WALL) * dt
+        t1 = _advance(t0, _gamma_m1(t_mid), dlnv, dq - q_wall, mr)
+    return t1, q_wall
+
+
+@_jit
+def _extrapolate(x, i):
+    """Value at i + 1/2 of the quadratic through x[i-3], x[i-2], x[i-1]."""
+    return 4.375 * x[i - 1] - 5.25 * x[i - 2] + 1.875 * x[i - 3]
+
+
+@_jit
+def _wiebe(theta, soc, beta_p, dth_p, dth_d):
+    """Double-Wiebe burned fraction at one crank angle (0 before SOC); exact 1 - 0 = 1 once a
+    phase's exponential underflows below half an ulp, as the reference computes it."""
+    z = theta - soc
+    if z <= 0.0:
+        return 0.0
+    u = z / dth_p
+    a = _WIEBE_A * (u * u * u if _M_P == 3.0 else u ** _M_P)
+    wp = 1.0 if a > _EXP_UNDERFLOW else 1.0 - math.exp(-a)
+    u = z / dth_d
+    a = _WIEBE_A * (u * u if _M_D == 2.0 else u ** _M_D)
+    wd = 1.0 if a > _EXP_UNDERFLOW else 1.0 - math.exp(-a)
+    return beta_p * wp + (1.0 - beta_p) * wd
+
+
+@_jit
+def _premixed(delay_ms, phi_di, diesel_share):
+    """:func:`heat_release.premixed_fraction` of one cycle."""
+    beta = 1.0 - _WATSON_A * phi_di ** _WATSON_B / max(delay_ms, 1e-3) ** _WATSON_C
+    return min(max(min(max(beta, 0.0), 1.0) * diesel_share, 0.02), 0.9)
+
+
+@_jit
+def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement, v_ivc,
+           p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
+           soi, delay_scale, burn_scale, corrections, p_out, t_out, pm_out, xb_out, tm_out):
+    """The closed cycle of one charge.
+
+    Fills the (K,) traces: fired pressure and temperature, motored pressure, burned fraction,
+    motored temperature. Returns (soc, ca50, ignition delay ms, phase-1 Livengood-Wu integral at
+    SOI, beta_p, diffusion burn duration CAD, IMEP bar, heat released J, wall heat J).
+    """
+    n = theta.shape[0]
+    cw = _WOSCHNI_COEFF * bore ** -0.2
+    w_motion = _W_C1 * 2.0 * (displacement / (0.25 * math.pi * bore ** 2)) * speed / 60.0
+    c2_ref = _W_C2 * displacement * t_ivc / (100.0 * p_ivc * v_ivc)
+    dt_per_cad = 1.0 / (6.0 * speed)
+    # fast path: dQ_wall = c_wall wall_grid[i] T_m^0.25 (T_m - T_wall) (1 + c2 rise / w)^0.8
+    c_wall = cw * (100.0 * w_motion * mr * 1e-5) ** 0.8 * dt_per_cad
+    c_rise = c2_ref * 100.0 * mr * 1e-5 / w_motion
+    # Livengood-Wu rates: 1/tau_ng = c_ng p exp(-T_ng / T), 1/tau_df = c_df p^1.02 exp(-2100 / T)
+    o2_ratio = x_o2 / _X_O2_AIR
+    c_ng = o2_ratio / _NG_A_MS
+    c_df = 1.0 / (_ASSANIS_A_MS * phi_di ** _ASSANIS_PHI_EXP * o2_ratio ** _IGN_O2_EXP
+                  * (1.0 + _NG_INHIBITION * phi_ng) * delay_scale)
+    fired = q_fuel > 0.0
+    dth_rel = (speed / 1200.0) ** _SPEED_EXP
+    dth_p = _PREMIXED_DURATION * dth_rel
+    dth_d = (_DIFFUSION_DURATION * dth_rel * o2_ratio ** -_BURN_O2_EXP
+             * (phi_di / 0.35) ** _PILOT_EXP * (phi_ng / 0.45) ** _NG_EXP) * burn_scale
+
+    tm_out[0] = t_out[0] = t_ivc
+    pm_out[0] = p_out[0] = mr * t_ivc / vol[0] * 1e-5
+    xb_out[0] = 0.0
+    cum = 0.0
+    soc = np.nan
+    ng_share = np.nan
+    beta_p = 0.0
+    q_wall = 0.0
+    lw_open = True
+    branched = False
+    root5 = 1.0
+    for i in range(n - 1):
+        dt = dtheta[i] * dt_per_cad
+        # the motored trace, which is the fired one until SOC
+        if corrections == 0 and i >= 3:
+            t_mid = _extrapolate(tm_out, i)
+            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - _T_WALL)
+            tm1 = _advance(tm_out[i], _gamma_m1(t_mid), dlnv[i], -qw, mr)
+        else:
+            tm1, qw = _step_exact(tm_out, pm_out, i, vol[i + 1], dlnv[i], area[i], dt, mr, 0.0,
+                                  w_motion, False, 0.0, 0.0, cw, max(corrections, 1))
+        tm_out[i + 1] = tm1
+        pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
+        if lw_open:  # Eqn 7: methane alone before SOI, the pilot in the charge after it
+            pm = 0.5 * (pm_out[i] + pm_out[i + 1])
+            tm = 0.5 * (tm_out[i] + tm1)
+            lo, hi = theta[i], theta[i + 1]
+            after = min(max((hi - max(lo, soi)) / (hi - lo), 0.0), 1.0)
+            rate = 0.0
+            if after < 1.0:
+                rate += (1.0 - after) * c_ng * pm * math.exp(-min(_NG_T_ACT / tm, 700.0))
+            if after > 0.0:
+                rate += after * c_df * math.exp(-_ASSANIS_P_EXP * math.log(pm)
+                                                - _ASSANIS_T_ACT / tm)
+            new = cum + dt * 1e3 * rate
+            if lo < soi <= hi:
+                w_soi = (soi - lo) / (hi - lo)
+                ng_share = cum * (1.0 - w_soi) + new * w_soi
+            if np.isnan(soc) and new >= 1.0:
+                soc = lo + min(max((1.0 - cum) / max(new - cum, 1e-300), 0.0), 1.0) * (hi - lo)
+                if fired:
+                    beta_p = _premixed((soc - soi) / (6.0 * speed) * 1e3, phi_di, diesel_share)
+                    branched = True
+            cum = new
+            lw_open = np.isnan(ng_share) or (fired and np.isnan(soc))
+        if not branched:
+            t_out[i + 1] = tm1
+            p_out[i + 1] = pm_out[i + 1]
+            xb_out[i + 1] = 0.0
+            q_wall += qw
+            continue
+        # the fired trace, from the grid point before SOC
+        xb1 = _wiebe(theta[i + 1], soc, beta_p, dth_p, dth_d)
+        dq = q_fuel * (xb1 - xb_out[i])
+        burning = mid[i] > soc
+        if corrections == 0:
+            t_mid = _extrapolate(t_out, i)
+            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - _T_WALL)
+            if burning:
+                x = c_rise * inv_v_mid[i] * (t_mid - _extrapolate(tm_out, i))
+                if x > 0.0:  # (1 + x)^0.8 as y^4, y the fifth root, by Newton from the last one
+                    a = 1.0 + x
+                    for _ in range(3):
+                        y2 = root5 * root5
+                        root5 = 0.8 * root5 + 0.2 * a / (y2 * y2)
+                    y2 = root5 * root5
+                    qw *= y2 * y2
+                else:
+                    root5 = 1.0
+            tf1 = _advance(t_out[i], _gamma_m1(t_mid), dlnv[i], dq - qw, mr)
+        else:
+            tf1, qw = _step_exact(t_out, p_out, i, vol[i + 1], dlnv[i], area[i], dt, mr, dq,
+                                  w_motion, burning, c2_ref, 0.5 * (pm_out[i] + pm_out[i + 1]),
+                                  cw, corrections)
+        t_out[i + 1] = tf1
+        p_out[i + 1] = mr * tf1 / vol[i + 1] * 1e-5
+        xb_out[i + 1] = xb1
+        q_wall += qw
+    if not fired:
+        soc = np.nan
+    work = 0.0
+    for i in range(n - 1):
+        work += 0.5 * (p_out[i] + p_out[i + 1]) * dv[i]
+    x_end = max(xb_out[n - 1], 1e-12)
+    ca50 = np.nan
+    if fired and xb_out[n - 1] / x_end >= 0.5:
+        for j in range(1, n):
+            c1 = xb_out[j] / x_end
+            if c1 >= 0.5:
+                c0 = xb_out[j - 1] / x_end
+                frac = min(max((0.5 - c0) / max(c1 - c0, 1e-300), 0.0), 1.0)
+                ca50 = theta[j - 1] + frac * (theta[j] - theta[j - 1])
+                break
+    delay_ms = (soc - soi) / (6.0 * speed) * 1e3
+    if np.isnan(soc):  # the reference's premixed share of a cycle without SOC (delay read as 1 ms)
+        beta_p = _premixed(1.0, phi_di, diesel_share)
+    return (soc, ca50, delay_ms, ng_share, beta_p, dth_d, work / displacement,
+            q_fuel * xb_out[n - 1], q_wall)
+
+
+@_jit
+def _march_many(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
+                displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel,
+                diesel_share, soi, delay_scale, burn_scale, corrections, traces, scalars):
+    """:func:`_march` for M charges: ``traces`` (5, M, K), ``scalars`` (M, 9)."""
+    for m in range(p_ivc.shape[0]):
+        r = _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
+                   displacement, v_ivc, p_ivc[m], t_ivc[m], mr[m], speed[m], phi_di[m], phi_ng[m],
+                   x_o2[m], q_fuel[m], diesel_share[m], soi[m], delay_scale[m], burn_scale[m],
+                   corrections, traces[0, m], traces[1, m], traces[2, m], traces[3, m],
+                   traces[4, m])
+        for k in range(9):
+            scalars[m, k] = r[k]
+
+
+@_jit
+def _trapped_charge_one(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
+                        x_o2_residual, fired, v_ivc, out, k):
+    """:func:`gas_exchange.trapped_charge` of one charge into column k of ``out`` (20, M): the
+    fields of :data:`_CHARGE_FIELDS`, then those of :data:`_COMPOSITION_FIELDS`."""
+    ng_per_gas = (1.0 - egr) * (phi_ng if fired else 0.0) / _AFR_ST_NG
+    r_gas = 290.0
+    for _ in range(2):  # as the reference: R from the composition from the mass
+        m = p_ivc * 1e5 * v_ivc / (r_gas * t_ivc)
+        m_gas = max(m - m_residual, 1e-9) / (1.0 + ng_per_gas)
+        y_ng, y_b = ng_per_gas * m_gas / m, (egr * m_gas + m_residual) / m
+        r_gas = (1.0 - y_ng - y_b) * _R_AIR + y_ng * _R_CH4 + y_b * _R_BURNED
+    m = p_ivc * 1e5 * v_ivc / (r_gas * t_ivc)
+    m_gas = max(m - m_residual, 1e-9) / (1.0 + ng_per_gas)
+    m_air, m_egr, m_ng = (1.0 - egr) * m_gas, egr * m_gas, ng_per_gas * m_gas
+    m_diesel = phi_di * m_air / _AFR_ST_DIESEL if fired else 0.0
+    x_o2_intake = (1.0 - egr) * _X_O2_AIR + egr * x_o2_egr
+    o2 = x_o2_intake * m_gas + x_o2_residual * m_residual
+    eta_ng = 1.0 - _NG_SLIP * math.exp(-(max(phi_ng, 1e-6) - 0.2) / _NG_SLIP_DECAY)
+    o2_needed = eta_ng * m_ng * _O2_PER_NG + _DIESEL_EFFICIENCY * m_diesel * _O2_PER_DIESEL
+    o2_limit = min(1.0, o2 / max(o2_needed, 1e-30))
+    fuel_energy = m_ng * _LHV_NG + m_diesel * _LHV_DIESEL
+    q_fuel = o2_limit * (eta_ng * m_ng * _LHV_NG + _DIESEL_EFFICIENCY * m_diesel * _LHV_DIESEL)
+    has_fuel = fuel_energy > 0.0
+    values = (p_ivc, t_ivc, m, r_gas, speed, phi_di, phi_ng, o2 / m, q_fuel,
+              m_diesel * _LHV_DIESEL / max(fuel_energy, 1e-30) if has_fuel else 1.0,
+              m_air, m_egr, m_ng, m_diesel, m_residual,
+              m_residual / (m_air + m_ng + m_diesel + m_egr),
+              q_fuel / max(fuel_energy, 1e-30) if has_fuel else 0.0, x_o2_intake,
+              (o2 - o2_limit * o2_needed) / (m + m_diesel), fuel_energy)
+    for j in range(20):
+        out[j, k] = values[j]
+
+
+@_jit
+def _trapped_charge_many(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
+                         x_o2_residual, fired, v_ivc, out):
+    """:func:`_trapped_charge_one` of M charges ((M,) arrays)."""
+    for k in range(p_ivc.shape[0]):
+        _trapped_charge_one(p_ivc[k], t_ivc[k], speed[k], phi_di[k], phi_ng[k], egr[k],
+                            x_o2_egr[k], m_residual[k], x_o2_residual[k], fired[k], v_ivc, out, k)
+
+
+@_jit
+def _ivc_temperature(t_intake, t_residual, residual_mass_fraction):
+    """:func:`gas_exchange.ivc_temperature` (scalars or arrays)."""
+    return ((1.0 - residual_mass_fraction) * (t_intake + _INTAKE_WALL_HEATING)
+            + residual_mass_fraction * t_residual)
+
+
+@_jit
+def _residual_gas_many(p_evo, t_evo, p_exhaust, clearance_volume, m_out, t_out):
+    """:func:`gas_exchange.residual_gas` of M cycles."""
+    for k in range(p_evo.shape[0]):
+        gamma = 1.0 + _gamma_m1(t_evo[k])
+        t_r = t_evo[k] * (p_exhaust[k] / p_evo[k]) ** ((gamma - 1.0) / gamma)
+        t_out[k] = t_r
+        m_out[k] = p_exhaust[k] * 1e5 * clearance_volume / (_R_BURNED * t_r)
+
+
+# -- the Python interface ------------------------------------------------------------------------
+_SCALAR_FIELDS = ("soc", "ca50", "ignition_delay_ms", "ng_integral_at_soi", "premixed_fraction",
+                  "burn_duration_diffusion", "imep", "q_released", "q_wall")
+_CHARGE_FIELDS = ("p_ivc", "t_ivc", "mass", "r_gas", "speed", "phi_di", "phi_ng", "x_o2",
+                  "q_fuel", "diesel_share")
+_COMPOSITION_FIELDS = ("m_air", "m_egr", "m_ng", "m_diesel", "m_residual", "x_r",
+                       "combustion_efficiency", "x_o2_intake", "x_o2_exhaust", "fuel_energy")
+
+
+def _grid_arrays(grid: ref.GridGeometry) -> tuple:
+    """The grid's arrays as the kernel takes them (contiguous 1-D) and the grid-only part of
+    the wall heat, computed once per grid and kept on it."""
+    arrays = getattr(grid, "_kernel_arrays", None)
+    if arrays is None:
+        theta, vol, dlnv, dv, mid, area, dtheta = (
+            np.ascontiguousarray(np.ravel(a), dtype=float) for a in
+            (grid.theta, grid.volume, grid.dlnv, grid.dv, grid.mid, grid.area, grid.dtheta))
+        inv_v_mid = 0.5 * (1.0 / vol[1:] + 1.0 / vol[:-1])
+        wall_grid = inv_v_mid ** 0.8 * area * dtheta
+        g = grid.geometry
+        arrays = grid._kernel_arrays = (theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid,
+                                        wall_grid, float(g.bore), float(g.displacement),
+                                        float(grid.v_ivc))
+    return arrays
+
+
+def _column(x, m: int) -> np.ndarray:
+    """``x`` as a contiguous float (m,) array, without numpy's broadcasting machinery for the
+    common cases of the plant (a Python float, or already such an array)."""
+    if type(x) is np.ndarray and x.shape == (m,) and x.dtype == np.float64 \
+            and x.flags.c_contiguous:
+        return x
+    if isinstance(x, (float, int)):
+        return np.array((float(x),)) if m == 1 else np.full(m, float(x))
+    return np.ascontiguousarray(np.broadcast_to(np.asarray(x, dtype=float), (m,)))
+
+
+def _scalar(x) -> float:
+    """A float from a Python number or a one-element array."""
+    return float(x) if isinstance(x, (float, int)) else float(np.asarray(x, dtype=float).item())
+
+
+_GRID_MEMO: dict = {}
+
+
+def _grid(theta, geometry: EngineGeometry) -> ref.GridGeometry:
+    """:func:`cycle.grid_geometry`, remembering the last grid array passed in (the plant passes
+    the same array every cycle) so that it is not compared element by element each time."""
+    key = (id(theta), geometry)
+    hit = _GRID_MEMO.get(key)
+    if hit is not None and hit[0] is theta:
+        return hit[1]
+    grid = ref.grid_geometry(theta, geometry)
+    if theta is not None:
+        _GRID_MEMO.clear()
+        _GRID_MEMO[key] = (theta, grid)
+    return grid
+
+
+@functools.lru_cache(maxsize=16)
+def _v_ivc(geometry: EngineGeometry) -> float:
+    return float(geometry.volume(geometry.theta_ivc))
+
+
+def _compiled_closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1,
+                           theta=None, delay_scale=1.0, burn_scale=1.0,
+                           corrections: int = CORRECTIONS) -> ref.CycleResult:
+    grid = _grid(theta, geometry)
+    m = charge.mass.shape[0]
+    traces = np.empty((5, m, grid.theta.shape[0]))
+    if m == 1:  # one cycle (the plant): scalars in, no per-field array conversions
+        c = charge
+        r = _march(*_grid_arrays(grid), float(c.p_ivc[0]), float(c.t_ivc[0]),
+                   float(c.mass[0] * c.r_gas[0]), float(c.speed[0]), float(c.phi_di[0]),
+                   float(c.phi_ng[0]), float(c.x_o2[0]), float(c.q_fuel[0]),
+                   float(c.diesel_share[0]), *(_scalar(x) for x in (soi, delay_scale, burn_scale)),
+                   int(corrections), *traces[:, 0])
+        scalars = np.array(r)[None, :]
+        return ref.CycleResult(theta=grid.theta, pressure=traces[0], temperature=traces[1],
+                               p_motored=traces[2], burned_fraction=traces[3],
+                               p_evo=traces[0][:, -1], t_evo=traces[1][:, -1],
+                               **dict(zip(_SCALAR_FIELDS, scalars.T)))
+    scalars = np.empty((m, len(_SCALAR_FIELDS)))
+    _march_many(*_grid_arrays(grid), *(_column(x, m) for x in (
+        charge.p_ivc, charge.t_ivc, charge.mass * charge.r_gas, charge.speed, charge.phi_di,
+        charge.phi_ng, charge.x_o2, charge.q_fuel, charge.diesel_share, soi, delay_scale,
+        burn_scale)), int(corrections), traces, scalars)
+    return ref.CycleResult(theta=grid.theta, pressure=traces[0], temperature=traces[1],
+                           p_motored=traces[2], burned_fraction=traces[3],
+                           p_evo=traces[0][:, -1], t_evo=traces[1][:, -1],
+                           **dict(zip(_SCALAR_FIELDS, scalars.T)))
+
+
+def _compiled_trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
+                             x_o2_residual, fired, geometry: EngineGeometry = TABLE1):
+    args = (p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual, fired)
+    if all(type(a) is float or type(a) is int or type(a) is bool for a in args):
+        out = np.empty((20, 1))  # one cycle (the plant): no numpy broadcasting
+        _trapped_charge_one(*(float(a) for a in args[:9]), bool(fired), _v_ivc(geometry), out, 0)
+    else:
+        cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in args))
+        cols = [np.ascontiguousarray(c) for c in cols]
+        out = np.empty((20, cols[0].shape[0]))
+        _trapped_charge_many(*cols[:9], cols[9] != 0.0, _v_ivc(geometry), out)
+    charge = ref.Charge(**dict(zip(_CHARGE_FIELDS, out[:10])))
+    return gx.Composition(charge=charge, **dict(zip(_COMPOSITION_FIELDS, out[10:])))
+
+
+def _compiled_residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
+    p_evo = np.atleast_1d(np.asarray(p_evo, dtype=float))
+    m = p_evo.shape[0]
+    m_r, t_r = np.empty(m), np.empty(m)
+    _residual_gas_many(np.ascontiguousarray(p_evo), _column(t_evo, m), _column(p_exhaust, m),
+                       float(geometry.clearance_volume), m_r, t_r)
+    return m_r, t_r
+
+
+_state = {"name": None, "compile_s": None, "reason": _reason}
+
+
+def _compile() -> None:
+    """Compile (or load from the cache) every kernel on a small sample; on any failure fall back
+    to the reference with one warning."""
+    if _state["name"] is not None:
+        return
+    if _njit is None:
+        _fallback(_state["reason"])
+        return
+    t0 = time.perf_counter()
+    try:
+        comp = _compiled_trapped_charge(3.0, 380.0, 1200.0, 0.4, 0.4, 0.2, 0.1, 2e-4, 0.1, True)
+        res = _compiled_closed_cycle(comp.charge, -10.0)
+        _ivc_temperature(300.0, 800.0, 0.03)
+        _compiled_residual_gas(res.p_evo, res.t_evo, 3.3)
+        for corrections in (1,):  # the exact-mid-point variant used by the tests
+            _compiled_closed_cycle(comp.charge, -10.0, corrections=corrections)
+    except Exception as exc:  # numba typing/lowering errors, a broken LLVM, an unwritable cache
+        _fallback(f"the numba kernel did not compile ({type(exc).__name__}: {exc})")
+        return
+    _state.update(name="numba", compile_s=time.perf_counter() - t0)
+
+
+def _fallback(reason: str) -> None:
+    _state.update(name="numpy", compile_s=0.0, reason=reason)
+    warnings.warn(f"dualfuel_ros: the compiled closed-cycle kernel is not used ({reason}); "
+                  f"running the numpy reference implementation (slower: see dualfuel bench)",
+                  RuntimeWarning, stacklevel=3)
+
+
+def kernel_name() -> str:
+    """``"numba"`` when the compiled kernel runs, ``"numpy"`` when the reference does."""
+    _compile()
+    return _state["name"]
+
+
+def kernel_info() -> dict:
+    """Which implementation runs, the seconds its compilation (or cache load) took in this
+    process, whether it came from numba's cache, and why the reference runs if it does."""
+    _compile()
+    info = {"kernel": _state["name"], "compile_s": _state["compile_s"],
+            "reason": _state["reason"] if _state["name"] == "numpy" else ""}
+    if _state["name"] == "numba":
+        info["cache_hits"] = int(sum(_march_many.stats.cache_hits.values()))
+        info["cache_dir"] = os.environ.get("NUMBA_CACHE_DIR", "") or str(
+            Path(__file__).resolve().parent / "__pycache__")
+    return info
+
+
+def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, theta=None,
+                 delay_scale=1.0, burn_scale=1.0) -> ref.CycleResult:
+    """:func:`cycle.closed_cycle`, compiled: same arguments, same :class:`cycle.CycleResult`.
+
+    Parameters
+    ----------
+    charge : cycle.Charge
+        The trapped charge of M cycles at IVC.
+    soi : float or (M,) array
+        Start of injection, CAD aTDC.
+    geometry : EngineGeometry
+        The engine (default Table 1).
+    theta : (K,) array, optional
+        The crank grid (default :func:`cycle.crank_grid`).
+    delay_scale, burn_scale : float or (M,) array
+        Multipliers on the pilot ignition delay and the diffusion burn duration (1 = none).
+
+    Returns
+    -------
+    cycle.CycleResult
+        Traces (M, K) and per-cycle results, from the compiled march (see the module docstring)
+        or, when it is not available, from the numpy reference.
+    """
+    _compile()
+    if _state["name"] == "numba":
+        return _compiled_closed_cycle(charge, soi, geometry, theta, delay_scale, burn_scale)
+    return ref.closed_cycle(charge, np.asarray(soi, dtype=float), geometry, theta, delay_scale,
+                            burn_scale)
+
+
+def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,
+                   fired, geometry: EngineGeometry = TABLE1) -> gx.Composition:
+    """:func:`gas_exchange.trapped_charge`, compiled (same arguments and result)."""
+    _compile()
+    fn = _compiled_trapped_charge if _state["name"] == "numba" else gx.trapped_charge
+    return fn(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,
+              fired, geometry)
+
+
+def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
+    """:func:`gas_exchange.residual_gas`, compiled (same arguments and result)."""
+    _compile()
+    fn = _compiled_residual_gas if _state["name"] == "numba" else gx.residual_gas
+    return fn(p_evo, t_evo, p_exhaust, geometry)
+
+
+def ivc_temperature(t_intake, t_residual, residual_mass_fraction):
+    """:func:`gas_exchange.ivc_temperature`, compiled for Python floats (same result)."""
+    _compile()
+    if _state["name"] == "numba" and isinstance(residual_mass_fraction, float) \
+            and isinstance(t_intake, float) and isinstance(t_residual, float):
+        return _ivc_temperature(t_intake, t_residual, residual_mass_fraction)
+    return gx.ivc_temperature(t_intake, t_residual, residual_mass_fraction)
