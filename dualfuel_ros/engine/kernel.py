@@ -36,6 +36,7 @@ the numpy reference runs and one warning says so; :func:`kernel_name` tells whic
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
 import os
@@ -529,12 +530,13 @@ def _compile() -> None:
         return
     t0 = time.perf_counter()
     try:
-        comp = _compiled_trapped_charge(3.0, 380.0, 1200.0, 0.4, 0.4, 0.2, 0.1, 2e-4, 0.1, True)
-        res = _compiled_closed_cycle(comp.charge, -10.0)
+        # both paths of each function: one cycle (the plant) and M cycles (steady_state)
+        for p_ivc in (3.0, np.array([3.0, 3.5])):
+            comp = _compiled_trapped_charge(p_ivc, 380.0, 1200.0, 0.4, 0.4, 0.2, 0.1, 2e-4,
+                                            0.1, True)
+            res = _compiled_closed_cycle(comp.charge, -10.0)
+            _compiled_residual_gas(res.p_evo, res.t_evo, 3.3)
         _ivc_temperature(300.0, 800.0, 0.03)
-        _compiled_residual_gas(res.p_evo, res.t_evo, 3.3)
-        for corrections in (1,):  # the exact-mid-point variant used by the tests
-            _compiled_closed_cycle(comp.charge, -10.0, corrections=corrections)
     except Exception as exc:  # numba typing/lowering errors, a broken LLVM, an unwritable cache
         _fallback(f"the numba kernel did not compile ({type(exc).__name__}: {exc})")
         return
@@ -546,6 +548,23 @@ def _fallback(reason: str) -> None:
     warnings.warn(f"dualfuel_ros: the compiled closed-cycle kernel is not used ({reason}); "
                   f"running the numpy reference implementation (slower: see dualfuel bench)",
                   RuntimeWarning, stacklevel=3)
+
+
+@contextlib.contextmanager
+def implementation(name: str):
+    """Run the block with ``"numpy"`` (the reference) or ``"numba"`` (if it loaded), without a
+    warning: for A/B measurements and tests."""
+    _compile()
+    if name not in ("numpy", "numba"):
+        raise ValueError(f"implementation {name!r} must be numba or numpy")
+    if name == "numba" and _state["name"] != "numba":
+        raise RuntimeError(f"the numba kernel is not available ({_state['reason']})")
+    saved = _state["name"]
+    _state["name"] = name
+    try:
+        yield
+    finally:
+        _state["name"] = saved
 
 
 def kernel_name() -> str:
@@ -561,7 +580,8 @@ def kernel_info() -> dict:
     info = {"kernel": _state["name"], "compile_s": _state["compile_s"],
             "reason": _state["reason"] if _state["name"] == "numpy" else ""}
     if _state["name"] == "numba":
-        info["cache_hits"] = int(sum(_march_many.stats.cache_hits.values()))
+        info["cache_hits"] = int(sum(sum(f.stats.cache_hits.values()) for f in
+                                     (_march, _march_many, _trapped_charge_one)))
         info["cache_dir"] = os.environ.get("NUMBA_CACHE_DIR", "") or str(
             Path(__file__).resolve().parent / "__pycache__")
     return info

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
+import os
 import platform
 import resource
 import subprocess
@@ -24,13 +26,14 @@ from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.engine import gas_exchange as gx
-from dualfuel_ros.engine.cycle import closed_cycle
+from dualfuel_ros.engine import kernel
+from dualfuel_ros.engine.kernel import closed_cycle
 from dualfuel_ros.engine.plant import ATMOSPHERE, Demand, Engine
 from dualfuel_ros.model.coefficients import load_coefficients
 from dualfuel_ros.resources import config_path
 
 TARGETS = {
-    "plant_single": 2000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
+    "plant_single": 10000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
     "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
     "analyzer_us_per_cycle": 150.0,
 }
@@ -57,6 +60,135 @@ def plant_single(cycles: int) -> float:
     for _ in range(cycles):
         engine.run_cycle(-4.0)
     return _rate(cycles, time.perf_counter() - t0)
+
+
+def plant_single_numpy(cycles: int) -> float:
+    """:func:`plant_single` with the numpy reference closed cycle (today's numbers before the
+    compiled kernel, measured in the same run)."""
+    with kernel.implementation("numpy"):
+        return plant_single(cycles)
+
+
+def kernel_compile_times() -> dict:
+    """The compiled kernel's first-run compile time (empty numba cache) and its load time from
+    the cache, each measured in a fresh process the way a user's first and second run see it."""
+    code = ("import json, time\n"
+            "t0 = time.perf_counter()\n"
+            "from dualfuel_ros.engine import kernel\n"
+            "info = kernel.kernel_info()\n"
+            "info['import_and_compile_s'] = time.perf_counter() - t0\n"
+            "print(json.dumps(info))\n")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        runs = [json.loads(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                          capture_output=True, text=True).stdout.splitlines()[-1])
+                for _ in range(2)]
+    first, second = runs
+    return {"kernel": first["kernel"], "first_run_compile_s": first["compile_s"],
+            "cached_load_s": second["compile_s"], "cached_load_hits": second.get("cache_hits", 0),
+            "reason": first.get("reason", "")}
+
+
+def kernel_alone_us(repeats: int = 200) -> float:
+    """Microseconds of one closed cycle in the kernel alone (the plant's charge and SOI, no
+    gas exchange, sensors or Python bookkeeping): best of blocks."""
+    engine = Engine(Demand())
+    for _ in range(3):
+        engine.run_cycle(-4.0)
+    engine.start_cycle()
+    comp = engine._pending[0]
+    best = math.inf
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            closed_cycle(comp.charge, -4.0, engine.geometry, engine.theta)
+        best = min(best, (time.perf_counter() - t0) / repeats * 1e6)
+    engine.finish_cycle(-4.0)
+    return best
+
+
+def _op_loops():
+    """One compiled loop per operation (exp, log, sqrt, division, multiply-add), each summing
+    that operation over an array; None without numba."""
+    if kernel.kernel_name() != "numba":
+        return None
+    from numba import njit
+
+    def loop(op):
+        @njit(cache=False)
+        def run(a, reps):
+            s = 0.0
+            for _ in range(reps):
+                for x in a:
+                    s += op(x)
+            return s
+        return run
+
+    ops = {"exp": lambda x: math.exp(-x), "log": lambda x: math.log(x),
+           "sqrt": lambda x: math.sqrt(x), "div": lambda x: 1.0 / x,
+           "flop": lambda x: x * 1.0001}
+    return {name: loop(njit(fn)) for name, fn in ops.items()}
+
+
+def operation_costs_ns() -> dict | None:
+    """Throughput cost of one exp, log, sqrt, division and multiply-add in compiled code on this
+    machine, ns (best of 5 blocks; the accumulating add is included)."""
+    loops = _op_loops()
+    if loops is None:
+        return None
+    a = np.linspace(0.5, 5.0, 1429)
+    out = {}
+    for name, run in loops.items():
+        run(a, 1)
+        best = math.inf
+        for _ in range(5):
+            t0 = time.perf_counter()
+            run(a, 50)
+            best = min(best, time.perf_counter() - t0)
+        out[name] = best / (50 * a.size) * 1e9
+    return out
+
+
+def solver_operation_count(res, theta, soi: float) -> dict:
+    """Operations of the kernel's closed cycle (the plant's variant) for one cycle result, counted
+    the way :func:`kernel._march` executes them: per motored step 2 square roots, 2 divisions and
+    about 30 other flops; per Livengood-Wu step one exp (before SOI) or a log and an exp (after
+    it), 2 divisions, about 25 flops; per fired step 2 square roots, 2 + 3 divisions (Woschni's
+    combustion term by Newton), about 65 flops and one exp per Wiebe phase until its exponential
+    underflows."""
+    from dualfuel_ros.engine import heat_release as hr
+    n = theta.size - 1
+    step = float(np.mean(np.diff(theta)))
+    soc = float(res.soc[0])
+    i_soc = int(np.searchsorted(theta, soc)) if math.isfinite(soc) else n
+    n_fired = n - i_soc
+    n_pilot = max(int((soc - soi) / step), 0) if math.isfinite(soc) else 0
+    beyond = kernel._EXP_UNDERFLOW / hr.WIEBE_A
+    z_p = float(hr.PREMIXED_DURATION) * beyond ** (1.0 / kernel._M_P)
+    z_d = float(res.burn_duration_diffusion[0]) * beyond ** (1.0 / kernel._M_D)
+    n_wiebe = min(n_fired, int(z_p / step)) + min(n_fired, int(z_d / step))
+    return {"exp": i_soc + n_pilot + n_wiebe, "log": n_pilot, "sqrt": 2 * (n + n_fired),
+            "div": 2 * n + 2 * i_soc + 5 * n_fired,
+            "flop": 30 * n + 25 * i_soc + 65 * n_fired + 2 * n}
+
+
+def solver_limit(costs_ns: dict | None) -> dict:
+    """The kernel's floor from its operation count and this machine's cost per operation: the
+    time if every operation ran at full throughput with nothing waiting on the step before."""
+    engine = Engine(Demand())
+    for _ in range(3):
+        engine.run_cycle(-4.0)
+    engine.start_cycle()
+    comp = engine._pending[0]
+    res = closed_cycle(comp.charge, -4.0, engine.geometry, engine.theta)
+    engine.finish_cycle(-4.0)
+    counts = solver_operation_count(res, engine.theta, -4.0)
+    out = {"operations": counts}
+    if costs_ns:
+        out["cost_ns"] = costs_ns
+        out["limit_us"] = sum(counts[k] * costs_ns[k] for k in counts) * 1e-3
+        out["limit_cycles_per_s"] = 1e6 / out["limit_us"]
+    return out
 
 
 def plant_vectorised(points: int, repeats: int) -> float:
@@ -172,8 +304,15 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     n_plant = 300 if quick else 2000
     results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
                           f"{platform.python_version()}", "quick": quick}
-    say("plant, one cycle at a time (best of 3)")
+    say("compiled kernel: first-run compile and cached load, each in a fresh process")
+    results["kernel"] = {**kernel_compile_times(), "in_this_process": kernel.kernel_info()}
+    say(f"plant, one cycle at a time, {kernel.kernel_name()} kernel (best of 3)")
     results["plant_single"] = best_of(lambda: plant_single(n_plant))
+    say("plant, one cycle at a time, numpy reference (best of 3)")
+    results["plant_single_numpy"] = best_of(lambda: plant_single_numpy(max(n_plant // 10, 30)))
+    say("closed-cycle kernel alone, and its operation-count limit")
+    results["kernel_alone_us"] = kernel_alone_us()
+    results["solver_limit"] = solver_limit(operation_costs_ns())
     say("plant, vectorised over 256 operating points (best of 3)")
     results["plant_vectorised_256"] = best_of(lambda: plant_vectorised(256, 2 if quick else 8))
     say("combustion analyzer, one measured cycle at a time (best of 3)")
@@ -227,8 +366,23 @@ def table(r: dict) -> str:
         ratio = value / target if higher else target / value if value else float("inf")
         return "met" if ok else f"missed: {ratio:.2f} of target"
 
-    rows.append(("plant, crank-resolved cycles/s, one at a time", f"{r['plant_single']:.0f}",
-                 f">= {TARGETS['plant_single']:.0f}", verdict(r["plant_single"], TARGETS["plant_single"])))
+    k = r.get("kernel", {})
+    rows.append((f"plant, crank-resolved cycles/s, one at a time ({k.get('kernel', '?')} kernel)",
+                 f"{r['plant_single']:.0f}", f">= {TARGETS['plant_single']:.0f}",
+                 verdict(r["plant_single"], TARGETS["plant_single"])))
+    if "plant_single_numpy" in r:
+        rows.append(("plant, one at a time, numpy reference (before the kernel)",
+                     f"{r['plant_single_numpy']:.0f}", "-",
+                     f"kernel {r['plant_single'] / r['plant_single_numpy']:.1f}x faster"))
+    if k:
+        rows.append(("kernel: first-run compile / cached load in a new process, s",
+                     f"{k['first_run_compile_s']:.1f} / {k['cached_load_s']:.2f}", "-",
+                     "cache used" if k.get("cached_load_hits") else "-"))
+    lim = r.get("solver_limit", {})
+    if "kernel_alone_us" in r:
+        floor = f"{lim['limit_us']:.1f} us" if "limit_us" in lim else "-"
+        rows.append(("closed cycle in the kernel alone / its operation-count floor, us",
+                     f"{r['kernel_alone_us']:.1f}", floor, "-"))
     rows.append(("plant, cycles/s, 256 operating points per call", f"{r['plant_vectorised_256']:.0f}", "-", "-"))
     if "analyzer_us_per_cycle" in r:
         us = r["analyzer_us_per_cycle"]
@@ -284,17 +438,38 @@ inputs, 6 results and the true and measured pressure traces from the plant, the 
 3 + 1 from the adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
 
 
+def _plant_reason(r: dict) -> str:
+    """Where the plant's time goes: the kernel, its operation-count floor, the Python around it."""
+    plant_us = 1e6 / r["plant_single"]
+    k = r.get("kernel", {})
+    if k.get("kernel") != "numba" or "kernel_alone_us" not in r:
+        return (f"the plant costs {plant_us:.0f} us per crank-resolved cycle with the numpy "
+                f"reference ({k.get('reason', 'no compiled kernel')}): ~200 array operations of "
+                f"a few microseconds of interpreter and dispatch overhead each")
+    alone = r["kernel_alone_us"]
+    lim = r.get("solver_limit", {})
+    text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle: {alone:.0f} us in the "
+            f"compiled closed cycle (one march of 1429 crank angles, the fired trace branching "
+            f"off the motored one at SOC), {plant_us - alone:.0f} us of Python around it "
+            f"(trapped charge, residual gas, air path, 6 sensors, result objects)")
+    if "limit_us" in lim:
+        ops = lim["operations"]
+        text += (f"; the kernel's operation count ({ops['exp'] + ops['log']} exp/log, "
+                 f"{ops['sqrt']} sqrt, {ops['div']} divisions, {ops['flop']} flops) costs "
+                 f"{lim['limit_us']:.0f} us at this machine's full throughput "
+                 f"({lim['limit_cycles_per_s']:.0f} cycles/s), the kernel runs at "
+                 f"{lim['limit_us'] / alone * 100:.0f} % of that floor (each step waits on the "
+                 f"one before: a dependency chain, not throughput)")
+    if r["plant_single"] < TARGETS["plant_single"]:
+        text += (f"; the target needs {1e6 / TARGETS['plant_single']:.0f} us per cycle in all, "
+                 f"the Python part alone is {plant_us - alone:.0f} us")
+    return text
+
+
 def reasons(r: dict) -> list[str]:
     """Where the time goes, from the measured rates (ms per cycle, us per message)."""
-    plant_ms = 1e3 / r["plant_single"]
     loop_ms = 1e3 / r["loop_without_ros"]
-    out = [f"the plant costs {plant_ms:.2f} ms per crank-resolved cycle: 7 first-law solutions of the "
-           f"closed cycle on 1429 crank angles (3 for the motored trace, 4 for the fired one, Picard "
-           f"iterations on the Woschni wall heat) in numpy, where each of ~200 array operations of a "
-           f"cycle costs a few microseconds of interpreter and dispatch overhead; vectorised over 256 "
-           f"operating points it reaches {r['plant_vectorised_256']:.0f} cycles/s. A compiled kernel "
-           f"(numba or C) for the first-law pass would be needed for {TARGETS['plant_single']:.0f} "
-           f"single cycles/s; we kept the readable numpy",
+    out = [_plant_reason(r)] + [
            f"the same work without ROS (plant, both controllers, EGR estimator, schedule) takes "
            f"{loop_ms:.2f} ms per cycle: no graph can run faster than {r['loop_without_ros']:.0f} cycles/s here"]
     for key, label in (("graph_inprocess_events", "one process, EventsExecutor"),
