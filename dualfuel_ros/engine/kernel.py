@@ -442,20 +442,18 @@ def _scalar(x) -> float:
     return float(x) if isinstance(x, (float, int)) else float(np.asarray(x, dtype=float).item())
 
 
-_GRID_MEMO: dict = {}
+_LAST_GRID: list = [None, None, None]
 
 
 def _grid(theta, geometry: EngineGeometry) -> ref.GridGeometry:
-    """:func:`cycle.grid_geometry`, remembering the last grid array passed in (the plant passes
-    the same array every cycle) so that it is not compared element by element each time."""
-    key = (id(theta), geometry)
-    hit = _GRID_MEMO.get(key)
-    if hit is not None and hit[0] is theta:
-        return hit[1]
+    """:func:`cycle.grid_geometry`, remembering the last grid array and geometry objects passed
+    in (the plant passes the same ones every cycle): no element-by-element comparison then."""
+    last = _LAST_GRID
+    if theta is not None and theta is last[0] and geometry is last[1]:
+        return last[2]
     grid = ref.grid_geometry(theta, geometry)
     if theta is not None:
-        _GRID_MEMO.clear()
-        _GRID_MEMO[key] = (theta, grid)
+        last[:] = [theta, geometry, grid]
     return grid
 
 
@@ -610,7 +608,8 @@ def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, the
         Traces (M, K) and per-cycle results, from the compiled march (see the module docstring)
         or, when it is not available, from the numpy reference.
     """
-    _compile()
+    if _state["name"] is None:
+        _compile()
     if _state["name"] == "numba":
         return _compiled_closed_cycle(charge, soi, geometry, theta, delay_scale, burn_scale)
     return ref.closed_cycle(charge, np.asarray(soi, dtype=float), geometry, theta, delay_scale,
@@ -620,7 +619,8 @@ def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, the
 def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,
                    fired, geometry: EngineGeometry = TABLE1) -> gx.Composition:
     """:func:`gas_exchange.trapped_charge`, compiled (same arguments and result)."""
-    _compile()
+    if _state["name"] is None:
+        _compile()
     fn = _compiled_trapped_charge if _state["name"] == "numba" else gx.trapped_charge
     return fn(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,
               fired, geometry)
@@ -628,14 +628,16 @@ def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residua
 
 def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
     """:func:`gas_exchange.residual_gas`, compiled (same arguments and result)."""
-    _compile()
+    if _state["name"] is None:
+        _compile()
     fn = _compiled_residual_gas if _state["name"] == "numba" else gx.residual_gas
     return fn(p_evo, t_evo, p_exhaust, geometry)
 
 
 def ivc_temperature(t_intake, t_residual, residual_mass_fraction):
     """:func:`gas_exchange.ivc_temperature`, compiled for Python floats (same result)."""
-    _compile()
+    if _state["name"] is None:
+        _compile()
     if _state["name"] == "numba" and isinstance(residual_mass_fraction, float) \
             and isinstance(t_intake, float) and isinstance(t_residual, float):
         return _ivc_temperature(t_intake, t_residual, residual_mass_fraction)
