@@ -86,8 +86,11 @@ _EXP_UNDERFLOW = 37.5
 
 
 def _cache_dir_fallback() -> None:
-    """Point numba's cache (NUMBA_CACHE_DIR, unless the user set it) at a writable directory when
-    the package's own ``__pycache__`` is not writable (an installed, read-only package)."""
+    """Point numba's cache at a writable directory if the package's own is not.
+
+    Sets NUMBA_CACHE_DIR (unless the user set it) when the package's ``__pycache__`` is not
+    writable (an installed, read-only package): ~/.cache or the temporary directory.
+    """
     if os.environ.get("NUMBA_CACHE_DIR"):
         return
     pycache = Path(__file__).resolve().parent / "__pycache__"
@@ -106,7 +109,7 @@ def _cache_dir_fallback() -> None:
 
 
 def _load_numba():
-    """numba's ``njit`` and "", or None and the reason the compiled kernel is not used."""
+    """Import numba: its ``njit`` and "", or None and the reason the kernel is not used."""
     wanted = os.environ.get(KERNEL_ENV, "numba").strip().lower() or "numba"
     if wanted == "numpy":
         return None, f"{KERNEL_ENV}=numpy"
@@ -124,7 +127,14 @@ _njit, _reason = _load_numba()
 
 
 def _jit(fn):
-    return _njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})(fn) if _njit is not None else fn
+    """Compile ``fn`` with numba (cached on disk), or return it unchanged without numba.
+
+    fastmath only lets LLVM fuse multiply-adds and use reciprocals: no assumptions about NaN or
+    infinity, which the kernel uses to mark "no SOC yet".
+    """
+    if _njit is None:
+        return fn
+    return _njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})(fn)
 
 
 # -- compiled building blocks --------------------------------------------------------------------
@@ -142,7 +152,7 @@ def _gamma_m1(t):
 
 @_jit
 def _advance(t0, gm1, dlnv, heat, mr):
-    """The integrating-factor step: T_{i+1} from T_i, gamma - 1 and the net heat of the step."""
+    """Take the integrating-factor step: T_{i+1} from T_i, gamma - 1 and the step's net heat."""
     e_half = _exp_small(-0.5 * gm1 * dlnv)
     return t0 * e_half * e_half + e_half * heat * gm1 / mr
 
@@ -150,8 +160,11 @@ def _advance(t0, gm1, dlnv, heat, mr):
 @_jit
 def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref, p_mot_mid, cw,
                 corrections):
-    """Step i of the trace (tr, pr) on the reference's mid-point equations, ``corrections``
-    fixed-point evaluations from a linear extrapolation; returns (T_{i+1}, dQ_wall)."""
+    """Solve step i of the trace (tr, pr) on the reference's mid-point equations.
+
+    ``corrections`` fixed-point evaluations from a linear extrapolation; returns (T_{i+1},
+    dQ_wall).
+    """
     t0, p0 = tr[i], pr[i]
     t1 = 2.0 * t0 - tr[i - 1] if i > 0 else t0
     q_wall = 0.0
@@ -175,8 +188,10 @@ def _extrapolate(x, i):
 
 @_jit
 def _wiebe(theta, soc, beta_p, dth_p, dth_d):
-    """Double-Wiebe burned fraction at one crank angle (0 before SOC); exact 1 - 0 = 1 once a
-    phase's exponential underflows below half an ulp, as the reference computes it."""
+    """Double-Wiebe burned fraction at one crank angle (0 before SOC).
+
+    Once a phase's exponential is below half an ulp, 1 - exp is exactly 1, as in the reference.
+    """
     z = theta - soc
     if z <= 0.0:
         return 0.0
@@ -197,10 +212,10 @@ def _premixed(delay_ms, phi_di, diesel_share):
 
 
 @_jit
-def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement, v_ivc,
-           p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
+def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement,
+           v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
            soi, delay_scale, burn_scale, corrections, p_out, t_out, pm_out, xb_out, tm_out):
-    """The closed cycle of one charge.
+    """Run the closed cycle of one charge.
 
     Fills the (K,) traces: fired pressure and temperature, motored pressure, burned fraction,
     motored temperature. Returns (soc, ca50, ignition delay ms, phase-1 Livengood-Wu integral at
@@ -343,8 +358,11 @@ def _march_many(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, b
 @_jit
 def _trapped_charge_one(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
                         x_o2_residual, fired, v_ivc, out, k):
-    """:func:`gas_exchange.trapped_charge` of one charge into column k of ``out`` (20, M): the
-    fields of :data:`_CHARGE_FIELDS`, then those of :data:`_COMPOSITION_FIELDS`."""
+    """Compose one trapped charge as :func:`gas_exchange.trapped_charge` does.
+
+    Into column k of ``out`` (20, M): the fields of :data:`_CHARGE_FIELDS`, then those of
+    :data:`_COMPOSITION_FIELDS`.
+    """
     ng_per_gas = (1.0 - egr) * (phi_ng if fired else 0.0) / _AFR_ST_NG
     r_gas = 290.0
     for _ in range(2):  # as the reference: R from the composition from the mass
@@ -410,8 +428,10 @@ _COMPOSITION_FIELDS = ("m_air", "m_egr", "m_ng", "m_diesel", "m_residual", "x_r"
 
 
 def _grid_arrays(grid: ref.GridGeometry) -> tuple:
-    """The grid's arrays as the kernel takes them (contiguous 1-D) and the grid-only part of
-    the wall heat, computed once per grid and kept on it."""
+    """Return the grid's arrays as the kernel takes them (contiguous 1-D).
+
+    With the grid-only part of the wall heat; computed once per grid and kept on it.
+    """
     arrays = getattr(grid, "_kernel_arrays", None)
     if arrays is None:
         theta, vol, dlnv, dv, mid, area, dtheta = (
@@ -427,8 +447,11 @@ def _grid_arrays(grid: ref.GridGeometry) -> tuple:
 
 
 def _column(x, m: int) -> np.ndarray:
-    """``x`` as a contiguous float (m,) array, without numpy's broadcasting machinery for the
-    common cases of the plant (a Python float, or already such an array)."""
+    """Return ``x`` as a contiguous float (m,) array.
+
+    Without numpy's broadcasting machinery in the plant's cases (a Python float, or already
+    such an array).
+    """
     if type(x) is np.ndarray and x.shape == (m,) and x.dtype == np.float64 \
             and x.flags.c_contiguous:
         return x
@@ -438,7 +461,7 @@ def _column(x, m: int) -> np.ndarray:
 
 
 def _scalar(x) -> float:
-    """A float from a Python number or a one-element array."""
+    """Return a float from a Python number or a one-element array."""
     return float(x) if isinstance(x, (float, int)) else float(np.asarray(x, dtype=float).item())
 
 
@@ -446,8 +469,10 @@ _LAST_GRID: list = [None, None, None]
 
 
 def _grid(theta, geometry: EngineGeometry) -> ref.GridGeometry:
-    """:func:`cycle.grid_geometry`, remembering the last grid array and geometry objects passed
-    in (the plant passes the same ones every cycle): no element-by-element comparison then."""
+    """Return :func:`cycle.grid_geometry`, remembering the last grid and geometry objects.
+
+    The plant passes the same ones every cycle: then no element-by-element comparison.
+    """
     last = _LAST_GRID
     if theta is not None and theta is last[0] and geometry is last[1]:
         return last[2]
@@ -519,8 +544,10 @@ _state = {"name": None, "compile_s": None, "reason": _reason}
 
 
 def _compile() -> None:
-    """Compile (or load from the cache) every kernel on a small sample; on any failure fall back
-    to the reference with one warning."""
+    """Compile (or load from the cache) every kernel on a small sample.
+
+    On any failure fall back to the reference with one warning.
+    """
     if _state["name"] is not None:
         return
     if _njit is None:
@@ -550,8 +577,10 @@ def _fallback(reason: str) -> None:
 
 @contextlib.contextmanager
 def implementation(name: str):
-    """Run the block with ``"numpy"`` (the reference) or ``"numba"`` (if it loaded), without a
-    warning: for A/B measurements and tests."""
+    """Run the block with ``"numpy"`` (the reference) or ``"numba"`` (if it loaded).
+
+    Without a warning: for A/B measurements and tests.
+    """
     _compile()
     if name not in ("numpy", "numba"):
         raise ValueError(f"implementation {name!r} must be numba or numpy")
@@ -572,8 +601,11 @@ def kernel_name() -> str:
 
 
 def kernel_info() -> dict:
-    """Which implementation runs, the seconds its compilation (or cache load) took in this
-    process, whether it came from numba's cache, and why the reference runs if it does."""
+    """Describe the implementation that runs.
+
+    Its name, the seconds its compilation (or cache load) took in this process, how many
+    functions came from numba's cache, and why the reference runs if it does.
+    """
     _compile()
     info = {"kernel": _state["name"], "compile_s": _state["compile_s"],
             "reason": _state["reason"] if _state["name"] == "numpy" else ""}

@@ -26,6 +26,7 @@ from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.engine import gas_exchange as gx
+from dualfuel_ros.engine import heat_release as hr
 from dualfuel_ros.engine import kernel
 from dualfuel_ros.engine.kernel import closed_cycle
 from dualfuel_ros.engine.plant import ATMOSPHERE, Demand, Engine
@@ -63,15 +64,20 @@ def plant_single(cycles: int) -> float:
 
 
 def plant_single_numpy(cycles: int) -> float:
-    """:func:`plant_single` with the numpy reference closed cycle (today's numbers before the
-    compiled kernel, measured in the same run)."""
+    """Measure :func:`plant_single` with the numpy reference closed cycle.
+
+    The numbers before the compiled kernel, measured in the same run.
+    """
     with kernel.implementation("numpy"):
         return plant_single(cycles)
 
 
 def kernel_compile_times() -> dict:
-    """The compiled kernel's first-run compile time (empty numba cache) and its load time from
-    the cache, each measured in a fresh process the way a user's first and second run see it."""
+    """Measure the compiled kernel's first-run compile time and its load time from the cache.
+
+    Each in a fresh process (the first with an empty numba cache), the way a user's first and
+    second run see it.
+    """
     code = ("import json, time\n"
             "t0 = time.perf_counter()\n"
             "from dualfuel_ros.engine import kernel\n"
@@ -90,8 +96,10 @@ def kernel_compile_times() -> dict:
 
 
 def kernel_alone_us(repeats: int = 200) -> float:
-    """Microseconds of one closed cycle in the kernel alone (the plant's charge and SOI, no
-    gas exchange, sensors or Python bookkeeping): best of blocks."""
+    """Measure one closed cycle in the kernel alone, us (best of blocks).
+
+    The plant's charge and SOI, without gas exchange, sensors or Python bookkeeping.
+    """
     engine = Engine(Demand())
     for _ in range(3):
         engine.run_cycle(-4.0)
@@ -108,8 +116,10 @@ def kernel_alone_us(repeats: int = 200) -> float:
 
 
 def _op_loops():
-    """One compiled loop per operation (exp, log, sqrt, division, multiply-add), each summing
-    that operation over an array; None without numba."""
+    """Compile one loop per operation (exp, log, sqrt, division, multiply-add).
+
+    Each sums that operation over an array; None without numba.
+    """
     if kernel.kernel_name() != "numba":
         return None
     from numba import njit
@@ -131,8 +141,10 @@ def _op_loops():
 
 
 def operation_costs_ns() -> dict | None:
-    """Throughput cost of one exp, log, sqrt, division and multiply-add in compiled code on this
-    machine, ns (best of 5 blocks; the accumulating add is included)."""
+    """Measure the throughput cost of compiled exp, log, sqrt, division and multiply-add, ns.
+
+    Best of 5 blocks on this machine; the accumulating add is included.
+    """
     loops = _op_loops()
     if loops is None:
         return None
@@ -150,13 +162,14 @@ def operation_costs_ns() -> dict | None:
 
 
 def solver_operation_count(res, theta, soi: float) -> dict:
-    """Operations of the kernel's closed cycle (the plant's variant) for one cycle result, counted
-    the way :func:`kernel._march` executes them: per motored step 2 square roots, 2 divisions and
-    about 30 other flops; per Livengood-Wu step one exp (before SOI) or a log and an exp (after
-    it), 2 divisions, about 25 flops; per fired step 2 square roots, 2 + 3 divisions (Woschni's
-    combustion term by Newton), about 65 flops and one exp per Wiebe phase until its exponential
-    underflows."""
-    from dualfuel_ros.engine import heat_release as hr
+    """Count the operations of the kernel's closed cycle (the plant's variant) for one cycle.
+
+    Counted the way :func:`kernel._march` executes them: per motored step 2 square roots, 2
+    divisions and about 30 other flops; per Livengood-Wu step one exp (before SOI) or a log and
+    an exp (after it), 2 divisions, about 25 flops; per fired step 2 square roots, 2 + 3
+    divisions (Woschni's combustion term by Newton), about 65 flops and one exp per Wiebe phase
+    until its exponential underflows.
+    """
     n = theta.size - 1
     step = float(np.mean(np.diff(theta)))
     soc = float(res.soc[0])
@@ -173,8 +186,10 @@ def solver_operation_count(res, theta, soi: float) -> dict:
 
 
 def solver_limit(costs_ns: dict | None) -> dict:
-    """The kernel's floor from its operation count and this machine's cost per operation: the
-    time if every operation ran at full throughput with nothing waiting on the step before."""
+    """Estimate the kernel's floor from its operation count and this machine's cost per op.
+
+    The time if every operation ran at full throughput with nothing waiting on the step before.
+    """
     engine = Engine(Demand())
     for _ in range(3):
         engine.run_cycle(-4.0)
