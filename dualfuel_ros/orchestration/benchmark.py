@@ -200,8 +200,10 @@ def solver_limit(costs_ns: dict | None) -> dict:
     counts = solver_operation_count(res, engine.theta, -4.0)
     out = {"operations": counts}
     if costs_ns:
+        # the floor counts the operations that cannot overlap much in a sequential march (the
+        # special functions and divisions); the flops run beside them on the other ports
         out["cost_ns"] = costs_ns
-        out["limit_us"] = sum(counts[k] * costs_ns[k] for k in counts) * 1e-3
+        out["limit_us"] = sum(counts[k] * costs_ns[k] for k in counts if k != "flop") * 1e-3
         out["limit_cycles_per_s"] = 1e6 / out["limit_us"]
     return out
 
@@ -396,7 +398,7 @@ def table(r: dict) -> str:
     lim = r.get("solver_limit", {})
     if "kernel_alone_us" in r:
         floor = f"{lim['limit_us']:.1f} us" if "limit_us" in lim else "-"
-        rows.append(("closed cycle in the kernel alone / its operation-count floor, us",
+        rows.append(("closed cycle in the kernel alone / operation-count floor, us",
                      f"{r['kernel_alone_us']:.1f}", floor, "-"))
     rows.append(("plant, cycles/s, 256 operating points per call", f"{r['plant_vectorised_256']:.0f}", "-", "-"))
     if "analyzer_us_per_cycle" in r:
@@ -469,12 +471,12 @@ def _plant_reason(r: dict) -> str:
             f"(trapped charge, residual gas, air path, 6 sensors, result objects)")
     if "limit_us" in lim:
         ops = lim["operations"]
-        text += (f"; the kernel's operation count ({ops['exp'] + ops['log']} exp/log, "
-                 f"{ops['sqrt']} sqrt, {ops['div']} divisions, {ops['flop']} flops) costs "
-                 f"{lim['limit_us']:.0f} us at this machine's full throughput "
-                 f"({lim['limit_cycles_per_s']:.0f} cycles/s), the kernel runs at "
-                 f"{lim['limit_us'] / alone * 100:.0f} % of that floor (each step waits on the "
-                 f"one before: a dependency chain, not throughput)")
+        text += (f"; the kernel's {ops['exp'] + ops['log']} exp/log, {ops['sqrt']} sqrt and "
+                 f"{ops['div']} divisions cost {lim['limit_us']:.0f} us at this machine's "
+                 f"measured throughput (a floor of {lim['limit_cycles_per_s']:.0f} cycles/s for "
+                 f"the kernel); it takes {alone / lim['limit_us']:.1f}x that: the other "
+                 f"~{ops['flop'] // 1000}k flops and the step-to-step dependency chain of a "
+                 f"sequential march (each step needs the temperature of the one before)")
     if r["plant_single"] < TARGETS["plant_single"]:
         text += (f"; the target needs {1e6 / TARGETS['plant_single']:.0f} us per cycle in all, "
                  f"the Python part alone is {plant_us - alone:.0f} us")
