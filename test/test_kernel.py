@@ -61,12 +61,15 @@ def converged_reference(monkeypatch, charge, soi, delay, burn):
 
 @pytest.fixture(scope="module")
 def table2():
-    return charges(table2_points())
+    """Charges, SOI and variability over Table 2, and the converged reference's cycles there."""
+    charge, soi, delay, burn = charges(table2_points())
+    with pytest.MonkeyPatch.context() as mp:
+        ref = converged_reference(mp, charge, soi, delay, burn)
+    return charge, soi, delay, burn, ref
 
 
-def test_exact_variant_equals_converged_reference_to_1e_6(table2, monkeypatch):
-    charge, soi, delay, burn = table2
-    ref = converged_reference(monkeypatch, charge, soi, delay, burn)
+def test_exact_variant_equals_converged_reference_to_1e_6(table2):
+    charge, soi, delay, burn, ref = table2
     res = kernel._compiled_closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn,
                                         corrections=4)
     assert np.all(np.isfinite(ref.soc)) and np.all(np.isfinite(ref.ca50))
@@ -80,9 +83,8 @@ def test_exact_variant_equals_converged_reference_to_1e_6(table2, monkeypatch):
                                    atol=1e-12, err_msg=name)
 
 
-def test_plant_kernel_within_tolerance_of_converged_reference(table2, monkeypatch):
-    charge, soi, delay, burn = table2
-    ref = converged_reference(monkeypatch, charge, soi, delay, burn)
+def test_plant_kernel_within_tolerance_of_converged_reference(table2):
+    charge, soi, delay, burn, ref = table2
     res = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn)
     assert kernel.CORRECTIONS == 0  # the fast variant is the one tested here
     assert np.max(np.abs(res.soc - ref.soc)) < 0.02
@@ -95,7 +97,7 @@ def test_plant_kernel_within_tolerance_of_converged_reference(table2, monkeypatc
 
 
 def test_single_cycle_path_equals_vectorised_path(table2):
-    charge, soi, delay, burn = table2
+    charge, soi, delay, burn, _ = table2
     many = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn)
     for k in (0, 77, 128, len(soi) - 1):
         one = kernel.closed_cycle(cycle.Charge(**{f: getattr(charge, f)[k:k + 1] for f in

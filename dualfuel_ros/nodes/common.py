@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from typing import Callable
 
@@ -215,6 +216,37 @@ class Health:
         self.pub.publish(msg)
 
 
+NODE_EXECUTOR = "events"
+"""Executor of a node executable: ``events`` (rclpy's EventsExecutor) or ``single`` (the
+SingleThreadedExecutor of ``rclpy.spin``). ``dualfuel bench`` measures the graph with
+``--processes`` with both (``graph_processes`` and ``graph_processes_single``); the
+EventsExecutor runs it about twice as fast."""
+
+
+def spin(node: Node, kind: str | None = None) -> None:
+    """Spin ``node`` until its context shuts down.
+
+    With the executor ``kind`` (default :data:`NODE_EXECUTOR`; the environment variable
+    DUALFUEL_NODE_EXECUTOR overrides it).
+    """
+    kind = kind or os.environ.get("DUALFUEL_NODE_EXECUTOR", NODE_EXECUTOR)
+    if kind == "single":
+        rclpy.spin(node)
+        return
+    if kind != "events":
+        raise ValueError(f"DUALFUEL_NODE_EXECUTOR={kind!r} must be events or single")
+    from rclpy.experimental import EventsExecutor
+    executor = EventsExecutor(context=node.context)
+    try:
+        executor.add_node(node)
+        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
+        # context shuts down (Ctrl-C), and a signal is handled between callbacks as rclpy.spin does
+        while node.context.ok():
+            interrupts.spin_once(executor, 0.1)
+    finally:
+        executor.shutdown()
+
+
 def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     """The demo_nodes_py main() pattern: init, spin, catch Ctrl-C and external shutdown.
 
@@ -235,7 +267,7 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     try:
         if not interrupts.requested():
             node = factory()
-            rclpy.spin(node)
+            spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:  # rcl's RCLError among them

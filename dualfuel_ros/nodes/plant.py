@@ -19,6 +19,7 @@ reported.
 
 from __future__ import annotations
 
+import array
 import math
 import time
 
@@ -320,7 +321,8 @@ class PlantNode(Node):
                                        out.pressure_measured)):
             arr = Float64MultiArray()
             arr.layout.dim = [dim]
-            arr.data = trace.tolist()
+            # an array.array is taken as it is; a list is checked element by element (~0.2 ms)
+            arr.data = array.array("d", np.ascontiguousarray(trace, dtype=float).tobytes())
             publisher.publish(arr)
         name = self._name(c)
         if out.soi_lost:

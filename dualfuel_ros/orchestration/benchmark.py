@@ -283,6 +283,19 @@ def graph(case, **kwargs) -> dict:
             **{k: float(v) for k, v in st.items() if k.startswith("soi_delay_")}}
 
 
+def graph_with_node_executor(case, kind: str) -> dict:
+    """:func:`graph` with ``--processes`` and the node executables on executor ``kind``."""
+    saved = os.environ.get("DUALFUEL_NODE_EXECUTOR")
+    os.environ["DUALFUEL_NODE_EXECUTOR"] = kind
+    try:
+        return graph(case, processes=True)
+    finally:
+        if saved is None:
+            del os.environ["DUALFUEL_NODE_EXECUTOR"]
+        else:
+            os.environ["DUALFUEL_NODE_EXECUTOR"] = saved
+
+
 def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1):
     """Return case 1's first operating point at ``speed`` for ``duration`` s.
 
@@ -342,8 +355,10 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     for kind in ("events", "single"):
         say(f"closed loop through the ROS graph, lockstep, one process, {kind} executor")
         results[f"graph_inprocess_{kind}"] = graph(case, executor=kind)
-    say("closed loop through the ROS graph, lockstep, --processes")
+    say("closed loop through the ROS graph, lockstep, --processes (nodes on the EventsExecutor)")
     results["graph_processes"] = graph(case, processes=True)
+    say("closed loop through the ROS graph, lockstep, --processes, nodes on rclpy.spin")
+    results["graph_processes_single"] = graph_with_node_executor(case, "single")
     n_rt = realtime_cycles or (250 if quick else 10000)
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
     results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0), realtime=True)
@@ -409,7 +424,9 @@ def table(r: dict) -> str:
     rows.append(("closed loop without ROS, cycles/s", f"{base:.0f}", "-", "ratio 1.00"))
     for key, label, target in (("graph_inprocess_events", "graph in one process, EventsExecutor", "graph_inprocess"),
                                ("graph_inprocess_single", "graph in one process, SingleThreadedExecutor", "graph_inprocess"),
-                               ("graph_processes", "graph with --processes", "graph_processes")):
+                               ("graph_processes", "graph with --processes", "graph_processes"),
+                               ("graph_processes_single", "graph with --processes, rclpy.spin",
+                                "graph_processes")):
         g = r[key]
         rows.append((f"{label}, cycles/s (ratio to no ROS)", f"{g['cycles_per_s']:.0f} ({g['cycles_per_s'] / base:.2f})",
                      f">= {TARGETS[target]:.0f}", verdict(g["cycles_per_s"], TARGETS[target])))
@@ -491,7 +508,8 @@ def reasons(r: dict) -> list[str]:
            f"{loop_ms:.2f} ms per cycle: no graph can run faster than {r['loop_without_ros']:.0f} cycles/s here"]
     for key, label in (("graph_inprocess_events", "one process, EventsExecutor"),
                        ("graph_inprocess_single", "one process, SingleThreadedExecutor"),
-                       ("graph_processes", "--processes")):
+                       ("graph_processes", "--processes"),
+                       ("graph_processes_single", "--processes with rclpy.spin in the nodes")):
         g_ms = 1e3 / r[key]["cycles_per_s"]
         per_msg = (g_ms - loop_ms) * 1e3 / MESSAGES_PER_CYCLE
         out.append(f"{label}: {g_ms:.2f} ms per cycle, {g_ms - loop_ms:.2f} ms more than without ROS, "
