@@ -123,41 +123,44 @@ def _load_numba():
     return njit, ""
 
 
-_njit, _reason = _load_numba()
+_KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate", "_wiebe",
+            "_premixed", "_march", "_march_many", "_trapped_charge_one", "_trapped_charge_many",
+            "_ivc_temperature", "_residual_gas_many")
+"""The functions below that numba compiles, on first use (importing numba takes most of a
+second, which a program that never runs a cycle should not pay)."""
 
 
-def _jit(fn):
-    """Compile ``fn`` with numba (cached on disk), or return it unchanged without numba.
+def _jit_all(njit) -> None:
+    """Replace every function of :data:`_KERNELS` by its numba dispatcher (cached on disk).
 
     fastmath only lets LLVM fuse multiply-adds and use reciprocals: no assumptions about NaN or
     infinity, which the kernel uses to mark "no SOC yet".
     """
-    if _njit is None:
-        return fn
-    return _njit(cache=True, nogil=True, error_model="numpy", fastmath={"contract", "arcp"})(fn)
+    names = globals()
+    for name in _KERNELS:
+        fn = names[name]
+        if not hasattr(fn, "py_func"):
+            names[name] = njit(cache=True, nogil=True, error_model="numpy",
+                               fastmath={"contract", "arcp"})(fn)
 
 
 # -- compiled building blocks --------------------------------------------------------------------
-@_jit
 def _exp_small(x):
     """exp(x) for |x| < 0.01 by its Taylor series to x^5 (relative error < 2e-15)."""
     return 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x * (1.0 / 120.0)))))
 
 
-@_jit
 def _gamma_m1(t):
     """gamma(T) - 1 of :func:`thermo.gamma_of_temperature`."""
     return min(max(0.40 - 8.0e-5 * (t - 300.0), 0.24), 0.40)
 
 
-@_jit
 def _advance(t0, gm1, dlnv, heat, mr):
     """Take the integrating-factor step: T_{i+1} from T_i, gamma - 1 and the step's net heat."""
     e_half = _exp_small(-0.5 * gm1 * dlnv)
     return t0 * e_half * e_half + e_half * heat * gm1 / mr
 
 
-@_jit
 def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref, p_mot_mid, cw,
                 corrections):
     """Solve step i of the trace (tr, pr) on the reference's mid-point equations.
@@ -180,13 +183,11 @@ def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref
     return t1, q_wall
 
 
-@_jit
 def _extrapolate(x, i):
     """Value at i + 1/2 of the quadratic through x[i-3], x[i-2], x[i-1]."""
     return 4.375 * x[i - 1] - 5.25 * x[i - 2] + 1.875 * x[i - 3]
 
 
-@_jit
 def _wiebe(theta, soc, beta_p, dth_p, dth_d):
     """Double-Wiebe burned fraction at one crank angle (0 before SOC).
 
@@ -204,14 +205,12 @@ def _wiebe(theta, soc, beta_p, dth_p, dth_d):
     return beta_p * wp + (1.0 - beta_p) * wd
 
 
-@_jit
 def _premixed(delay_ms, phi_di, diesel_share):
     """:func:`heat_release.premixed_fraction` of one cycle."""
     beta = 1.0 - _WATSON_A * phi_di ** _WATSON_B / max(delay_ms, 1e-3) ** _WATSON_C
     return min(max(min(max(beta, 0.0), 1.0) * diesel_share, 0.02), 0.9)
 
 
-@_jit
 def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement,
            v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
            soi, delay_scale, burn_scale, corrections, p_out, t_out, pm_out, xb_out, tm_out):
@@ -340,7 +339,6 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             q_fuel * xb_out[n - 1], q_wall)
 
 
-@_jit
 def _march_many(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
                 displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel,
                 diesel_share, soi, delay_scale, burn_scale, corrections, traces, scalars):
@@ -355,7 +353,6 @@ def _march_many(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, b
             scalars[m, k] = r[k]
 
 
-@_jit
 def _trapped_charge_one(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
                         x_o2_residual, fired, v_ivc, out, k):
     """Compose one trapped charge as :func:`gas_exchange.trapped_charge` does.
@@ -392,7 +389,6 @@ def _trapped_charge_one(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_re
         out[j, k] = values[j]
 
 
-@_jit
 def _trapped_charge_many(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual,
                          x_o2_residual, fired, v_ivc, out):
     """:func:`_trapped_charge_one` of M charges ((M,) arrays)."""
@@ -401,14 +397,12 @@ def _trapped_charge_many(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_r
                             x_o2_egr[k], m_residual[k], x_o2_residual[k], fired[k], v_ivc, out, k)
 
 
-@_jit
 def _ivc_temperature(t_intake, t_residual, residual_mass_fraction):
     """:func:`gas_exchange.ivc_temperature` (scalars or arrays)."""
     return ((1.0 - residual_mass_fraction) * (t_intake + _INTAKE_WALL_HEATING)
             + residual_mass_fraction * t_residual)
 
 
-@_jit
 def _residual_gas_many(p_evo, t_evo, p_exhaust, clearance_volume, m_out, t_out):
     """:func:`gas_exchange.residual_gas` of M cycles."""
     for k in range(p_evo.shape[0]):
@@ -540,7 +534,7 @@ def _compiled_residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = T
     return m_r, t_r
 
 
-_state = {"name": None, "compile_s": None, "reason": _reason}
+_state = {"name": None, "compile_s": None, "reason": ""}
 
 
 def _compile() -> None:
@@ -550,11 +544,13 @@ def _compile() -> None:
     """
     if _state["name"] is not None:
         return
-    if _njit is None:
-        _fallback(_state["reason"])
-        return
     t0 = time.perf_counter()
+    njit, reason = _load_numba()
+    if njit is None:
+        _fallback(reason)
+        return
     try:
+        _jit_all(njit)
         # both paths of each function: one cycle (the plant) and M cycles (steady_state)
         for p_ivc in (3.0, np.array([3.0, 3.5])):
             comp = _compiled_trapped_charge(p_ivc, 380.0, 1200.0, 0.4, 0.4, 0.2, 0.1, 2e-4,
