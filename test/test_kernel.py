@@ -53,10 +53,15 @@ def charges(points, seed=2):
     return comp.charge, points["soi_cad"], delay, burn
 
 
-def converged_reference(monkeypatch, charge, soi, delay, burn):
+T_WALLS = np.linspace(430.0, 470.0, 177)
+"""A wall temperature per point (the six-cylinder engine's cylinders differ in it)."""
+
+
+def converged_reference(monkeypatch, charge, soi, delay, burn, t_wall=450.0):
     monkeypatch.setattr(cycle, "MOTORED_PASSES", CONVERGED_PASSES)
     monkeypatch.setattr(cycle, "FIRED_PASSES", CONVERGED_PASSES)
-    return cycle.closed_cycle(charge, np.asarray(soi), delay_scale=delay, burn_scale=burn)
+    return cycle.closed_cycle(charge, np.asarray(soi), delay_scale=delay, burn_scale=burn,
+                              t_wall=t_wall)
 
 
 @pytest.fixture(scope="module")
@@ -64,14 +69,14 @@ def table2():
     """Charges, SOI and variability over Table 2, and the converged reference's cycles there."""
     charge, soi, delay, burn = charges(table2_points())
     with pytest.MonkeyPatch.context() as mp:
-        ref = converged_reference(mp, charge, soi, delay, burn)
+        ref = converged_reference(mp, charge, soi, delay, burn, T_WALLS)
     return charge, soi, delay, burn, ref
 
 
 def test_exact_variant_equals_converged_reference_to_1e_6(table2):
     charge, soi, delay, burn, ref = table2
     res = kernel._compiled_closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn,
-                                        corrections=4)
+                                        t_wall=T_WALLS, corrections=4)
     assert np.all(np.isfinite(ref.soc)) and np.all(np.isfinite(ref.ca50))
     for name in ("soc", "ca50"):
         np.testing.assert_allclose(getattr(res, name), getattr(ref, name), rtol=0, atol=1e-6,
@@ -85,7 +90,7 @@ def test_exact_variant_equals_converged_reference_to_1e_6(table2):
 
 def test_plant_kernel_within_tolerance_of_converged_reference(table2):
     charge, soi, delay, burn, ref = table2
-    res = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn)
+    res = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn, t_wall=T_WALLS)
     assert kernel.CORRECTIONS == 0  # the fast variant is the one tested here
     assert np.max(np.abs(res.soc - ref.soc)) < 0.02
     assert np.max(np.abs(res.ca50 - ref.ca50)) < 0.02
@@ -98,12 +103,12 @@ def test_plant_kernel_within_tolerance_of_converged_reference(table2):
 
 def test_single_cycle_path_equals_vectorised_path(table2):
     charge, soi, delay, burn, _ = table2
-    many = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn)
+    many = kernel.closed_cycle(charge, soi, delay_scale=delay, burn_scale=burn, t_wall=T_WALLS)
     for k in (0, 77, 128, len(soi) - 1):
         one = kernel.closed_cycle(cycle.Charge(**{f: getattr(charge, f)[k:k + 1] for f in
                                                   kernel._CHARGE_FIELDS}),
                                   float(soi[k]), delay_scale=float(delay[k]),
-                                  burn_scale=float(burn[k]))
+                                  burn_scale=float(burn[k]), t_wall=float(T_WALLS[k]))
         np.testing.assert_array_equal(one.pressure[0], many.pressure[k])
         assert one.ca50[0] == many.ca50[k] and one.soc[0] == many.soc[k]
 

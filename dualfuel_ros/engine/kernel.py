@@ -63,7 +63,7 @@ KERNEL_ENV = "DUALFUEL_KERNEL"
 """Environment variable choosing the implementation: ``numba`` (default) or ``numpy``."""
 
 # constants bound as module globals: numba freezes them into the compiled code
-_W_C1, _W_C2, _T_WALL = ht.WOSCHNI_C1, ht.WOSCHNI_C2_COMBUSTION, ht.T_WALL
+_W_C1, _W_C2 = ht.WOSCHNI_C1, ht.WOSCHNI_C2_COMBUSTION
 _WOSCHNI_COEFF = ht.WOSCHNI_COEFF
 _WIEBE_A, _M_P, _M_D = hr.WIEBE_A, hr.PREMIXED_SHAPE + 1.0, hr.DIFFUSION_SHAPE + 1.0
 _X_O2_AIR = th.X_O2_AIR
@@ -162,7 +162,7 @@ def _advance(t0, gm1, dlnv, heat, mr):
 
 
 def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref, p_mot_mid, cw,
-                corrections):
+                t_wall, corrections):
     """Solve step i of the trace (tr, pr) on the reference's mid-point equations.
 
     ``corrections`` fixed-point evaluations from a linear extrapolation; returns (T_{i+1},
@@ -178,7 +178,7 @@ def _step_exact(tr, pr, i, v1, dlnv, area, dt, mr, dq, w_motion, burning, c2_ref
         if burning:
             w += c2_ref * max(100.0 * (p_mid - p_mot_mid), 0.0)
         h = cw * (100.0 * p_mid * w) ** 0.8 * math.exp(-0.55 * math.log(t_mid))
-        q_wall = h * area * (t_mid - _T_WALL) * dt
+        q_wall = h * area * (t_mid - t_wall) * dt
         t1 = _advance(t0, _gamma_m1(t_mid), dlnv, dq - q_wall, mr)
     return t1, q_wall
 
@@ -213,8 +213,9 @@ def _premixed(delay_ms, phi_di, diesel_share):
 
 def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement,
            v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
-           soi, delay_scale, burn_scale, corrections, p_out, t_out, pm_out, xb_out, tm_out):
-    """Run the closed cycle of one charge.
+           soi, delay_scale, burn_scale, t_wall, corrections, p_out, t_out, pm_out, xb_out,
+           tm_out):
+    """Run the closed cycle of one charge (wall temperature ``t_wall``, K).
 
     Fills the (K,) traces: fired pressure and temperature, motored pressure, burned fraction,
     motored temperature. Returns (soc, ca50, ignition delay ms, phase-1 Livengood-Wu integral at
@@ -255,11 +256,11 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         # the motored trace, which is the fired one until SOC
         if corrections == 0 and i >= 3:
             t_mid = _extrapolate(tm_out, i)
-            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - _T_WALL)
+            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - t_wall)
             tm1 = _advance(tm_out[i], _gamma_m1(t_mid), dlnv[i], -qw, mr)
         else:
             tm1, qw = _step_exact(tm_out, pm_out, i, vol[i + 1], dlnv[i], area[i], dt, mr, 0.0,
-                                  w_motion, False, 0.0, 0.0, cw, max(corrections, 1))
+                                  w_motion, False, 0.0, 0.0, cw, t_wall, max(corrections, 1))
         tm_out[i + 1] = tm1
         pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
         if lw_open:  # Eqn 7: methane alone before SOI, the pilot in the charge after it
@@ -296,7 +297,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         burning = mid[i] > soc
         if corrections == 0:
             t_mid = _extrapolate(t_out, i)
-            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - _T_WALL)
+            qw = c_wall * wall_grid[i] * math.sqrt(math.sqrt(t_mid)) * (t_mid - t_wall)
             if burning:
                 x = c_rise * inv_v_mid[i] * (t_mid - _extrapolate(tm_out, i))
                 if x > 0.0:  # (1 + x)^0.8 as y^4, y the fifth root, by Newton from the last one
@@ -312,7 +313,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         else:
             tf1, qw = _step_exact(t_out, p_out, i, vol[i + 1], dlnv[i], area[i], dt, mr, dq,
                                   w_motion, burning, c2_ref, 0.5 * (pm_out[i] + pm_out[i + 1]),
-                                  cw, corrections)
+                                  cw, t_wall, corrections)
         t_out[i + 1] = tf1
         p_out[i + 1] = mr * tf1 / vol[i + 1] * 1e-5
         xb_out[i + 1] = xb1
@@ -341,13 +342,14 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
 
 def _march_many(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
                 displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel,
-                diesel_share, soi, delay_scale, burn_scale, corrections, traces, scalars):
+                diesel_share, soi, delay_scale, burn_scale, t_wall, corrections, traces,
+                scalars):
     """:func:`_march` for M charges: ``traces`` (5, M, K), ``scalars`` (M, 9)."""
     for m in range(p_ivc.shape[0]):
         r = _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
                    displacement, v_ivc, p_ivc[m], t_ivc[m], mr[m], speed[m], phi_di[m], phi_ng[m],
                    x_o2[m], q_fuel[m], diesel_share[m], soi[m], delay_scale[m], burn_scale[m],
-                   corrections, traces[0, m], traces[1, m], traces[2, m], traces[3, m],
+                   t_wall[m], corrections, traces[0, m], traces[1, m], traces[2, m], traces[3, m],
                    traces[4, m])
         for k in range(9):
             scalars[m, k] = r[k]
@@ -477,12 +479,13 @@ def _grid(theta, geometry: EngineGeometry) -> ref.GridGeometry:
 
 
 @functools.lru_cache(maxsize=16)
-def _v_ivc(geometry: EngineGeometry) -> float:
+def ivc_volume(geometry: EngineGeometry = TABLE1) -> float:
+    """Return the cylinder volume at IVC, m^3 (computed once per geometry)."""
     return float(geometry.volume(geometry.theta_ivc))
 
 
 def _compiled_closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1,
-                           theta=None, delay_scale=1.0, burn_scale=1.0,
+                           theta=None, delay_scale=1.0, burn_scale=1.0, t_wall=ht.T_WALL,
                            corrections: int = CORRECTIONS) -> ref.CycleResult:
     grid = _grid(theta, geometry)
     m = charge.mass.shape[0]
@@ -492,7 +495,8 @@ def _compiled_closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = T
         r = _march(*_grid_arrays(grid), float(c.p_ivc[0]), float(c.t_ivc[0]),
                    float(c.mass[0] * c.r_gas[0]), float(c.speed[0]), float(c.phi_di[0]),
                    float(c.phi_ng[0]), float(c.x_o2[0]), float(c.q_fuel[0]),
-                   float(c.diesel_share[0]), *(_scalar(x) for x in (soi, delay_scale, burn_scale)),
+                   float(c.diesel_share[0]),
+                   *(_scalar(x) for x in (soi, delay_scale, burn_scale, t_wall)),
                    int(corrections), *traces[:, 0])
         scalars = np.array(r)[None, :]
         return ref.CycleResult(theta=grid.theta, pressure=traces[0], temperature=traces[1],
@@ -503,7 +507,7 @@ def _compiled_closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = T
     _march_many(*_grid_arrays(grid), *(_column(x, m) for x in (
         charge.p_ivc, charge.t_ivc, charge.mass * charge.r_gas, charge.speed, charge.phi_di,
         charge.phi_ng, charge.x_o2, charge.q_fuel, charge.diesel_share, soi, delay_scale,
-        burn_scale)), int(corrections), traces, scalars)
+        burn_scale, t_wall)), int(corrections), traces, scalars)
     return ref.CycleResult(theta=grid.theta, pressure=traces[0], temperature=traces[1],
                            p_motored=traces[2], burned_fraction=traces[3],
                            p_evo=traces[0][:, -1], t_evo=traces[1][:, -1],
@@ -515,12 +519,12 @@ def _compiled_trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr,
     args = (p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual, fired)
     if all(type(a) is float or type(a) is int or type(a) is bool for a in args):
         out = np.empty((20, 1))  # one cycle (the plant): no numpy broadcasting
-        _trapped_charge_one(*(float(a) for a in args[:9]), bool(fired), _v_ivc(geometry), out, 0)
+        _trapped_charge_one(*(float(a) for a in args[:9]), bool(fired), ivc_volume(geometry), out, 0)
     else:
         cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in args))
         cols = [np.ascontiguousarray(c) for c in cols]
         out = np.empty((20, cols[0].shape[0]))
-        _trapped_charge_many(*cols[:9], cols[9] != 0.0, _v_ivc(geometry), out)
+        _trapped_charge_many(*cols[:9], cols[9] != 0.0, ivc_volume(geometry), out)
     charge = ref.Charge(**dict(zip(_CHARGE_FIELDS, out[:10])))
     return gx.Composition(charge=charge, **dict(zip(_COMPOSITION_FIELDS, out[10:])))
 
@@ -614,7 +618,7 @@ def kernel_info() -> dict:
 
 
 def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, theta=None,
-                 delay_scale=1.0, burn_scale=1.0) -> ref.CycleResult:
+                 delay_scale=1.0, burn_scale=1.0, t_wall=ht.T_WALL) -> ref.CycleResult:
     """:func:`cycle.closed_cycle`, compiled: same arguments, same :class:`cycle.CycleResult`.
 
     Parameters
@@ -629,6 +633,8 @@ def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, the
         The crank grid (default :func:`cycle.crank_grid`).
     delay_scale, burn_scale : float or (M,) array
         Multipliers on the pilot ignition delay and the diffusion burn duration (1 = none).
+    t_wall : float or (M,) array
+        Wall temperature, K (default :data:`heat_transfer.T_WALL`).
 
     Returns
     -------
@@ -639,9 +645,10 @@ def closed_cycle(charge: ref.Charge, soi, geometry: EngineGeometry = TABLE1, the
     if _state["name"] is None:
         _compile()
     if _state["name"] == "numba":
-        return _compiled_closed_cycle(charge, soi, geometry, theta, delay_scale, burn_scale)
+        return _compiled_closed_cycle(charge, soi, geometry, theta, delay_scale, burn_scale,
+                                      t_wall)
     return ref.closed_cycle(charge, np.asarray(soi, dtype=float), geometry, theta, delay_scale,
-                            burn_scale)
+                            burn_scale, t_wall)
 
 
 def trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual,

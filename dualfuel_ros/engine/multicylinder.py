@@ -25,8 +25,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from dualfuel_ros.engine import kernel
 from dualfuel_ros.engine.airpath import EgrPath
-from dualfuel_ros.engine.cycle import closed_cycle, crank_grid
+from dualfuel_ros.engine.cycle import crank_grid
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.heat_transfer import T_WALL
 from dualfuel_ros.engine.plant import (
@@ -232,9 +233,9 @@ class _Cylinder:
 
     def run(self, comp, soi_applied: float, theta, delay_scale=1.0, burn_scale=1.0):
         """Run the closed cycle with the injector's own timing offset on the applied SOI."""
-        return closed_cycle(comp.charge, np.array([soi_applied + self.deviation.injector_timing]),
-                            self.geometry, theta, delay_scale=delay_scale, burn_scale=burn_scale,
-                            t_wall=self.t_wall)
+        return kernel.closed_cycle(comp.charge, soi_applied + self.deviation.injector_timing,
+                                   self.geometry, theta, delay_scale=delay_scale,
+                                   burn_scale=burn_scale, t_wall=self.t_wall)
 
 
 class MultiCylinderEngine:

@@ -116,7 +116,7 @@ def compose_charge(demand: Demand, fired: bool, residual_mass: float, residual_t
         The trapped charge and T_IVC, K.
     """
     p_ivc = demand.p_im
-    pv = p_ivc * 1e5 * kernel._v_ivc(geometry)
+    pv = p_ivc * 1e5 * kernel.ivc_volume(geometry)
     t_ivc = demand.t_im + gx.INTAKE_WALL_HEATING
     for _ in range(4):
         y_r = residual_mass * r_gas * t_ivc / pv
@@ -323,7 +323,8 @@ class Engine:
         x_o2_exhaust = X_O2_AIR
         for _ in range(6):
             comp, t_ivc = self._compose(self.demand, fired=True)
-            res = kernel.closed_cycle(comp.charge, self.config.initial_soi, self.geometry, self.theta)
+            res = kernel.closed_cycle(comp.charge, self.config.initial_soi, self.geometry,
+                                      self.theta)
             self._residual_mass, self._residual_t = self._residual(res, self.demand)
             x_o2_exhaust = self._residual_o2 = float(comp.x_o2_exhaust[0])
             self.airpath = EgrPath(self.demand.egr, x_o2_exhaust, self.config.egr_delay,
