@@ -519,7 +519,8 @@ def _compiled_trapped_charge(p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr,
     args = (p_ivc, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, m_residual, x_o2_residual, fired)
     if all(type(a) is float or type(a) is int or type(a) is bool for a in args):
         out = np.empty((20, 1))  # one cycle (the plant): no numpy broadcasting
-        _trapped_charge_one(*(float(a) for a in args[:9]), bool(fired), ivc_volume(geometry), out, 0)
+        _trapped_charge_one(*(float(a) for a in args[:9]), bool(fired), ivc_volume(geometry),
+                            out, 0)
     else:
         cols = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=float)) for a in args))
         cols = [np.ascontiguousarray(c) for c in cols]
