@@ -246,13 +246,15 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
 
     References
     ----------
-    .. [1] J. B. Heywood, Internal Combustion Engine Fundamentals, McGraw-Hill, 1988, Ch. 12 (Woschni's correlation, Eqn 12.19).
+    .. [1] J. B. Heywood, Internal Combustion Engine Fundamentals, McGraw-Hill, 1988, Ch. 12
+       (Woschni's correlation, Eqn 12.19).
     """
     grid = grid_geometry(theta, geometry)
     m_r = (charge.mass * charge.r_gas)[:, None]
     dt = grid.dtheta / (6.0 * charge.speed[:, None])
     # Woschni's V_d T_r / (p_r V_r) with the reference state at IVC, K/kPa
-    ref = geometry.displacement * charge.t_ivc[:, None] / (100.0 * charge.p_ivc[:, None] * grid.v_ivc)
+    ref = (geometry.displacement * charge.t_ivc[:, None]
+           / (100.0 * charge.p_ivc[:, None] * grid.v_ivc))
     sp = geometry.mean_piston_speed(charge.speed)[:, None]
     if p_motored is not None and soc is not None:
         burning = grid.mid[None, :] > np.nan_to_num(soc, nan=np.inf)[:, None]
@@ -271,7 +273,8 @@ def solve_first_law(theta, charge: Charge, dq_comb=None, p_motored=None, soc=Non
 
     def wall_heat(t, p):
         t_mid = 0.5 * (t[:, 1:] + t[:, :-1])
-        h = woschni_coefficient(0.5 * (p[:, 1:] + p[:, :-1]), t_mid, geometry.bore, sp, p_mot_mid, ref, burning)
+        h = woschni_coefficient(0.5 * (p[:, 1:] + p[:, :-1]), t_mid, geometry.bore, sp,
+                                p_mot_mid, ref, burning)
         return t_mid, h * grid.area * (t_mid - t_wall) * dt
 
     for _ in range(passes):
@@ -329,7 +332,8 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     fired = charge.q_fuel > 0.0
     soc = np.where(fired, soc, np.nan)
     delay_ms = (soc - soi) / (6.0 * charge.speed) * 1e3
-    beta_p = hr.premixed_fraction(np.nan_to_num(delay_ms, nan=1.0), charge.phi_di, charge.diesel_share)
+    beta_p = hr.premixed_fraction(np.nan_to_num(delay_ms, nan=1.0), charge.phi_di,
+                                  charge.diesel_share)
     dth_p, dth_d = hr.burn_durations(charge.speed, charge.x_o2, charge.phi_di, charge.phi_ng)
     dth_d = dth_d * np.asarray(burn_scale)
     x_b = hr.double_wiebe(theta, soc, beta_p, dth_p, dth_d)
@@ -341,6 +345,7 @@ def closed_cycle(charge: Charge, soi, geometry: EngineGeometry = TABLE1, theta=N
     ca50 = np.where(fired, crossing_angle(theta, x_b / x_end, 0.5), np.nan)
     return CycleResult(
         theta=theta, pressure=p, temperature=t, p_motored=p_mot, burned_fraction=x_b, soc=soc,
-        ca50=ca50, ignition_delay_ms=delay_ms, ng_integral_at_soi=ng_share, premixed_fraction=beta_p,
+        ca50=ca50, ignition_delay_ms=delay_ms, ng_integral_at_soi=ng_share,
+        premixed_fraction=beta_p,
         burn_duration_diffusion=dth_d, imep=work / geometry.displacement * 1e-5,
         q_released=dq.sum(axis=1), q_wall=q_wall.sum(axis=1), p_evo=p[:, -1], t_evo=t[:, -1])

@@ -28,6 +28,7 @@ class CycleAssembler:
 
     @property
     def topics(self):
+        """The topics whose messages make up a cycle."""
         return tuple(self.lags)
 
     def add(self, topic: str, value) -> list[tuple[int, dict]]:
@@ -36,8 +37,10 @@ class CycleAssembler:
         done = []
         while True:
             k = self.next_cycle
-            if any(k >= lag and not q for (t, lag), q in zip(self.lags.items(), self._queues.values())):
+            if any(k >= lag and not q
+                   for (t, lag), q in zip(self.lags.items(), self._queues.values())):
                 return done
-            values = {t: (q.popleft() if k >= self.lags[t] else None) for t, q in self._queues.items()}
+            values = {t: (q.popleft() if k >= self.lags[t] else None)
+                      for t, q in self._queues.items()}
             self.next_cycle += 1
             done.append((k, values))

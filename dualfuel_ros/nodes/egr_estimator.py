@@ -1,5 +1,8 @@
 """egr_estimator: EGR fraction from the O2 sensors, Eqn 69, one estimate per engine cycle.
 
+A cycle's estimate is published once its ambient, intake and exhaust O2 readings have all
+arrived. Run it alone with::
+
     ros2 run dualfuel_ros egr_estimator --ros-args -p egr_initial:=0.25
 """
 
@@ -10,19 +13,28 @@ from std_msgs.msg import Float64
 
 from dualfuel_ros.control.steps import EgrStep
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CycleSubscription, Health, float_param, run_node
+from dualfuel_ros.nodes.common import (
+    CYCLE_PUB_QOS,
+    CycleSubscription,
+    Health,
+    float_param,
+    run_node,
+)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
 INPUTS = (topics.O2_AMBIENT, topics.O2_INTAKE, topics.O2_EXHAUST)
 
 
 class EgrEstimatorNode(Node):
+    """The EGR estimator node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("egr_estimator", **kwargs)
         self.step = EgrStep(
-            egr_initial=float_param(self, "egr_initial", 0.0, "estimate held until Eqn 69 is defined "
-                                    "(e.g. while the engine is motored)", 0.0, 0.9),
-            egr_max=float_param(self, "egr_max", 0.9, "estimates are clipped to [0, egr_max]", 0.01, 0.95))
+            egr_initial=float_param(self, "egr_initial", 0.0, "estimate held until Eqn 69 is "
+                                    "defined (e.g. while the engine is motored)", 0.0, 0.9),
+            egr_max=float_param(self, "egr_max", 0.9, "estimates are clipped to [0, egr_max]",
+                                0.01, 0.95))
         self.pub = self.create_publisher(Float64, topics.EGR_ESTIMATE, CYCLE_PUB_QOS)
         self.cycles = CycleAssembler(INPUTS)
         self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
@@ -38,6 +50,7 @@ class EgrEstimatorNode(Node):
 
 
 def main(args=None):
+    """Run the EGR estimator node until shutdown; return the exit status."""
     return run_node(EgrEstimatorNode, "egr_estimator", args)
 
 

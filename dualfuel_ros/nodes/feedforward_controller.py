@@ -1,9 +1,10 @@
-"""feedforward_controller: model-based SOI, Eqn 71.
+r"""feedforward_controller: model-based SOI, Eqn 71.
 
 From the measured IVC state, the EGR estimate and the reference CA50. The per-cycle logic is
-``dualfuel_ros.control.steps.FeedforwardStep``.
+``dualfuel_ros.control.steps.FeedforwardStep``. Run it alone with::
 
-    ros2 run dualfuel_ros feedforward_controller --ros-args --params-file config/params/model_paper.yaml
+    ros2 run dualfuel_ros feedforward_controller \
+        --ros-args --params-file config/params/model_paper.yaml
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ class FeedforwardNode(SoiControllerNode):
 
 
 def main(args=None):
+    """Run the feedforward controller node until shutdown; return the exit status."""
     return run_node(FeedforwardNode, "feedforward_controller", args)
 
 

@@ -2,6 +2,7 @@
 
 On every /clock message (one per cycle, from the plant) it publishes the reference CA50 and the
 operating-point demands (speed, intake-manifold state, fuelling, EGR command) for that instant.
+Run it alone with::
 
     ros2 run dualfuel_ros test_bench --ros-args -p case_file:=config/cases/case1.yaml
 """
@@ -22,28 +23,49 @@ from dualfuel_ros.simtime import clock_seconds
 
 
 def resolve_case(path: str) -> Path:
-    """A case file path as given, else relative to the package's config/cases/."""
+    """Find a case file: the path as given, else a name in the package's ``config/cases/``.
+
+    Parameters
+    ----------
+    path : str
+        A file path, or the name of a case file in ``config/cases/`` with or without ``.yaml``.
+
+    Returns
+    -------
+    pathlib.Path
+        The case file.
+
+    Raises
+    ------
+    ValueError
+        If neither the path nor a file of that name in ``config/cases/`` exists.
+    """
     p = Path(path)
     if p.is_file():
         return p
     for candidate in (config_path("cases", path), config_path("cases", f"{path}.yaml")):
         if candidate.is_file():
             return candidate
-    raise ValueError(f"case_file {path!r} not found (looked in the current folder and {config_path('cases')})")
+    raise ValueError(f"case_file {path!r} not found (looked in the current folder and "
+                     f"{config_path('cases')})")
 
 
 class EngineTestBenchNode(Node):
+    """The engine test bench node (see the module docstring)."""
+
     def __init__(self, **kwargs):
         super().__init__("test_bench", **kwargs)
         name = str_param(self, "case_file", "case1.yaml", "case file to play (path, or a name in "
                          "config/cases/)")
         self.case = load_case(resolve_case(name))
         self.pub_ref = self.create_publisher(Float64, topics.CA50_REF, CYCLE_PUB_QOS)
-        self.pub = {k: self.create_publisher(Float64, t, CYCLE_PUB_QOS) for k, t in topics.DEMAND.items()}
+        self.pub = {k: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
+                    for k, t in topics.DEMAND.items()}
         self.sub = CycleSubscription(self, Clock, topics.CLOCK, self._on_clock)
         self.cycle = 0
         self.health = Health(self)
-        self.health.set("ok", f"playing {self.case.name}: {self.case.description}", case=self.case.name)
+        self.health.set("ok", f"playing {self.case.name}: {self.case.description}",
+                        case=self.case.name)
 
     def _on_clock(self, msg: Clock):
         t = clock_seconds(msg.clock.sec, msg.clock.nanosec)
@@ -55,6 +77,7 @@ class EngineTestBenchNode(Node):
 
 
 def main(args=None):
+    """Run the test bench node until shutdown; return the exit status."""
     return run_node(EngineTestBenchNode, "test_bench", args)
 
 

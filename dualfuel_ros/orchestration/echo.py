@@ -17,12 +17,17 @@ from dualfuel_ros.nodes.topics import resolve
 from dualfuel_ros.orchestration.recording import message_class
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
-                      reliability=ReliabilityPolicy.BEST_AVAILABLE, durability=DurabilityPolicy.VOLATILE)
+                      reliability=ReliabilityPolicy.BEST_AVAILABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 """Matches reliable and best-effort publishers; volatile, so it shows new messages only."""
 
 
 def to_plain(msg):
-    """A ROS message as nested dicts/lists of plain Python values, fields in declaration order."""
+    """Convert a ROS message to nested dicts/lists of plain Python values.
+
+    Fields keep their declaration order; numpy arrays become lists and a one-byte field (such
+    as ``DiagnosticStatus.level``) becomes its number.
+    """
     if hasattr(msg, "get_fields_and_field_types"):
         return {f: to_plain(getattr(msg, f)) for f in msg.get_fields_and_field_types()}
     if hasattr(msg, "tolist"):
@@ -35,15 +40,34 @@ def to_plain(msg):
 
 
 def to_yaml(msg) -> str:
-    """A message in the block YAML layout of ``ros2 topic echo``."""
-    return yaml.safe_dump(to_plain(msg), default_flow_style=False, sort_keys=False, width=1000).rstrip("\n")
+    """Format a message in the block YAML layout of ``ros2 topic echo``."""
+    return yaml.safe_dump(to_plain(msg), default_flow_style=False, sort_keys=False,
+                          width=1000).rstrip("\n")
 
 
 def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None,
          namespace: str = "") -> int:
-    """Print messages on ``topic`` until ``count`` are shown or Ctrl-C. Waits up to ``wait`` s
-    for the topic to appear. A relative ``topic`` (``engine/ca50``) is resolved in ``namespace``
-    as :func:`dualfuel_ros.nodes.topics.resolve` does. Returns a process exit status."""
+    """Print messages on ``topic`` until ``count`` are shown or Ctrl-C.
+
+    Parameters
+    ----------
+    topic : str
+        Topic name; a relative one (``engine/ca50``) is resolved in ``namespace`` as
+        :func:`dualfuel_ros.nodes.topics.resolve` does.
+    count : int, optional
+        Number of messages to print; None prints until Ctrl-C.
+    wait : float
+        Seconds to wait for the topic to appear.
+    stream : file-like, optional
+        Where the messages go (default stdout).
+    namespace : str
+        Namespace for a relative ``topic``.
+
+    Returns
+    -------
+    int
+        Process exit status: 0, or 2 when the topic did not appear within ``wait`` s.
+    """
     stream = stream or sys.stdout
     topic = resolve(topic, namespace)
     ctx = Context()
@@ -62,7 +86,8 @@ def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None,
                 break
             if time.monotonic() > deadline:
                 print(f"dualfuel echo: topic {topic} not found within {wait:g} s "
-                      f"(is the graph running on ROS_DOMAIN_ID the same as here?)", file=sys.stderr)
+                      f"(is the graph running on ROS_DOMAIN_ID the same as here?)",
+                      file=sys.stderr)
                 return 2
             interrupts.spin_once(executor, 0.05)
         pytype = message_class(msgtype)

@@ -40,8 +40,8 @@ def parity(actual, predicted, name: str, path, subtitle: str = "", axis_names=No
     x_name, y_name = axis_names or (f"{name} from the virtual engine", f"{name} predicted")
     ax.set_xlabel(f"{x_name} (CAD aTDC)")
     ax.set_ylabel(f"{y_name} (CAD aTDC)")
-    ax.set_title(f"{name}: error SD {np.std(err):.3f} CAD, max {np.max(np.abs(err)):.3f} CAD\n{subtitle}",
-                 fontsize=9)
+    ax.set_title(f"{name}: error SD {np.std(err):.3f} CAD, "
+                 f"max {np.max(np.abs(err)):.3f} CAD\n{subtitle}", fontsize=9)
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     return _save(fig, path)
@@ -58,10 +58,13 @@ def case_figure(case, traces: dict, path) -> Path:
     for controller, tr in traces.items():
         t = tr["time"]
         if not ref_drawn:
-            ax1.step(t, tr["ca50_ref"], where="post", color="tab:red", lw=1.2, label="reference CA50")
+            ax1.step(t, tr["ca50_ref"], where="post", color="tab:red", lw=1.2,
+                     label="reference CA50")
             ref_drawn = True
-        ax1.plot(t, tr["ca50"], ".-", ms=3, lw=0.8, color=COLORS.get(controller), label=f"CA50, {controller}")
-        ax2.plot(t, tr["soi"], ".-", ms=3, lw=0.8, color=COLORS.get(controller), label=f"SOI, {controller}")
+        ax1.plot(t, tr["ca50"], ".-", ms=3, lw=0.8, color=COLORS.get(controller),
+                 label=f"CA50, {controller}")
+        ax2.plot(t, tr["soi"], ".-", ms=3, lw=0.8, color=COLORS.get(controller),
+                 label=f"SOI, {controller}")
     for at in case.change_times():
         for ax in (ax1, ax2):
             ax.axvline(at, color="0.6", lw=0.6, ls=":")

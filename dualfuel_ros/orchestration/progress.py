@@ -7,8 +7,20 @@ import time
 
 
 class Progress:
-    """``Progress("calibrate").step("data set", 300, 1054)`` prints
-    ``[calibrate   12.3 s] data set 300/1054`` (at most every ``every`` seconds unless final)."""
+    """Throttled progress lines of one job, each stamped with the seconds since it started.
+
+    ``Progress("calibrate").step("data set", 300, 1054)`` prints
+    ``[calibrate   12.3 s] data set 300/1054`` (at most every ``every`` seconds unless final).
+
+    Parameters
+    ----------
+    job : str
+        Name shown at the start of each line.
+    stream : file-like, optional
+        Where the lines go (default stderr).
+    every : float
+        Minimum seconds between two reports that are not final.
+    """
 
     def __init__(self, job: str, stream=None, every: float = 0.5):
         self.job = job
@@ -18,9 +30,11 @@ class Progress:
         self._last = -1e9
 
     def elapsed(self) -> float:
+        """Return the seconds since this job's progress started."""
         return time.perf_counter() - self.t0
 
     def say(self, text: str) -> None:
+        """Print ``text`` now, stamped with the job name and elapsed time."""
         print(f"[{self.job} {self.elapsed():6.1f} s] {text}", file=self.stream, flush=True)
         self._last = self.elapsed()
 
@@ -30,12 +44,16 @@ class Progress:
             self.say(text)
 
     def step(self, what: str, done: int, total: int) -> None:
+        """Report ``done``/``total`` of ``what``, throttled unless ``done`` reached ``total``."""
         if done >= total or self.elapsed() - self._last >= self.every:
             self.say(f"{what} {done}/{total}")
 
     def bar(self, what: str, done: int, total: int, seconds: float, width: int = 30) -> None:
-        """A progress bar with rate and ETA, e.g. ``scenarios [#####.....] 300/1000
-        12.5/s ETA 56 s``, at most every ``every`` seconds unless final."""
+        """Report a progress bar with rate and ETA, throttled unless ``done`` reached ``total``.
+
+        For example ``scenarios [#####.....] 300/1000 12.5/s ETA 56 s``; ``seconds`` is the
+        time the ``done`` items took, from which the rate is computed.
+        """
         if done < total and self.elapsed() - self._last < self.every:
             return
         rate = done / seconds if seconds > 0 else 0.0

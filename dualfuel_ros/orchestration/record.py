@@ -22,6 +22,7 @@ from dualfuel_ros.orchestration.recording import BagRecorder
 
 
 def default_bag_name() -> str:
+    """Return a bag folder name from the current time, as ``ros2 bag record`` names it."""
     return datetime.now().strftime("rosbag2_%Y_%m_%d-%H_%M_%S")
 
 
@@ -29,7 +30,8 @@ def record(output=None, topics=None, duration=None, stream=None, namespace: str 
     """Record ``topics`` (None: every topic) to ``output``; returns an exit status.
 
     With ``namespace``, relative topic names are resolved in it (as
-    :func:`dualfuel_ros.nodes.topics.resolve` does) and only that graph's topics are recorded."""
+    :func:`dualfuel_ros.nodes.topics.resolve` does) and only that graph's topics are recorded.
+    """
     stream = stream or sys.stderr
     output = Path(output or default_bag_name())
     if output.exists():
@@ -40,12 +42,15 @@ def record(output=None, topics=None, duration=None, stream=None, namespace: str 
     recorder = executor = None
     try:
         t_start = time.monotonic()
-        recorder = BagRecorder(output, topics, context=ctx, **in_process_args(namespace), announce=lambda text: print(
-            f"dualfuel record: [{time.monotonic() - t_start:6.2f} s] {text}", file=stream, flush=True))
+        recorder = BagRecorder(output, topics, context=ctx, **in_process_args(namespace),
+                               announce=lambda text: print(
+                                   f"dualfuel record: [{time.monotonic() - t_start:6.2f} s] "
+                                   f"{text}", file=stream, flush=True))
         executor = SingleThreadedExecutor(context=ctx)
         executor.add_node(recorder)
         what = "every topic" if topics is None else ", ".join(topics)
-        print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream, flush=True)
+        print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream,
+              flush=True)
         t0 = time.monotonic()
         while duration is None or time.monotonic() - t0 < duration:
             interrupts.spin_once(executor, 0.05)
@@ -56,8 +61,8 @@ def record(output=None, topics=None, duration=None, stream=None, namespace: str 
         if recorder is not None:
             recorder.close()
             n = sum(recorder.counts.values())
-            print(f"dualfuel record: wrote {n} messages on {len(recorder.counts)} topics to {output}",
-                  file=stream, flush=True)
+            print(f"dualfuel record: wrote {n} messages on {len(recorder.counts)} topics to "
+                  f"{output}", file=stream, flush=True)
             if recorder.missing():
                 print(f"dualfuel record: never saw {', '.join(recorder.missing())}", file=stream)
             recorder.destroy_node()

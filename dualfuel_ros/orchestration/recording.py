@@ -1,5 +1,6 @@
-"""Recording ROS 2 topics to a rosbag2 (MCAP storage, written by rosbags): the recorder node of
-``dualfuel run`` and ``dualfuel record``.
+"""Record ROS 2 topics to a rosbag2 (MCAP storage, written by rosbags).
+
+The recorder node of ``dualfuel run`` and ``dualfuel record``.
 
 Messages are written as the serialized CDR they arrive in, so the bag holds exactly what was on
 the wire. Time stamps are simulated time: with ``align_cycles`` (a ``dualfuel run``, whose
@@ -20,12 +21,12 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
-from diagnostic_msgs.msg import DiagnosticArray
 from rosgraph_msgs.msg import Clock
 
 from dualfuel_ros.nodes import topics as T
@@ -35,19 +36,26 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def message_class(msgtype: str):
-    """The Python class of a ROS message type name such as ``std_msgs/msg/Float64``."""
+    """Import the Python class of a ROS message type name such as ``std_msgs/msg/Float64``."""
     pkg, _, cls = msgtype.split("/")
     return getattr(__import__(f"{pkg}.msg", fromlist=[cls]), cls)
 
 
 def offered_qos(node: Node, topic: str) -> QoSProfile:
-    """A subscription QoS that matches every current publisher of ``topic``: reliable where all
-    of them offer it, volatile (messages from now on, not the publishers' history)."""
+    """Return a subscription QoS that matches every current publisher of ``topic``.
+
+    It is reliable where all of them offer reliability, else best effort, and volatile (messages
+    from now on, not the publishers' history).
+    """
     infos = node.get_publishers_info_by_topic(topic)
-    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos)
+    reliable = bool(infos) and all(i.qos_profile.reliability == ReliabilityPolicy.RELIABLE
+                                   for i in infos)
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                      reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
                       durability=DurabilityPolicy.VOLATILE)
+
+
 DISCOVERY_PERIOD = 0.1  # s
 
 
@@ -99,7 +107,8 @@ class BagRecorder(Node):
                 continue
             if self.selection is not None and name not in self.selection:
                 continue
-            if self.namespace and not (name.startswith(f"{self.namespace}/") or name == T.DIAGNOSTICS):
+            if self.namespace and not (name.startswith(f"{self.namespace}/")
+                                       or name == T.DIAGNOSTICS):
                 continue  # a namespaced recorder keeps to its own graph
             self._subscribe(name, types[0])
 
@@ -122,23 +131,30 @@ class BagRecorder(Node):
         if per_cycle:  # the publishers' whole history, and any volatile publisher as well
             self.subs[name] = CycleSubscription(self, pytype, name, callback, raw=True)
         else:
-            self.subs[name] = self.create_subscription(pytype, name, callback, offered_qos(self, name),
-                                                       raw=True)
+            self.subs[name] = self.create_subscription(pytype, name, callback,
+                                                       offered_qos(self, name), raw=True)
 
     def _write(self, name: str, stamp: int, raw) -> None:
-        """Write one message; a topic's connection is added with its first message, so topics
-        that never carry data do not appear in the bag."""
+        """Write one message to the bag.
+
+        A topic's connection is added with its first message, so topics that never carry data
+        do not appear in the bag.
+        """
         if name not in self.connections:
-            self.connections[name] = self.writer.add_connection(name, self.types[name], typestore=TYPESTORE)
+            self.connections[name] = self.writer.add_connection(name, self.types[name],
+                                                                typestore=TYPESTORE)
         self.writer.write(self.connections[name], stamp, raw)
 
     def missing(self) -> list[str]:
-        """Selected topics not seen yet."""
+        """List the selected topics not seen yet."""
         return sorted((self.selection or set()) - set(self.subs))
 
     def _now_ns(self) -> int | None:
-        """The latest simulated time; None while a /clock is published but none has arrived yet;
-        the wall clock in a graph without /clock."""
+        """Return the time to stamp a message with, in ns.
+
+        That is the latest simulated time; None while a /clock is published but none has
+        arrived yet; the wall clock in a graph without /clock.
+        """
         if self.clock_times:
             return self.clock_times[-1]
         if self.count_publishers(self.clock_topic) > 0:
@@ -208,5 +224,6 @@ def read_bag(path, topics=None) -> dict[str, list[tuple[int, object]]]:
     with Reader(path) as reader:
         conns = [c for c in reader.connections if topics is None or c.topic in topics]
         for conn, stamp, raw in reader.messages(connections=conns):
-            out.setdefault(conn.topic, []).append((stamp, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
+            out.setdefault(conn.topic, []).append(
+                (stamp, TYPESTORE.deserialize_cdr(raw, conn.msgtype)))
     return out

@@ -18,9 +18,10 @@ _context: Context | None = None
 
 
 def shared_context() -> Context:
-    """The process's context, initialised on first use and shut down at exit.
+    """Return the process's context, initialised on first use and shut down at exit.
 
-    After Ctrl-C (rclpy's signal handler shuts contexts down) a new one is created."""
+    After Ctrl-C (rclpy's signal handler shuts contexts down) a new one is created.
+    """
     global _context
     if _context is None or not _context.ok():
         ctx = Context()
