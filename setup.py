@@ -11,6 +11,7 @@ NODES = {
     "egr_estimator": "dualfuel_ros.nodes.egr_estimator:main",
     "adaptive_controller": "dualfuel_ros.nodes.adaptive_controller:main",
     "feedforward_controller": "dualfuel_ros.nodes.feedforward_controller:main",
+    "combined_controller": "dualfuel_ros.nodes.combined_controller:main",
     "test_bench": "dualfuel_ros.nodes.test_bench:main",
     "combustion_analyzer": "dualfuel_ros.nodes.combustion_analyzer:main",
 }

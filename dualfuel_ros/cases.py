@@ -7,7 +7,9 @@ A case file is YAML::
     duration: 10.0                 # s of simulated time
     seed: 0                        # plant noise / variability seed
     controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
-    shadow: true                   # the other controller runs in shadow mode
+    shadow: true                   # the other controllers run in shadow mode
+    calibration: operating         # optional: the controllers' model coefficients, one of
+                                   # operating (default), table2, paper (config/params/*.yaml)
     initial:                       # the first operating condition
       speed: 1200                  # rpm
       p_im_gauge: 2.0              # intake-manifold pressure, bar gauge (Table A)
@@ -57,8 +59,9 @@ import yaml
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, VARIATION
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES
 from dualfuel_ros.engine.pressure_sensor import SENSOR_LIMITS as PRESSURE_SENSOR_LIMITS
+from dualfuel_ros.model.coefficients import CALIBRATION_FILES
 
-CONTROLLERS = ("adaptive", "feedforward")
+CONTROLLERS = ("adaptive", "feedforward", "combined")
 CA50_SOURCES = ("sensor", "analyzer")
 """Who measures CA50: the plant's CA50 sensor (noise/bias/lag on the true CA50) or the
 combustion_analyzer node, from the pressure trace."""
@@ -77,7 +80,8 @@ SIGNALS = {
 """Scheduled signals with the plant's validity limits."""
 
 TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial", "changes",
-            "plant", "faults", "cylinders", "cylinder_variation", "ca50_source"}
+            "plant", "faults", "cylinders", "cylinder_variation", "ca50_source",
+            "calibration"}
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
 SENSOR_KEYS = {"noise", "bias", "lag"}
 CHANGE_KEYS = {"at", "ramp", "set"}
@@ -115,6 +119,7 @@ class Case:
     cylinders: int = 1
     cylinder_variation: dict = field(default_factory=dict)
     ca50_source: str = "sensor"
+    calibration: str = ""
 
     def value(self, signal: str, t: float) -> float:
         """The scheduled value of ``signal`` at simulated time ``t`` (s).
@@ -203,6 +208,10 @@ def parse_case(doc, path: str = "<case>") -> Case:
     shadow = doc.get("shadow", True)
     if not isinstance(shadow, bool):
         raise _err(path, "shadow", shadow, "must be true or false")
+    calibration = doc.get("calibration", "")
+    if calibration != "" and calibration not in CALIBRATION_FILES:
+        raise _err(path, "calibration", calibration,
+                   f"must be one of {', '.join(CALIBRATION_FILES)}")
     initial = _signals(path, "initial.", doc["initial"], require_all=True)
     raw_changes = doc.get("changes", []) or []
     if not isinstance(raw_changes, list):
@@ -267,7 +276,8 @@ def parse_case(doc, path: str = "<case>") -> Case:
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
                 plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,
-                cylinder_variation=variation, ca50_source=source)
+                cylinder_variation=variation, ca50_source=source,
+                calibration=calibration)
 
 
 def _cylinders(path, doc) -> tuple[int, dict]:
@@ -372,6 +382,8 @@ def case_document(case: Case) -> dict:
         doc["cylinder_variation"] = dict(case.cylinder_variation)
     if case.ca50_source != "sensor":
         doc["ca50_source"] = case.ca50_source
+    if case.calibration:
+        doc["calibration"] = case.calibration
     return doc
 
 

@@ -29,7 +29,8 @@ def _cmd_calibrate(args) -> int:
     progress = Progress("calibrate")
     summary = calibrate.run(args.out, data_csv=args.data, n_points=args.points, seed=args.seed,
                             holdout=args.holdout, params_out=args.params_out, method=args.method,
-                            objective=args.objective, max_iter=args.max_iter, progress=progress)
+                            objective=args.objective, max_iter=args.max_iter, progress=progress,
+                            box=args.box)
     print(calibrate.render_markdown(summary))
     print(f"wrote {summary['params_file']}, {summary['csv']}, "
           f"{', '.join(summary['figures'].values())} and {args.out}/calibration.md "
@@ -106,6 +107,12 @@ def _namespace(text: str) -> str:
     return ns
 
 
+def calibrate_boxes():
+    """Names of the calibrations ``dualfuel calibrate --box`` can regenerate."""
+    from dualfuel_ros.orchestration.calibrate import CALIBRATIONS
+    return CALIBRATIONS
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="dualfuel", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -115,16 +122,24 @@ def build_parser() -> argparse.ArgumentParser:
                        "and the measurement-error study (Table 4).")
     p.add_argument("--data", metavar="CSV", help="your own data (columns: see README); default: "
                    "generate from the virtual engine")
+    p.add_argument("--box", choices=list(calibrate_boxes()), default="table2",
+                   help="ranges of the generated data set and the shipped file written: table2 = "
+                   "the paper's Table 2 (config/params/model_calibrated.yaml, the paper's "
+                   "Fig. 4), "
+                   "operating = the range the engine reaches in the cases "
+                   "(config/params/model_operating.yaml, the nodes' default)")
     p.add_argument("--points", type=_positive_int, default=1054, help="points to generate (default 1054)")
     p.add_argument("--seed", type=int, default=0, help="seed of the data set and hold-out split")
     p.add_argument("--holdout", type=float, default=0.2, help="share of points held out (default 0.2)")
     p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
     p.add_argument("--params-out", metavar="YAML", default=None,
-                   help="parameter file to write (default config/params/model_calibrated.yaml)")
+                   help="parameter file to write (default: the --box's shipped file)")
     p.add_argument("--method", choices=["gradient-descent", "levenberg-marquardt"],
-                   default="gradient-descent", help="fit written to the parameter file")
-    p.add_argument("--objective", choices=["soc+ca50", "ca50"], default="soc+ca50",
-                   help="fit objective of the written fit (default soc+ca50)")
+                   default=None, help="fit written to the parameter file (default: the --box's: "
+                   "table2 gradient-descent, operating levenberg-marquardt)")
+    p.add_argument("--objective", choices=["soc+ca50", "ca50"], default=None,
+                   help="fit objective of the written fit (default: the --box's: table2 soc+ca50, "
+                   "operating ca50)")
     p.add_argument("--max-iter", type=_positive_int, default=20000, help="gradient-descent iterations")
     p.set_defaults(func=_cmd_calibrate)
 

@@ -118,12 +118,31 @@ def test_calibrate_reads_a_user_csv_and_reports_bad_rows(tmp_path, capsys):
     assert "missing column(s) t_ivc_k" in capsys.readouterr().err
 
 
-def test_shipped_calibration_is_what_calibrate_produces(tmp_path):
-    """config/params/model_calibrated.yaml (the nodes' default) must come from the current engine:
-    rerun `dualfuel calibrate` after changing the physics."""
+@pytest.mark.parametrize("box", sorted(calibrate.CALIBRATIONS))
+def test_shipped_calibration_is_what_calibrate_produces(tmp_path, box):
+    """Each fitted file of config/params/ (model_operating.yaml, the nodes' default, and
+    model_calibrated.yaml, the paper's Table 2 reproduction) must come from the current engine:
+    rerun `dualfuel calibrate --box <name>` after changing the physics."""
     from dualfuel_ros.resources import config_path
-    calibrate.run(tmp_path / "cal", params_out=tmp_path / "fresh.yaml")
+    calibrate.run(tmp_path / "cal", params_out=tmp_path / "fresh.yaml", box=box)
     fresh = load_coefficients(tmp_path / "fresh.yaml")
-    shipped = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    shipped = load_coefficients(config_path("params", calibrate.CALIBRATIONS[box]["file"]))
     for name, value in fresh.as_dict().items():
         assert getattr(shipped, name) == pytest.approx(value, rel=1e-5), name
+
+
+def test_calibration_boxes_and_the_nodes_default():
+    """The operating box holds Table A's T_IVC (347-350 K), which Table 2's box does not; every
+    named calibration has its file; the default is the operating one."""
+    from dualfuel_ros.model.coefficients import CALIBRATION_FILES, DEFAULT_CALIBRATION
+    from dualfuel_ros.resources import config_path
+    lo, hi = calibrate.OPERATING_RANGES["t_ivc_k"]
+    assert lo < 347.0 and 350.0 < hi and calibrate.TABLE2_RANGES["t_ivc_k"][0] > 350.0
+    assert DEFAULT_CALIBRATION == "operating"
+    assert set(calibrate.CALIBRATIONS) < set(CALIBRATION_FILES)
+    for name, spec in calibrate.CALIBRATIONS.items():
+        assert spec["file"] == CALIBRATION_FILES[name]
+    for file in CALIBRATION_FILES.values():
+        load_coefficients(config_path("params", file))
+    with pytest.raises(ValueError, match="box='nope' must be one of operating, table2|table2, operating"):
+        calibrate.run("unused", box="nope")

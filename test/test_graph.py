@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.orchestration.graph import run_graph
+from dualfuel_ros.orchestration.graph import expected_topics, graph_nodes, run_graph
 from dualfuel_ros.orchestration.recording import read_bag
 from dualfuel_ros.orchestration.ros_context import shared_context
 from dualfuel_ros.orchestration.run import run_case, traces_from_bag
@@ -44,10 +44,13 @@ def test_each_controller_closes_the_loop_and_settles(short_run):
 
 def test_bag_holds_one_message_per_cycle_with_increasing_stamps(short_run):
     out, results = short_run
+    case = load_case(out / "result" / "short.yaml")
     for controller in ("adaptive", "feedforward"):
         data = read_bag(out / "result" / "bag" / controller)
         cycles = results["runs"][controller]["cycles"]
-        for topic in map(T.resolve, T.PER_CYCLE):
+        expected = expected_topics(graph_nodes(case, controller), controller)
+        assert expected >= set(T.PER_CYCLE) - {T.COMBINED_SOI, T.COMBINED_OFFSET}
+        for topic in map(T.resolve, expected):
             assert topic in data, f"{topic} missing from the {controller} bag"
             stamps = [s for s, _ in data[topic]]
             assert len(stamps) == cycles, f"{topic}: {len(stamps)} messages for {cycles} cycles"

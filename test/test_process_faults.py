@@ -8,8 +8,11 @@ import subprocess
 
 import pytest
 
+from dualfuel_ros.cases import load_case
+from dualfuel_ros.orchestration.graph import graph_nodes
 from dualfuel_ros.orchestration.recording import read_bag
 from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.resources import config_path
 
 from graph_helpers import BIN, wait_for
 
@@ -71,7 +74,8 @@ def test_interrupted_run_stops_every_node_and_leaves_a_readable_bag(tmp_path, si
     try:
         wait_running(log, cycles=15)
         children = node_children(proc.pid)
-        assert len(children) == 5
+        case = load_case(config_path("cases", "case1.yaml"))
+        assert len(children) == len(graph_nodes(case, case.controllers[0]))  # plant ... shadows
         proc.send_signal(sig)
         proc.wait(timeout=60)
     finally:

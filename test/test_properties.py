@@ -17,7 +17,8 @@ from dualfuel_ros.model.coefficients import PAPER_TABLE3, load_coefficients
 from dualfuel_ros.resources import config_path
 
 CALIBRATED = load_coefficients(config_path("params", "model_calibrated.yaml"))
-COEFFS = st.sampled_from([PAPER_TABLE3, CALIBRATED])
+OPERATING = load_coefficients(config_path("params", "model_operating.yaml"))
+COEFFS = st.sampled_from([PAPER_TABLE3, CALIBRATED, OPERATING])
 
 MODEL_RANGES = dict(soi=(-148.4, 136.9), p_ivc=(0.5, 20.0), t_ivc=(200.0, 800.0), n=(300.0, 4000.0),
                     egr=(0.0, 0.99), x_r=(0.0, 0.99), phi_ng=(0.01, 2.0), phi_di=(0.01, 2.0))

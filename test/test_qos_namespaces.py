@@ -27,7 +27,8 @@ from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
-from dualfuel_ros.model.coefficients import load_coefficients
+from dualfuel_ros.model.coefficients import (CALIBRATION_FILES, DEFAULT_CALIBRATION,
+                                             load_coefficients)
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CYCLE_PUB_QOS
 from dualfuel_ros.orchestration.graph import NODES, create_node, spawn_node
@@ -295,7 +296,7 @@ def test_adaptive_controller_inputs_accept_default_qos():
     """Cycle 1 needs the measured CA50 and the applied SOI of cycle 0 besides its own reference
     and operating point: its SOI is the adaptive law's after observing them."""
     inputs = (T.CA50_REF, T.SPEED, T.PHI_NG, T.PHI_DI, T.CA50_MEASURED, T.SOI_APPLIED)
-    coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    coeffs = load_coefficients(config_path("params", CALIBRATION_FILES[DEFAULT_CALIBRATION]))
     alpha0, beta0 = model_parameters(-5.0, 3.0, 350.0, 0.25, coeffs.x_r_mean, coeffs)
     law = AdaptiveController(coeffs, float(alpha0), float(beta0), SoiActuator(), "reference")
     x0 = {T.CA50_REF: 8.0, T.SPEED: 1200.0, T.PHI_NG: 0.4, T.PHI_DI: 0.4}

@@ -10,7 +10,7 @@ import pytest
 from dualfuel_ros.orchestration import report
 from dualfuel_ros.cli import main
 
-CASE_ROW = re.compile(r"^\| (\d) \| (adaptive|feedforward) \| (.+) \|$")
+CASE_ROW = re.compile(r"^\| (\d) \| (adaptive|feedforward|combined) \| (.+) \|$")
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_every_table_cell_is_filled_from_a_measured_run(quick_report):
     text = (quick_report / "REPORT.md").read_text()
     rows = [CASE_ROW.match(line) for line in text.splitlines()]
     rows = [r for r in rows if r]
-    assert len(rows) == 6 * 2 * 2  # six cases, two conditions, two controllers
+    assert len(rows) == 6 * 2 * 3  # six cases, two conditions, three controllers
     for r in rows:
         cells = [c.strip() for c in r.group(3).split("|")]
         assert len(cells) == 4

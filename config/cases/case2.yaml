@@ -3,8 +3,8 @@ name: case2
 description: "Table A case 2: engine speed ramp 1200 -> 1500 rpm over 0.5 s at 5 s (Fig. 7b)"
 duration: 10.0   # s
 seed: 0
-controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
-shadow: true     # the other controller publishes its SOI in shadow mode
+controllers: [adaptive, feedforward, combined]   # one run each, a fresh plant per run
+shadow: true     # the other controllers publish their SOI in shadow mode
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge (Table A: 2 bar)

@@ -3,8 +3,8 @@ name: case6
 description: "Table A case 6: speed 1200 -> 1500 rpm, phi_NG 0.3 -> 0.5 and EGR 0 -> 0.5 ramps over 0.5 s at 5 s (Fig. 7f)"
 duration: 10.0   # s
 seed: 0
-controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
-shadow: true     # the other controller publishes its SOI in shadow mode
+controllers: [adaptive, feedforward, combined]   # one run each, a fresh plant per run
+shadow: true     # the other controllers publish their SOI in shadow mode
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge (Table A: 2 bar)

@@ -1,10 +1,10 @@
-# Fig. 8: the adaptive controller with CA50 measurement noise (sigma = 0.5 CAD), at Case 1's
-# first operating condition for 10 s.
+# Fig. 8: CA50 measurement noise (sigma = 0.5 CAD), at Case 1's first operating condition for
+# 10 s: the adaptive controller (the paper's), and the feedforward and combined controllers.
 name: noise
-description: "Fig. 8: adaptive control with CA50 measurement noise, sigma 0.5 CAD, Case 1 first condition"
+description: "Fig. 8: control with CA50 measurement noise, sigma 0.5 CAD, Case 1 first condition"
 duration: 10.0
 seed: 0
-controllers: [adaptive]
+controllers: [adaptive, feedforward, combined]
 shadow: true
 initial:
   speed: 1200   # rpm

@@ -16,7 +16,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
 
 from dualfuel_ros import interrupts
-from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients, load_coefficients
+from dualfuel_ros.model.coefficients import (
+    CALIBRATION_FILES,
+    DEFAULT_CALIBRATION,
+    PARAMETER_NAMES,
+    ModelCoefficients,
+    load_coefficients,
+)
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.resources import config_path
 
@@ -169,10 +175,18 @@ COEFFICIENT_RANGES = {
 is meaningless (k_c <= 1, negative burn term)."""
 
 
-def declare_model_coefficients(node: Node, default_file: str = "model_calibrated.yaml") -> ModelCoefficients:
-    """Declare c1 ... c11, k_c, x_r_mean as parameters, defaulting to ``config/params/<file>``
-    (override with ``--params-file config/params/model_paper.yaml`` or ``-p c5:=...``)."""
-    defaults = load_coefficients(config_path("params", default_file))
+def declare_model_coefficients(node: Node) -> ModelCoefficients:
+    """Declare ``calibration`` and c1 ... c11, k_c, x_r_mean as parameters.
+
+    The coefficients default to the named set's ``config/params/<file>`` (``-p
+    calibration:=table2``; see CALIBRATION_FILES); single ones can be overridden with ``-p
+    c5:=...`` or a ``--params-file``.
+    """
+    name = str_param(node, "calibration", DEFAULT_CALIBRATION, "coefficient set the c1 ... "
+                     "x_r_mean defaults come from: operating = fitted over the range the engine "
+                     "reaches, table2 = over the paper's Table 2 box, paper = Table 3",
+                     tuple(CALIBRATION_FILES))
+    defaults = load_coefficients(config_path("params", CALIBRATION_FILES[name]))
     values = {}
     for name in PARAMETER_NAMES:
         lo, hi = COEFFICIENT_RANGES[name]

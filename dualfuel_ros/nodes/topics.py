@@ -37,6 +37,8 @@ BURNED_FRACTION = "engine/combustion/burned_fraction"
 CA50_REF = "control/ca50_ref"
 ADAPTIVE_SOI = "control/adaptive/soi"
 FEEDFORWARD_SOI = "control/feedforward/soi"
+COMBINED_SOI = "control/combined/soi"
+COMBINED_OFFSET = "control/combined/offset"  # estimated model error d^, CAD (engine - model)
 SOI_CMD = "engine/soi_cmd"
 SOI_APPLIED = "engine/soi_applied"  # the SOI the injector used (after limits, resolution, faults)
 ADAPTIVE_ALPHA = "control/adaptive/alpha"
@@ -68,11 +70,12 @@ PER_CYCLE = (CLOCK, *DEMAND.values(), CA50_REF, *PLANT_CYCLE_INPUTS, EGR_ESTIMAT
              ADAPTIVE_ALPHA, ADAPTIVE_BETA, FEEDFORWARD_SOI, SOI_CMD, *PLANT_CYCLE_OUTPUTS)
 """Every topic that carries exactly one message per engine cycle in every run."""
 
-CYCLE_TOPICS = (*PER_CYCLE, *ANALYZER_OUTPUTS)
+CYCLE_TOPICS = (*PER_CYCLE, COMBINED_SOI, COMBINED_OFFSET, *ANALYZER_OUTPUTS)
 """Every topic that carries one message per cycle in the runs whose graph publishes it."""
 
 TYPES = {t: "std_msgs/msg/Float64" for t in PER_CYCLE}
-TYPES.update({t: "std_msgs/msg/Float64" for t in COMBUSTION.values()})
+TYPES.update({t: "std_msgs/msg/Float64"
+              for t in (*COMBUSTION.values(), COMBINED_SOI, COMBINED_OFFSET)})
 TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
               CYLINDER_PRESSURE_MEASURED: "std_msgs/msg/Float64MultiArray",
               BURNED_FRACTION: "std_msgs/msg/Float64MultiArray",
@@ -99,7 +102,7 @@ def resolve(topic: str, namespace: str = "") -> str:
 
 PER_CYLINDER = (P_IVC, T_IVC, X_R, CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
                 CYLINDER_PRESSURE_MEASURED, SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA,
-                FEEDFORWARD_SOI)
+                FEEDFORWARD_SOI, COMBINED_SOI, COMBINED_OFFSET)
 """Topics of which an N-cylinder graph has one per cylinder, under ``cyl<i>/``: the plant's
 per-cylinder signals and the controllers' outputs (one controller node per cylinder)."""
 

@@ -26,7 +26,11 @@ from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.cycle import closed_cycle
 from dualfuel_ros.engine.plant import ATMOSPHERE, Demand, Engine
-from dualfuel_ros.model.coefficients import load_coefficients
+from dualfuel_ros.model.coefficients import (
+    CALIBRATION_FILES,
+    DEFAULT_CALIBRATION,
+    load_coefficients,
+)
 from dualfuel_ros.resources import config_path
 
 TARGETS = {
@@ -99,7 +103,7 @@ def analyzer_us_per_cycle(cycles: int) -> float:
 def loop_without_ros(case, cycles: int) -> float:
     """The graph's work in a plain Python loop: schedule, plant, EGR estimator, the feedforward
     controller driving and the adaptive one in shadow mode."""
-    coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    coeffs = load_coefficients(config_path("params", CALIBRATION_FILES[DEFAULT_CALIBRATION]))
     engine, est = Engine(Demand()), EgrEstimator()
     ff = FeedforwardController(coeffs)
     a0, b0 = model_parameters(-5.0, 3.0, 350.0, 0.25, coeffs.x_r_mean, coeffs)

@@ -19,7 +19,12 @@ from scipy.stats import qmc
 
 from dualfuel_ros.engine.plant import steady_state
 from dualfuel_ros.model import calibration as cal
-from dualfuel_ros.model.coefficients import COEFFICIENT_NAMES, PAPER_TABLE3, save_coefficients
+from dualfuel_ros.model.coefficients import (
+    CALIBRATION_FILES,
+    COEFFICIENT_NAMES,
+    PAPER_TABLE3,
+    save_coefficients,
+)
 from dualfuel_ros.resources import config_path
 
 TABLE2_RANGES = {
@@ -32,6 +37,41 @@ TABLE2_RANGES = {
     "soi_cad": (-20.0, -10.0),
 }
 """The paper's Table 2: ranges of the 1054 calibration simulations."""
+
+OPERATING_RANGES = {
+    "speed_rpm": (1100.0, 1600.0),
+    "t_ivc_k": (335.0, 375.0),
+    "p_ivc_bar": (2.5, 3.6),
+    "phi_di": (0.2, 0.5),
+    "phi_ng": (0.2, 0.7),
+    "egr": (0.0, 0.5),
+    "soi_cad": (-14.0, 2.0),
+}
+"""The operating range our engine actually reaches in Table A's cases and in cases of the same
+kind. Table A's intake manifold at 300 K gives T_IVC of 347-350 K (wall heating of the intake
+charge plus the hot residual gas), 22 K below Table 2's box; the box covers manifold
+temperatures of about 287-326 K. Boost 1.5-2.6 bar gauge gives P_IVC 2.5-3.6 bar. The SOIs that
+put CA50 at 6-12 CAD aTDC over these points lie between -14 and +2 CAD aTDC (Table A's between
+-9 and -1), not Table 2's -20 to -10. Speed, fuelling and EGR keep Table 2's ranges, widened by
+100 rpm each way for speed steps."""
+
+CALIBRATIONS = {
+    "table2": {"ranges": TABLE2_RANGES, "file": CALIBRATION_FILES["table2"],
+               "method": "gradient-descent", "objective": "soc+ca50"},
+    "operating": {"ranges": OPERATING_RANGES, "file": CALIBRATION_FILES["operating"],
+                  "method": "levenberg-marquardt", "objective": "ca50"},
+}
+"""Named calibrations: the box their data set spans, the shipped parameter file each writes
+(``config/params/<file>``) and the fit written to it. ``table2`` reproduces the paper's
+calibration (Fig. 4, Table 4: gradient descent, SOC and CA50 errors together). ``operating`` is
+the nodes' default and serves the feedforward law, which inverts Eqn 22 as a whole: it fits the
+CA50 error alone (the paper's own objective), by Levenberg-Marquardt, because the SOC-and-CA50
+fit cannot follow our engine's burn, whose duration in CAD grows with speed and dilution while
+Eqn 22's burn term has no speed in it (at Table A case 6's second point, 1500 rpm, EGR 0.5, it
+misses CA50 by 2 CAD). The price is an SOC split (Eqn 21) that is not physical: the ignition
+term absorbs part of the burn. Gradient descent does not converge on that objective in 20000
+iterations. ``paper`` (model_paper.yaml, Table 3 exactly) is not fitted."""
+
 
 PAPER_ERRORS = {"soc_sd": 0.2999, "soc_max": 1.4852, "ca50_sd": 0.5317, "ca50_max": 2.1902}
 """The paper's Fig. 4 prediction errors with Table 3, CAD."""
@@ -48,11 +88,16 @@ PAPER_TABLE4 = [
 """The paper's Table 4 (SD, max of the CA50 prediction error, CAD)."""
 
 
-def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, progress=None) -> dict:
-    """Steady-state plant data at ``n_points`` Latin-hypercube points over Table 2 (seeded)."""
-    names = list(TABLE2_RANGES)
-    lo = np.array([TABLE2_RANGES[k][0] for k in names])
-    hi = np.array([TABLE2_RANGES[k][1] for k in names])
+def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, progress=None,
+                     ranges: dict | None = None) -> dict:
+    """Steady-state plant data at ``n_points`` seeded Latin-hypercube points over ``ranges``.
+
+    ``ranges`` defaults to Table 2's (:data:`TABLE2_RANGES`).
+    """
+    ranges = ranges or TABLE2_RANGES
+    names = list(ranges)
+    lo = np.array([ranges[k][0] for k in names])
+    hi = np.array([ranges[k][1] for k in names])
     u = qmc.LatinHypercube(d=len(names), seed=seed).random(n_points)
     x = {k: v for k, v in zip(names, (lo + u * (hi - lo)).T)}
     out = {k: [] for k in cal.DATA_COLUMNS}
@@ -83,14 +128,22 @@ FIT_METHODS = {"gradient-descent": cal.fit_gradient_descent,
 
 
 def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=None,
-        method="gradient-descent", objective="soc+ca50", max_iter=20000, progress=None) -> dict:
+        method=None, objective=None, max_iter=20000, progress=None, box="table2") -> dict:
     """The whole workflow; returns the summary also written to ``out_dir/calibration.json``.
 
     Both methods are fitted with both objectives (:data:`cal.OBJECTIVES`) for the comparison
-    table; the parameter file gets the fit of ``method`` with ``objective``.
+    table; the parameter file (default: the shipped file of calibration ``box``, see
+    :data:`CALIBRATIONS`) gets the fit of ``method`` with ``objective`` (default: the box's).
+    ``box`` names the ranges of the generated data set.
     """
     from dualfuel_ros.orchestration import plots
 
+    if box not in CALIBRATIONS:
+        raise ValueError(f"box={box!r} must be one of {', '.join(CALIBRATIONS)}")
+    spec = CALIBRATIONS[box]
+    ranges, shipped_file = spec["ranges"], spec["file"]
+    method = method or spec["method"]
+    objective = objective or spec["objective"]
     if method not in FIT_METHODS:
         raise ValueError(f"method={method!r} must be one of {', '.join(FIT_METHODS)}")
     if objective not in cal.OBJECTIVES:
@@ -100,9 +153,11 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     timings = {}
     t0 = time.perf_counter()
     if data_csv is None:
-        data = generate_dataset(n_points, seed, progress=progress)
+        data = generate_dataset(n_points, seed, progress=progress, ranges=ranges)
         csv_path = cal.write_dataset(data, out_dir / "calibration_data.csv")
-        source = f"virtual engine, {len(data['soc_cad'])} Latin-hypercube points over Table 2, seed {seed}"
+        where = "Table 2" if box == "table2" else f"the {box} box"
+        source = (f"virtual engine, {len(data['soc_cad'])} Latin-hypercube points over {where}, "
+                  f"seed {seed}")
     else:
         data = cal.read_dataset(data_csv)
         csv_path = Path(data_csv)
@@ -142,7 +197,7 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
                                "coefficients": PAPER_TABLE3.as_dict()}
     chosen_key = f"{method}/{objective}"
     chosen = fits[chosen_key]
-    params_out = Path(params_out) if params_out else config_path("params", "model_calibrated.yaml")
+    params_out = Path(params_out) if params_out else config_path("params", shipped_file)
     stats = methods[chosen_key]["holdout"] or methods[chosen_key]["all"]
     save_coefficients(chosen, params_out, comment=(
         f"CA50 model (Eqn 22) calibrated by `dualfuel calibrate`: {methods[chosen_key]['method']}, "
@@ -161,7 +216,8 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
                                   f"Eqn 21 ({label}) vs virtual engine"),
             "fig4b": plots.parity(data["ca50_cad"], ca50_pred, "CA50", out_dir / "fig4b_ca50_parity.png",
                                   f"Eqn 22 ({label}) vs virtual engine")}
-    summary = {"source": source, "csv": str(csv_path), "points": n, "holdout_points": int(len(test_idx)),
+    summary = {"box": box, "ranges": ranges, "source": source, "csv": str(csv_path), "points": n,
+               "holdout_points": int(len(test_idx)),
                "params_file": str(params_out), "written": chosen_key, "methods": methods,
                "paper_errors": PAPER_ERRORS, "table4": table4,
                "table4_paper": [dict(source=s, error=e, sd=sd, max=mx) for s, e, sd, mx in PAPER_TABLE4],

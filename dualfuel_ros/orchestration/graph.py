@@ -50,10 +50,12 @@ NODES = {
     "egr_estimator": ("dualfuel_ros.nodes.egr_estimator", "EgrEstimatorNode"),
     "adaptive_controller": ("dualfuel_ros.nodes.adaptive_controller", "AdaptiveNode"),
     "feedforward_controller": ("dualfuel_ros.nodes.feedforward_controller", "FeedforwardNode"),
+    "combined_controller": ("dualfuel_ros.nodes.combined_controller", "CombinedNode"),
     "test_bench": ("dualfuel_ros.nodes.test_bench", "EngineTestBenchNode"),
     "combustion_analyzer": ("dualfuel_ros.nodes.combustion_analyzer", "CombustionAnalyzerNode"),
 }
-CONTROLLER_NODE = {"adaptive": "adaptive_controller", "feedforward": "feedforward_controller"}
+CONTROLLER_NODE = {"adaptive": "adaptive_controller", "feedforward": "feedforward_controller",
+                   "combined": "combined_controller"}
 EXECUTORS = ("events", "single")
 
 
@@ -71,10 +73,17 @@ class GraphRun:
 
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
-    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``)."""
+    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``).
+
+    ``controller`` drives the injector. With ``shadow``, the case's other controllers run in
+    shadow mode, and the feedforward controller always joins the adaptive one (its fallback
+    when the CA50 feedback is lost).
+    """
     controllers = [CONTROLLER_NODE[controller]]
     if case.shadow:
-        controllers += [CONTROLLER_NODE[c] for c in ("adaptive", "feedforward") if c != controller]
+        shadow = set(case.controllers) | ({"feedforward"} if controller == "adaptive" else set())
+        controllers += [CONTROLLER_NODE[c] for c in CONTROLLER_NODE
+                        if c in shadow and c != controller]
     if case.cylinders > 1:
         controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
     analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []
@@ -124,6 +133,8 @@ def expected_topics(names: list[str], controller: str, cylinders: int = 1) -> se
         out |= {T.ADAPTIVE_SOI, T.ADAPTIVE_ALPHA, T.ADAPTIVE_BETA}
     if "feedforward_controller" in bases:
         out.add(T.FEEDFORWARD_SOI)
+    if "combined_controller" in bases:
+        out |= {T.COMBINED_SOI, T.COMBINED_OFFSET}
     if "combustion_analyzer" in bases:
         out |= set(T.ANALYZER_OUTPUTS)
     return {T.in_cylinder(t, c, cylinders) for t in out if t in T.PER_CYLINDER
@@ -155,8 +166,10 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
         params["ca50_source"] = case.ca50_source
     elif name == "combustion_analyzer":
         params["ca50_source"] = case.ca50_source
-    elif name in ("adaptive_controller", "feedforward_controller"):
+    elif name in CONTROLLER_NODE.values():
         params["drive_injector"] = name == CONTROLLER_NODE[controller]
+        if case.calibration:
+            params["calibration"] = case.calibration
         if name == "adaptive_controller":
             params["fallback_to_feedforward"] = "feedforward_controller" in {
                 base_name(n) for n in graph_nodes(case, controller)}

@@ -146,3 +146,12 @@ def cylinder_metrics(time, ca50, imep, ref, fired, case) -> dict:
             "steady_mean_ca50": [float(v) for v in means],
         })
     return {"conditions": conditions, "spread": [_f(v) for v in spread]}
+
+
+def ramp_cycles(case, traces, condition_index):
+    """Cycles of the ramp that begins condition ``condition_index`` (0 for the start or a step)."""
+    if condition_index == 0:
+        return 0
+    ch = case.changes[condition_index - 1]
+    t = traces["time"]
+    return int(np.sum((t > ch.at + 1e-9) & (t < ch.at + ch.ramp - 1e-9))) + (1 if ch.ramp > 0 else 0)

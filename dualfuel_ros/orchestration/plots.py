@@ -47,7 +47,7 @@ def parity(actual, predicted, name: str, path, subtitle: str = "", axis_names=No
     return _save(fig, path)
 
 
-COLORS = {"adaptive": "tab:green", "feedforward": "tab:blue"}
+COLORS = {"adaptive": "tab:green", "feedforward": "tab:blue", "combined": "tab:purple"}
 
 
 def case_figure(case, traces: dict, path) -> Path:
@@ -77,17 +77,63 @@ def case_figure(case, traces: dict, path) -> Path:
 
 
 def noise_figure(case, traces: dict, path) -> Path:
-    """Fig. 8 style: actual and measured CA50 of the adaptive controller with sensor noise."""
-    fig, ax = plt.subplots(figsize=(8.0, 4.0), dpi=120)
-    t = traces["time"]
-    ax.step(t, traces["ca50_ref"], where="post", color="tab:red", lw=1.2, label="reference CA50")
-    ax.plot(t, traces["ca50_measured"], "x", ms=4, color="0.5", label="measured CA50 (with noise)")
-    ax.plot(t, traces["ca50"], ".-", ms=3, lw=0.8, color=COLORS["adaptive"], label="actual CA50")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("CA50 (CAD aTDC)")
-    ax.set_title(case.description, fontsize=9)
-    ax.legend(fontsize=8, loc="lower right")
+    """Plot Fig. 8: actual and measured CA50 with sensor noise, one panel per controller.
+
+    ``traces`` maps a controller's name to its run's traces.
+    """
+    fig, axes = plt.subplots(len(traces), 1, figsize=(8.0, 2.6 * len(traces) + 0.6), dpi=120,
+                             sharex=True, squeeze=False)
+    for ax, (controller, tr) in zip(axes[:, 0], traces.items()):
+        t = tr["time"]
+        fired = np.isfinite(tr["ca50"]) & (t >= 1.0)
+        sd = float(np.std((tr["ca50"] - tr["ca50_ref"])[fired])) if fired.any() else float("nan")
+        ax.step(t, tr["ca50_ref"], where="post", color="tab:red", lw=1.2, label="reference CA50")
+        ax.plot(t, tr["ca50_measured"], "x", ms=4, color="0.5", label="measured CA50 (with noise)")
+        ax.plot(t, tr["ca50"], ".-", ms=3, lw=0.8, color=COLORS.get(controller),
+                label=f"actual CA50, {controller} (error SD {sd:.3f} CAD from 1 s)")
+        ax.set_ylabel("CA50 (CAD aTDC)")
+        ax.legend(fontsize=7, loc="lower right")
+        ax.grid(alpha=0.3)
+    axes[0, 0].set_title(case.description, fontsize=9)
+    axes[-1, 0].set_xlabel("time (s)")
+    return _save(fig, path)
+
+
+def tradeoff_figure(points: list[dict], chosen_drift: float, path, step_label: str,
+                    target_sd: float, target_settling: int) -> Path:
+    """Plot the combined filter's trade-off: noise-test error SD against settling cycles.
+
+    One point per drift setting, one line per operating-point gain rho; settling is counted
+    after the step case's ramp.
+    """
+    fig, ax = plt.subplots(figsize=(7.0, 4.6), dpi=120)
+    rhos = sorted({p["model_change_gain"] for p in points}, reverse=True)
+    settled = [p["settling_after_ramp"] for p in points if p["settling_after_ramp"] is not None]
+    worst = max(settled + [target_settling]) + 3
+    for rho, color in zip(rhos, ("tab:purple", "tab:gray", "tab:olive")):
+        pts = [p for p in points if p["model_change_gain"] == rho]
+        xs = [p["settling_after_ramp"] if p["settling_after_ramp"] is not None else worst
+              for p in pts]
+        ax.plot(xs, [p["error_sd"] for p in pts], "o-", color=color,
+                label=f"rho = {rho:g}"
+                + (" (the design)" if rho == rhos[0] else " (plain Kalman)"))
+        for p, x in zip(pts, xs):
+            ax.annotate(f"K={p['gain']:.2f}", (x, p["error_sd"]), textcoords="offset points",
+                        xytext=(4, 3), fontsize=6, color=color)
+            if rho == rhos[0] and abs(p["drift_sd"] - chosen_drift) < 1e-12:
+                ax.plot([x], [p["error_sd"]], "s", ms=12, mfc="none", mec="tab:red",
+                        label=f"default (drift_sd {chosen_drift:g} CAD)")
+    ax.axhline(target_sd, color="tab:red", lw=0.8, ls=":", label=f"target SD {target_sd:g} CAD")
+    ax.axvline(target_settling, color="tab:orange", lw=0.8, ls=":",
+               label=f"target {target_settling} cycles")
+    ax.axvline(worst, color="0.7", lw=0.6)
+    ax.text(worst, ax.get_ylim()[1], " not settled", fontsize=7, va="top", color="0.4")
+    ax.set_xlabel(f"settling cycles, {step_label}")
+    ax.set_ylabel("noise test: SD of the actual CA50 error (CAD)")
+    ax.set_title("Combined controller: noise rejection against settling (drift_sd swept)",
+                 fontsize=9)
     ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
     return _save(fig, path)
 
 

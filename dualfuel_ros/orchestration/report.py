@@ -18,17 +18,29 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from dualfuel_ros.orchestration import analyzer_report, calibrate, plots
+from dualfuel_ros.orchestration import (
+    analyzer_report,
+    calibrate,
+    combined_report,
+    plots,
+    tradeoff,
+)
 from dualfuel_ros.cases import load_case
+from dualfuel_ros.control.combined import FilterSettings
+from dualfuel_ros.orchestration.metrics import ramp_cycles
 from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.model import combustion as cm
-from dualfuel_ros.model.coefficients import load_coefficients
+from dualfuel_ros.model.coefficients import (
+    CALIBRATION_FILES,
+    DEFAULT_CALIBRATION,
+    load_coefficients,
+)
 from dualfuel_ros.resources import config_path
 
 CASES = ("case1", "case2", "case3", "case4", "case5", "case6")
 FIG7 = dict(zip(CASES, "abcdef"))
 ADAPTIVE_BAND = 0.1
-FEEDFORWARD_BAND = 1.5
+FEEDFORWARD_BAND = 1.0
 SETTLING_TARGET = 5
 SIX_CYLINDER_CASE = ("six_cylinder", "balancing.yaml")
 BALANCE_CYCLES = 20
@@ -69,19 +81,10 @@ def _ours(cond, controller, metric):
         sse = cond.get("steady_state_error")
         if not sse:
             return None
-        return [sse["min"], sse["max"]] if controller == "adaptive" else sse["mean"]
+        return sse["mean"] if controller == "feedforward" else [sse["min"], sse["max"]]
     if metric == "settling_cycles":
         return cond.get("settling_cycles")
     return cond.get(metric)
-
-
-def ramp_cycles(case, traces, condition_index):
-    """Cycles of the ramp that begins condition ``condition_index`` (0 for the start or a step)."""
-    if condition_index == 0:
-        return 0
-    ch = case.changes[condition_index - 1]
-    t = traces["time"]
-    return int(np.sum((t > ch.at + 1e-9) & (t < ch.at + ch.ramp - 1e-9))) + (1 if ch.ramp > 0 else 0)
 
 
 def feedforward_error_budget(traces, coeffs, condition_end_time):
@@ -129,9 +132,9 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
                         params_out=out / "calibration" / "model_calibrated.yaml", progress=progress)
     for key, name in (("fig4a", "fig4a_soc_parity.png"), ("fig4b", "fig4b_ca50_parity.png")):
         shutil.copy(cal["figures"][key], figures / name)
-    coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
+    coeffs = load_coefficients(config_path("params", CALIBRATION_FILES[DEFAULT_CALIBRATION]))
     results, traces = {}, {}
-    for name in (*CASES, "noise"):
+    for name in (*CASES, "noise", *combined_report.VARIABILITY_CASES):
         case = load_case(config_path("cases", f"{name}.yaml"))
         if quick:
             case = shortened(case)
@@ -142,7 +145,7 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
         if name in FIG7:
             shutil.copy(res["figure"], figures / f"fig7{FIG7[name]}_{name}.png")
     noise_case, noise_res = results["noise"]
-    plots.noise_figure(noise_case, traces["noise"]["adaptive"], figures / "fig8_noise.png")
+    plots.noise_figure(noise_case, traces["noise"], figures / "fig8_noise.png")
     six = load_case(config_path("cases", *SIX_CYLINDER_CASE))
     if quick:
         six = shortened(six)
@@ -162,8 +165,17 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
                                  for c, r in res["runs"].items()}
     say("combustion analyzer: sensitivity over Table 2's range (no ROS)")
     sensitivity = analyzer_report.sensitivity()
+    say("feedforward with each calibration, combined controller's trade-off (no ROS)")
+    calibrations = combined_report.calibration_comparison(
+        {name: results[name][0] for name in CASES}, quick)
+    trade = tradeoff.sweep(results["noise"][0], results["case6"][0], coeffs,
+                           combined_report.DRIFT_SDS, progress=progress)
+    plots.tradeoff_figure(trade, FilterSettings().drift_sd, figures / "tradeoff_combined.png",
+                          "case 6, condition 2, after the ramp", combined_report.NOISE_SD,
+                          combined_report.SETTLING)
     paper = load_paper_results()
     text = render(results, traces, cal, paper, coeffs, quick, time.perf_counter() - t0)
+    text += combined_report.render(traces, results, calibrations, trade, quick)
     section = analyzer_report.render(analyzer_results, analyzer_traces, figures, sensitivity)
     text += "\n".join(section) + "\n"
     path = out / "REPORT.md"
@@ -182,17 +194,22 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
              "the paper's numbers come from `config/paper/results.yaml`, each with the sentence it was "
              "read from.", "",
              "Our plant is the virtual engine of `dualfuel_ros.engine`, not the authors' GT-ISE model, so the "
-             "numbers are expected to differ in detail; the sections below say where and why, from the "
-             "recorded data. Metrics follow the package's `docs/metrics.md`: settling is counted "
-             "from the start of a change (or the first fired cycle), inside +-0.1 CAD of the final "
-             "steady-state error; the "
-             "steady-state error is over the last 1 s of a condition (adaptive: min .. max; feedforward: mean).",
+             "numbers are expected to differ in detail; the sections below say where and why, "
+             "from the recorded data. Metrics follow the package's `docs/metrics.md`: settling is "
+             "counted from the start of a change (or the first fired cycle), inside +-0.1 CAD of "
+             "the final steady-state error; the steady-state error is over the last 1 s of a "
+             "condition (adaptive and combined: min .. max; feedforward: mean). The controllers' "
+             "model is the default `operating` calibration (`config/params/model_operating.yaml`, "
+             "see the combined controller's section); the paper has no combined controller, so "
+             "its column says n/a.",
              "", "## Calibration (Fig. 4 and Table 4)", "",
              "![Fig. 4a](figures/fig4a_soc_parity.png) ![Fig. 4b](figures/fig4b_ca50_parity.png)", ""]
     md = calibrate.render_markdown(cal).split("\n", 2)[2]
-    shipped = load_coefficients(cal["params_file"]) == coeffs
+    table2 = load_coefficients(config_path("params", CALIBRATION_FILES["table2"]))
+    shipped = load_coefficients(cal["params_file"]) == table2
     lines += [md.replace("## ", "### "), "",
-              "The nodes used the shipped `config/params/model_calibrated.yaml`; it is "
+              "This is the paper's calibration, over Table 2's box (`calibration: table2`). "
+              "The shipped `config/params/model_calibrated.yaml` is "
               + ("identical to the calibration above." if shipped else
                  "NOT identical to the calibration above (a --quick report calibrates on fewer points, or the "
                  "engine changed since the file was written: rerun `dualfuel calibrate`)."), ""]
@@ -259,6 +276,10 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
         if sse is None:
             lines.append(f"- {name} condition {i + 1} {controller}: no steady-state window (run too short)")
             continue
+        if controller == "combined":
+            lines.append(combined_report.condition_check(name, i, cond, case,
+                                                         traces[name][controller]))
+            continue
         if controller == "adaptive":
             ok_band = -ADAPTIVE_BAND <= sse["min"] and sse["max"] <= ADAPTIVE_BAND
             settle = cond.get("settling_cycles")
@@ -297,12 +318,15 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
               "not depend on the delay; our engine loses heat to the walls with a temperature-dependent "
               "gamma, keeps compressing during the delay, and burns a premixed share that grows with the "
               "delay. How large the resulting error is depends on where the operating point lies: Table "
-              "A's conditions give our engine a T_IVC near 349 K (intake manifold 300 K plus wall heating "
-              "and residual gas) and SOIs between -9 and -1 CAD aTDC, outside the calibration ranges of "
-              "Table 2 (T_IVC 372-409 K, SOI -20 to -10), so the calibrated model is extrapolating there. "
-              "The paper's GT-ISE engine will have put its Table A points elsewhere in (or inside) that "
-              "box, which is why its errors have other values and signs. We did not tune the engine toward "
-              "the paper's numbers.", ""]
+              "A's conditions give our engine a T_IVC near 349 K (intake manifold 300 K plus wall "
+              "heating and residual gas) and SOIs between -11 and -1 CAD aTDC, outside Table 2's "
+              "box (T_IVC 372-409 K, SOI -20 to -10), where the `table2` calibration extrapolates "
+              "(its feedforward errors are in the combined controller's section below). The "
+              "`operating` calibration used here is fitted over the range the engine reaches; "
+              "what remains is Eqn 22's structure, chiefly a burn term without speed. The paper's "
+              "GT-ISE engine will have put its Table A points elsewhere in (or inside) Table 2's "
+              "box, which is why its errors have other values and signs. We did not tune the "
+              "engine toward the paper's numbers.", ""]
     return "\n".join(lines) + "\n"
 
 
@@ -380,3 +404,4 @@ def _adaptive_settling_reason(case, traces, i, settle, rc) -> str:
                  f"moving and the one-step observer (Eqns 40-41) trails it by a cycle, as the paper's Case 4 "
                  f"also shows (about 10 cycles)")
     return text + "."
+

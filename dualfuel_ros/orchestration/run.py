@@ -19,6 +19,7 @@ from dualfuel_ros.nodes import topics as T
 
 TRACE_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
                 "soi": T.SOI_CMD, "soi_applied": T.SOI_APPLIED, "soi_adaptive": T.ADAPTIVE_SOI, "soi_feedforward": T.FEEDFORWARD_SOI,
+                "soi_combined": T.COMBINED_SOI, "offset": T.COMBINED_OFFSET,
                 "speed": T.SPEED, "phi_ng": T.PHI_NG, "phi_di": T.PHI_DI, "p_ivc": T.P_IVC,
                 "t_ivc": T.T_IVC, "x_r": T.X_R, "egr": T.EGR, "egr_estimate": T.EGR_ESTIMATE,
                 "soc": T.SOC, "imep": T.IMEP, "alpha": T.ADAPTIVE_ALPHA, "beta": T.ADAPTIVE_BETA,

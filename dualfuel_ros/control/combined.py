@@ -1,0 +1,320 @@
+"""Combined CA50 controller: the Eqn 71 feedforward plus a Kalman filter on the model error.
+
+The paper's future work asks for a way to "decrease the impact of measurement noise ... the
+addition of a filter or the change of the learning rate". This law keeps the model-based
+feedforward (Eqn 71) for an immediate answer to a measured change of the operating point and
+adds feedback on the measured CA50 that treats the measurement as noisy and the model error as
+slowly varying. It uses only what the paper's controllers have: the measured IVC state, the EGR
+estimate, speed, equivalence ratios, the reference, the measured CA50 and the applied SOI.
+
+Model
+-----
+Eqn 71 is Eqn 22 solved for SOI: with h(k) = CA50_model - SOI, the model's "SOI-to-CA50 offset"
+(ignition delay, Eqn 21, plus burn term, at the measured operating point z(k) and V_SOI of the
+previous SOI),
+
+    u_ff(k) = y_d(k) - h(k).
+
+Like Eqn 23, the engine is written as linear in the SOI with an additive model error d:
+
+    y(k)   = u(k) + h(k) + d(k) + w(k)           true CA50, w: cycle-to-cycle variability
+    y_m(k) = y(k) + v(k)                          measured CA50, v: sensor noise
+    d(k+1) = d(k) + xi(k),  xi ~ N(0, q(k))       the model error drifts (random walk)
+
+w and v are white and cannot be told apart from one measurement: r = var(w) + var(v).
+
+Filter (scalar Kalman, one step per cycle)
+------------------------------------------
+time update       P-(k) = P(k-1) + q(k),           d^-(k) = d^(k-1)
+command           u(k) = y_d(k) - h(k) - d^-(k)    (= Eqn 71 aimed at y_d - d^)
+measurement       nu(k) = y_m(k) - (u_a(k) + h(k) + d^-(k))   innovation, u_a = applied SOI
+                  K(k) = P-(k) / (P-(k) + r)
+                  d^(k) = d^-(k) + K(k) nu(k),      P(k) = (1 - K(k)) P-(k)
+
+With the applied SOI in the innovation, a clamped, lost or foreign (shadow mode) command cannot
+wind the estimate up. A cycle without a valid CA50 gets no measurement update (P keeps growing
+by q), so the feedforward part, with the last offset, stays in charge and the gain on return is
+higher, as it should be after a gap.
+
+Process noise. Between operating points the model error changes, by an amount that grows with
+how far the model's own prediction moved. So
+
+    q(k) = q0 + (rho (h(k) - h(k-1)))^2,
+
+q0 the steady drift and rho the relative model error, with h(k) - h(k-1) the change of h from
+the measured operating point alone (both at the same V_SOI: the filter's own SOI moves do not
+count, so sensor noise does not raise the gain through them). At a constant operating point
+q = q0; during a step or ramp of speed, fuelling, EGR, boost or temperature P grows and the gain
+rises for a few cycles, then falls back. A reference step does not move h.
+
+Steady state (Riccati). With q constant, P- obeys P- = P-(r / (P- + r)) + q, i.e.
+P-^2 - q P- - q r = 0, so
+
+    P-_inf = (q + sqrt(q^2 + 4 q r)) / 2,   K_inf = P-_inf / (P-_inf + r),   P_inf = K_inf r,
+
+and K_inf^2 / (1 - K_inf) = q / r. On the model above, e(k) = y(k) - y_d(k) = d(k) - d^-(k) + w(k)
+(the true CA50 error), and d(k) - d^-(k) has variance P-_inf (:func:`steady_state`). On an engine
+whose model error is constant (q_true = 0) the filter with gain K driven by white noise of
+variance r gives
+
+    e(k+1) - w(k+1) = (1 - K)(e(k) - w(k)) - K (v(k) + w(k)),
+    var(e) = var(w) + K r / (2 - K)                            (:func:`closed_loop_error_variance`)
+
+Design (the trade-off). A larger K settles faster after a change of the model error (the error
+falls by (1 - K) per cycle) but passes more noise. The noise test (sigma_v = 0.5 CAD) needs
+sqrt(K r / (2 - K)) <= 0.25 CAD, i.e. K <= 0.4; the variability test (sigma_v = 0, the
+feedforward's CA50 SD is sigma_w) needs sqrt(1 + K / (2 - K)) = sqrt(2 / (2 - K)) <= 1.05, i.e.
+K <= 0.19, less what the 0.1-CAD SOI quantisation adds. The defaults (r = 0.5^2 CAD^2,
+q0 = 0.02^2 CAD^2 per cycle) give K_inf = 0.039: at a constant operating point the filter
+averages over about 25 cycles. The operating-point term (rho = 8) raises the gain to about 1
+while the measured operating point moves, where the 5-cycle settling target needs it; a
+change of the model error that the measured operating point does not show (an unmeasured
+disturbance) is followed with the slow K_inf. The paper's adaptive law (Eqns 39-41) is the
+special case K = 1 without feedforward: all of the measured error is taken each cycle.
+
+The first fired cycle after motoring is not used (:attr:`CombinedController.WARMUP_CYCLES`),
+and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,
+sqrt(P- + r), is not used either unless ``outlier_limit`` of them come in a row (then the
+filter restarts from P = initial_sd^2): a single wild measurement moves nothing.
+
+Units: CAD aTDC for angles, CAD^2 for variances, rpm, bar, K as in Eqn 71.
+
+References
+----------
+Sui, Pulpeiro Gonzalez, Hall: Eqns 22, 23, 71 and the future-work paragraph.
+R. E. Kalman (1960), A new approach to linear filtering and prediction problems.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from dualfuel_ros.control.actuator import SoiActuator
+from dualfuel_ros.control.feedforward import feedforward_soi
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
+from dualfuel_ros.model.coefficients import ModelCoefficients
+from dualfuel_ros.validation import check_range
+
+
+def steady_state(q: float, r: float) -> tuple[float, float, float]:
+    """Steady-state solution of the scalar Riccati equation of a random walk seen in white noise.
+
+    Parameters
+    ----------
+    q : float
+        Process-noise variance of the model error per cycle, CAD^2, > 0.
+    r : float
+        Measurement-noise variance (sensor noise plus cycle-to-cycle variability), CAD^2, > 0.
+
+    Returns
+    -------
+    (P_prior, K, P_post) : tuple of float
+        Prior error variance P-_inf = (q + sqrt(q^2 + 4 q r)) / 2 (CAD^2), the Kalman gain
+        K_inf = P-_inf / (P-_inf + r) and the posterior variance P_inf = K_inf r (CAD^2).
+    """
+    q = float(check_range("q", q, 0.0, math.inf, lo_open=True, unit="CAD^2"))
+    r = float(check_range("r", r, 0.0, math.inf, lo_open=True, unit="CAD^2"))
+    prior = 0.5 * (q + math.sqrt(q * q + 4.0 * q * r))
+    gain = prior / (prior + r)
+    return prior, gain, gain * r
+
+
+def gain_for(q_over_r: float) -> float:
+    """Steady-state Kalman gain for the ratio q/r: the root in (0, 1) of K^2 / (1 - K) = q/r."""
+    s = float(check_range("q_over_r", q_over_r, 0.0, math.inf, lo_open=True))
+    return 0.5 * (-s + math.sqrt(s * s + 4.0 * s))
+
+
+def closed_loop_error_variance(gain: float, r: float, w_var: float = 0.0) -> float:
+    """Variance of the true CA50 error with a fixed gain on an engine with constant model error.
+
+    Parameters
+    ----------
+    gain : float
+        Feedback gain K, 0 < K < 2.
+    r : float
+        Variance of the white noise in the measured CA50 (sensor noise plus variability), CAD^2.
+    w_var : float
+        The part of ``r`` that is true cycle-to-cycle variability of the CA50, CAD^2.
+
+    Returns
+    -------
+    float
+        var(y - y_d) = w_var + K r / (2 - K), CAD^2.
+    """
+    k = float(check_range("gain", gain, 0.0, 2.0, lo_open=True, hi_open=True))
+    return float(w_var) + k * float(r) / (2.0 - k)
+
+
+@dataclass(frozen=True)
+class FilterSettings:
+    """Tuning of the model-error filter (see the module docstring).
+
+    ``noise_sd`` sqrt(r), CAD: the white part of the measured CA50 (sensor noise and
+    variability). ``drift_sd`` sqrt(q0), CAD per cycle: the model error's steady drift.
+    ``model_change_gain`` rho: model error change per CAD of change in the model's prediction.
+    ``initial_sd`` sqrt(P(0)), CAD: the model error before the first measurement.
+    ``outlier_gate``: innovations beyond this many standard deviations sqrt(P- + r) are not
+    used (0 = every innovation is used); ``outlier_limit`` consecutive ones are taken as a real
+    change: the filter is re-initialised with P = initial_sd^2 and uses the next one.
+    """
+
+    noise_sd: float = 0.5
+    drift_sd: float = 0.02
+    model_change_gain: float = 8.0
+    initial_sd: float = 1.0
+    outlier_gate: float = 4.0
+    outlier_limit: int = 2
+
+    def __post_init__(self):
+        check_range("noise_sd", self.noise_sd, 0.0, 100.0, lo_open=True, unit="CAD")
+        check_range("drift_sd", self.drift_sd, 0.0, 100.0, lo_open=True, unit="CAD")
+        check_range("model_change_gain", self.model_change_gain, 0.0, 100.0)
+        check_range("initial_sd", self.initial_sd, 0.0, 100.0, unit="CAD")
+        check_range("outlier_gate", self.outlier_gate, 0.0, 100.0)
+        if isinstance(self.outlier_limit, bool) or int(self.outlier_limit) != self.outlier_limit \
+                or self.outlier_limit < 1:
+            raise ValueError(f"outlier_limit={self.outlier_limit!r} must be a whole number >= 1")
+
+    @property
+    def r(self) -> float:
+        """Measurement-noise variance, CAD^2."""
+        return self.noise_sd ** 2
+
+    @property
+    def q(self) -> float:
+        """Steady process-noise variance, CAD^2 per cycle."""
+        return self.drift_sd ** 2
+
+    def steady_gain(self) -> float:
+        """K_inf at a constant operating point."""
+        return steady_state(self.q, self.r)[1]
+
+
+class ModelErrorFilter:
+    """The scalar Kalman filter on the model-error offset d (time and measurement updates)."""
+
+    def __init__(self, settings: FilterSettings | None = None, offset0: float = 0.0):
+        self.settings = settings or FilterSettings()
+        self.offset = float(check_range("offset0", offset0, -50.0, 50.0, unit="CAD"))
+        self.variance = self.settings.initial_sd ** 2
+        self.gain = math.nan
+        self.outliers = 0  # consecutive innovations outside the gate
+
+    def predict(self, model_change: float = 0.0) -> float:
+        """Time update over one cycle; return the process noise q(k) used.
+
+        ``model_change``: CAD the model's prediction moved with the measured operating point.
+        """
+        q = self.settings.q + (self.settings.model_change_gain * model_change) ** 2
+        self.variance += q
+        return q
+
+    def update(self, innovation: float) -> float:
+        """Measurement update with the innovation y_m - y_predicted, CAD; return the gain.
+
+        The gain is 0 for an innovation rejected by the outlier gate.
+        """
+        s = self.settings
+        limit = s.outlier_gate * math.sqrt(self.variance + s.r)
+        if s.outlier_gate > 0.0 and abs(innovation) > limit:
+            self.outliers += 1
+            if self.outliers < s.outlier_limit:
+                self.gain = 0.0
+                return 0.0
+            self.variance = max(self.variance, s.initial_sd ** 2)
+        self.outliers = 0
+        self.gain = self.variance / (self.variance + s.r)
+        self.offset += self.gain * innovation
+        self.variance *= 1.0 - self.gain
+        return self.gain
+
+
+class CombinedController:
+    """Eqn 71 plus the model-error filter, with actuator limits and quantisation.
+
+    Per cycle: :meth:`observe` with the previous cycle's measured CA50 and applied SOI, then
+    :meth:`command` with this cycle's reference and measured operating point.
+    """
+
+    WARMUP_CYCLES = 1
+    """Fired cycles after motoring whose CA50 the filter does not use: the first fired cycle
+    burns a charge whose residual gas is the motored cycle's air (on our engine its CA50 lies
+    4-6 CAD from the steady model error), which says nothing about the model error to come."""
+
+    def __init__(self, coeffs: ModelCoefficients, settings: FilterSettings | None = None,
+                 actuator: SoiActuator | None = None, soi_initial: float = -5.0,
+                 geometry: EngineGeometry = TABLE1):
+        self.coeffs = coeffs
+        self.actuator = actuator or SoiActuator()
+        self.geometry = geometry
+        self.filter = ModelErrorFilter(settings)
+        self.soi_prev = float(check_range("soi_initial", soi_initial, geometry.theta_ivc,
+                                          geometry.theta_evo, lo_open=True, hi_open=True))
+        self._point_prev = None  # measured operating point of the last command
+        self.feedforward = math.nan
+        self._pending = None  # (h, u) of the last command
+        self._warmup = self.WARMUP_CYCLES
+
+    @property
+    def offset(self) -> float:
+        """The estimated model error d^, CAD (engine CA50 minus the model's)."""
+        return self.filter.offset
+
+    @property
+    def pending(self) -> bool:
+        """Whether a command awaits its cycle's CA50."""
+        return self._pending is not None
+
+    def command(self, ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc) -> tuple[float, bool]:
+        """SOI for a cycle: Eqn 71 aimed at y_d - d^, limited and quantised; (soi, saturated).
+
+        ValueError (from Eqn 71's input checks) leaves the state unchanged.
+        """
+        point = (n, phi_ng, phi_di, egr, p_ivc, t_ivc)
+        u_ff = float(feedforward_soi(ca50_ref, *point, self.soi_prev, self.coeffs, self.geometry))
+        h = float(ca50_ref) - u_ff
+        change = 0.0
+        if self._point_prev is not None:  # the operating point's share of the change of h
+            u_then = float(feedforward_soi(ca50_ref, *self._point_prev, self.soi_prev,
+                                           self.coeffs, self.geometry))
+            change = u_then - u_ff
+        self.filter.predict(change)
+        self._point_prev = point
+        self.feedforward = u_ff
+        soi, saturated = self.actuator.apply(u_ff - self.filter.offset)
+        self.soi_prev = soi
+        self._pending = (h, soi)
+        return soi, saturated
+
+    def motored(self) -> None:
+        """Note a motored cycle (no fuel): nothing is pending, the next fired cycle is not used.
+
+        See :data:`WARMUP_CYCLES`.
+        """
+        self._pending = None
+        self._warmup = self.WARMUP_CYCLES
+
+    def observe(self, y: float, u_applied: float | None = None) -> bool:
+        """Measurement update from the measured CA50 of the last commanded cycle.
+
+        ``u_applied``: the SOI the injector actually used (default: the command). Returns False
+        (no update) without a pending command or when ``y`` is not finite; the pending command
+        is dropped either way.
+        """
+        if self._pending is None:
+            return False
+        h, u = self._pending
+        self._pending = None
+        if u_applied is not None and math.isfinite(u_applied):
+            u = float(u_applied)
+            self.soi_prev = u
+        if not math.isfinite(y):
+            return False
+        if self._warmup > 0:
+            self._warmup -= 1
+            return False
+        self.filter.update(float(y) - (u + h + self.filter.offset))
+        return True
+

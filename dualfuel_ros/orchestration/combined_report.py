@@ -1,0 +1,278 @@
+"""The combined controller's part of ``dualfuel report``.
+
+Its targets, the calibrations, the noise and variability tests with the three controllers, and
+the design's trade-off.
+
+The graph runs come from :func:`dualfuel_ros.orchestration.report.run`; the feedforward with
+each calibration and the trade-off sweep use the graph's loop without ROS
+(:mod:`dualfuel_ros.orchestration.tradeoff`), a few thousand cycles at about a millisecond each.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from dualfuel_ros.control.combined import FilterSettings, steady_state
+from dualfuel_ros.model import calibration as cal
+from dualfuel_ros.model.coefficients import CALIBRATION_FILES, load_coefficients
+from dualfuel_ros.orchestration import calibrate, tradeoff
+from dualfuel_ros.orchestration.metrics import ramp_cycles, run_metrics
+from dualfuel_ros.resources import config_path
+
+VARIABILITY_CASES = ("variability_low", "variability")
+"""Case files of the variability test (config/cases/)."""
+
+BAND = 0.1
+"""Steady-state error target of the combined controller, +- CAD."""
+
+SETTLING = 5
+"""Settling target of the combined controller, cycles after a ramp ends."""
+
+OVERSHOOT = 0.5
+"""Overshoot target of the combined controller, CAD."""
+
+NOISE_SD = 0.25
+"""Noise-test target: SD of the actual CA50 error, CAD (the paper's adaptive law: 0.85)."""
+
+MEAN = 0.1
+"""Noise and variability tests: the mean error's target, +- CAD."""
+
+VARIABILITY_RATIO = 1.05
+"""Variability test: the combined controller's CA50 SD at most this times the feedforward's."""
+
+DRIFT_SDS = (0.005, 0.02, 0.05, 0.2, 0.5, 2.0)
+"""drift_sd settings (CAD per cycle) swept for the trade-off figure."""
+
+LATE = 1.0
+"""s: the noise and variability statistics start here (after the start-up transient)."""
+
+
+def condition_check(name: str, i: int, cond: dict, case, traces: dict) -> str:
+    """Return the expected-outcome line for the combined controller's condition ``i``."""
+    sse = cond["steady_state_error"]
+    ok_band = -BAND <= sse["min"] and sse["max"] <= BAND
+    settle = cond.get("settling_cycles")
+    rc = ramp_cycles(case, traces, i)
+    after = None if settle is None else max(settle - rc, 0)
+    ok_settle = after is not None and after <= SETTLING
+    ok_over = cond["overshoot"] <= OVERSHOOT
+    ramp = f" ({after} after the {rc}-cycle ramp)" if rc and settle is not None else ""
+    return (f"- {name} condition {i + 1} combined: steady-state error {sse['min']:+.3f} .. "
+            f"{sse['max']:+.3f} CAD {'inside' if ok_band else 'OUTSIDE'} +-{BAND}; settled in "
+            f"{settle if settle is not None else 'no'} cycles{ramp} "
+            f"({'within' if ok_settle else 'NOT within'} {SETTLING}); overshoot "
+            f"{cond['overshoot']:.3f} CAD ({'within' if ok_over else 'ABOVE'} {OVERSHOOT})"
+            + (" - met" if ok_band and ok_settle and ok_over else " - NOT met"))
+
+
+def calibration_comparison(cases: dict, quick: bool, points: int = 300) -> dict:
+    """Compare the fitted coefficient sets through the feedforward law, without ROS.
+
+    ``cases`` maps names to the Table A cases as run. Returns the steady-state error of each
+    condition with the feedforward law alone, per set, and each set's CA50 prediction error
+    over fresh points (seed 1) of both calibration boxes.
+    """
+    sets = {name: load_coefficients(config_path("params", CALIBRATION_FILES[name]))
+            for name in calibrate.CALIBRATIONS}
+    steady = {}
+    for name, case in cases.items():
+        for set_name, coeffs in sets.items():
+            tr = tradeoff.closed_loop(case, tradeoff.OpenLoop(coeffs))
+            m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
+                            np.isfinite(tr["ca50"]), case)
+            steady[(name, set_name)] = [c["steady_state_error"]["mean"]
+                                        if c["steady_state_error"] else None
+                                        for c in m["conditions"]]
+    boxes = {}
+    for box, spec in calibrate.CALIBRATIONS.items():
+        data = calibrate.generate_dataset(points // 3 if quick else points, seed=1,
+                                          ranges=spec["ranges"])
+        boxes[box] = {s: cal.prediction_errors(data, c) for s, c in sets.items()}
+    return {"steady": steady, "boxes": boxes, "names": list(sets), "cases": list(cases)}
+
+
+def render(traces: dict, results: dict, calibrations: dict, trade: list, quick: bool) -> str:
+    """Return the report's section on the combined controller (Markdown)."""
+    lines = _design_lines() + _calibration_lines(calibrations)
+    lines += _noise_lines(traces) + _variability_lines(results, traces)
+    lines += _tradeoff_lines(trade, quick)
+    return "\n".join(lines) + "\n"
+
+
+def _design_lines() -> list[str]:
+    d = FilterSettings()
+    prior, gain, _ = steady_state(d.q, d.r)
+    return [
+        "", "## The combined controller (Eqn 71 feedforward + Kalman filter on the model error)",
+        "",
+        "`combined_controller` (`dualfuel_ros.control.combined`, derived in its docstring) "
+        "answers a measured operating-point change through Eqn 71 at once and corrects the "
+        "model error d (engine CA50 minus Eqn 22's) with a scalar Kalman filter: measured CA50 "
+        "= SOI + h + d + white noise (variance r), d a random walk (variance q per cycle). "
+        f"Defaults: noise_sd sqrt(r) = {d.noise_sd:g} CAD, drift_sd sqrt(q0) = {d.drift_sd:g} "
+        f"CAD per cycle, so the steady-state gain of the Riccati equation is K = {gain:.4f} "
+        f"(prior variance {prior:.5f} CAD^2); while the measured operating point moves the "
+        f"model's prediction h, q grows by (rho dh)^2 with rho = {d.model_change_gain:g}, so "
+        "the gain rises to about 1 during a change and falls back after it. It uses the "
+        "signals of the paper's controllers only (IVC state, EGR estimate, speed, equivalence "
+        "ratios, reference, measured CA50, applied SOI) and the same input guard; when the CA50 "
+        "feedback is lost the feedforward part stays in charge with the last offset. Its "
+        "targets: steady-state error within +-0.1 CAD, settled within 5 cycles after a ramp "
+        "ends, overshoot at most 0.5 CAD (the case checks above); the noise and variability "
+        "targets below."]
+
+
+def _calibration_lines(c: dict) -> list[str]:
+    t2, op = calibrate.TABLE2_RANGES, calibrate.OPERATING_RANGES
+    lines = ["", "### Calibration for the feedforward", "",
+             "| input | Table 2 box (`table2`: the paper's Fig. 4, Table 4) | operating box "
+             "(`operating`: the nodes' default) |", "|---|---|---|"]
+    lines += [f"| {k} | {t2[k][0]:g} .. {t2[k][1]:g} | {op[k][0]:g} .. {op[k][1]:g} |"
+              for k in t2]
+    lines += [
+        "", "Table A's points put our engine at T_IVC 347-350 K (intake manifold 300 K plus "
+        "wall heating and hot residual gas) and need SOIs of -11 to -1 CAD aTDC, outside Table "
+        "2's box, where the `table2` fit extrapolates. The `operating` box spans what the cases "
+        "and cases of the same kind (steps of boost, manifold temperature, speed, fuelling, "
+        "EGR) reach, and is fitted on the CA50 error alone by Levenberg-Marquardt (`dualfuel "
+        "calibrate --box operating`): Eqn 22's burn term has no speed in it, and a fit of SOC "
+        "and CA50 together misses CA50 by 2 CAD at case 6's 1500 rpm, EGR 0.5 point. Its SOC "
+        "split (Eqn 21) is not physical, which the feedforward, inverting Eqn 22 as a whole, "
+        "does not use. A case file's `calibration:` key (or the nodes' `calibration` "
+        "parameter) selects `operating`, `table2` or `paper`.", "",
+        "CA50 prediction error SD / max (CAD) of each fitted set over 300 fresh points (seed 1) "
+        "of each box:", "",
+        "| coefficients | " + " | ".join(f"{b} box" for b in c["boxes"]) + " |",
+        "|---|" + "---|" * len(c["boxes"])]
+    for name in c["names"]:
+        cells = [f"{c['boxes'][b][name]['ca50_sd']:.3f} / {c['boxes'][b][name]['ca50_max']:.3f}"
+                 for b in c["boxes"]]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += ["", "The feedforward alone, steady-state error (mean over the last 1 s, CAD) with "
+              "each set, in the graph's loop without ROS; target +-1.0 CAD with the default:", "",
+              "| case | condition | " + " | ".join(c["names"]) + " |",
+              "|---|---|" + "---|" * len(c["names"])]
+    worst = 0.0
+    for case in c["cases"]:
+        for i in range(len(c["steady"][(case, c["names"][0])])):
+            values = [c["steady"][(case, n)][i] for n in c["names"]]
+            cells = ["n/a" if v is None else f"{v:+.3f}" for v in values]
+            lines.append(f"| {case} | {i + 1} | " + " | ".join(cells) + " |")
+            own = c["steady"][(case, "operating")][i]
+            worst = max(worst, abs(own)) if own is not None else worst
+    lines += ["", f"Largest with `operating`: {worst:.3f} CAD - "
+              + ("met." if worst <= 1.0 else "NOT met.")]
+    return lines
+
+
+def _late_error(tr: dict) -> np.ndarray:
+    ok = np.isfinite(tr["ca50"]) & (tr["time"] >= LATE)
+    return (tr["ca50"] - tr["ca50_ref"])[ok]
+
+
+def _noise_lines(traces: dict) -> list[str]:
+    lines = [
+        "", "### Noise test with the three controllers", "",
+        "Case 1's first condition with CA50 measurement noise of SD 0.5 CAD "
+        "(`config/cases/noise.yaml`), each controller driving in its own run; the actual (true) "
+        f"CA50 error from {LATE:g} s on (after the start-up, whose first fired cycle misses by "
+        "about 5 CAD with any controller). Targets for the combined controller: SD <= "
+        f"{NOISE_SD}, mean within +-{MEAN} CAD.", "",
+        "| controller | SD (CAD) | mean (CAD) | max abs (CAD) | cycles | paper SD |",
+        "|---|---|---|---|---|---|"]
+    for controller, tr in traces["noise"].items():
+        e = _late_error(tr)
+        paper = "0.8512 (all cycles)" if controller == "adaptive" else "n/a"
+        lines.append(f"| {controller} | {np.std(e):.4f} | {np.mean(e):+.4f} | "
+                     f"{np.max(np.abs(e)):.4f} | {e.size} | {paper} |")
+    if "combined" in traces["noise"]:
+        e = _late_error(traces["noise"]["combined"])
+        ok = np.std(e) <= NOISE_SD and abs(np.mean(e)) <= MEAN
+        lines += ["", f"Combined: SD {np.std(e):.4f} CAD, mean {np.mean(e):+.4f} CAD - "
+                  + ("met." if ok else "NOT met.")]
+    return lines + ["", "![Fig. 8 with the three controllers](figures/fig8_noise.png)"]
+
+
+def _variability_lines(results: dict, traces: dict) -> list[str]:
+    lines = [
+        "", "### Cycle-to-cycle variability", "",
+        "No sensor noise; ignition and burn variability (SD of the log of each cycle's "
+        "multiplier on the ignition delay and on the burn duration) at Case 1's first condition "
+        "(`config/cases/variability_low.yaml`, `variability.yaml`). Target: the combined "
+        f"controller's CA50 SD at most {VARIABILITY_RATIO} x the feedforward's (open loop: no "
+        f"feedback to amplify the variability), mean error within +-{MEAN} CAD; from {LATE:g} s "
+        "on.", "",
+        "| case | variability | controller | CA50 SD (CAD) | mean error (CAD) | SD / "
+        "feedforward's |", "|---|---|---|---|---|---|"]
+    verdicts = []
+    for name in VARIABILITY_CASES:
+        case, _ = results[name]
+        level = case.plant.get("ignition_variability", 0.0)
+        tr = traces[name]
+        ff_sd = float(np.std(_late_error(tr["feedforward"]))) if "feedforward" in tr else None
+        for controller, t in tr.items():
+            e = _late_error(t)
+            ratio = np.std(e) / ff_sd if ff_sd else None
+            lines.append(f"| {name} | {level:g} | {controller} | {np.std(e):.4f} | "
+                         f"{np.mean(e):+.4f} | " + ("n/a" if ratio is None else f"{ratio:.3f}")
+                         + " |")
+            if controller == "combined" and ratio is not None:
+                ok = ratio <= VARIABILITY_RATIO and abs(np.mean(e)) <= MEAN
+                verdicts.append(f"{name}: ratio {ratio:.3f}, mean {np.mean(e):+.4f} CAD - "
+                                + ("met" if ok else "NOT met"))
+    return lines + ["", "Combined: " + "; ".join(verdicts) + "."]
+
+
+def _tradeoff_lines(trade: list, quick: bool) -> list[str]:
+    d = FilterSettings()
+    lines = [
+        "", "### Trade-off: noise rejection against settling", "",
+        "drift_sd (sqrt(q0), hence the steady gain K) swept; each setting runs the noise test "
+        "and case 6 (settling of its second condition after the ramp) in the graph's loop "
+        f"without ROS, with rho = {d.model_change_gain:g} (the design) and rho = 0 (a plain "
+        "steady-state Kalman filter)." + (" Shortened cases (--quick)." if quick else ""), "",
+        "![Trade-off](figures/tradeoff_combined.png)", "",
+        "| rho | drift_sd (CAD) | K | noise SD (CAD) | theory sqrt(K r/(2-K)) | noise mean (CAD) "
+        "| case 6 settling after the ramp | overshoot (CAD) |",
+        "|---|---|---|---|---|---|---|---|"]
+    for p in trade:
+        s = "not settled" if p["settling_after_ramp"] is None else str(p["settling_after_ramp"])
+        lines.append(f"| {p['model_change_gain']:g} | {p['drift_sd']:g} | {p['gain']:.3f} | "
+                     f"{p['error_sd']:.4f} | {p['theory_sd']:.4f} | {p['error_mean']:+.4f} | "
+                     f"{s} | {p['overshoot']:.3f} |")
+    return lines + ["", conflict_text(trade)]
+
+
+def conflict_text(trade: list) -> str:
+    """Say, from the sweep, where the settling and the noise/variability targets conflict."""
+    d = FilterSettings()
+    design = [p for p in trade if p["model_change_gain"] == d.model_change_gain]
+    chosen = next((p for p in design if abs(p["drift_sd"] - d.drift_sd) < 1e-12), None)
+    fast = [p for p in trade if p["model_change_gain"] == 0.0
+            and p["settling_after_ramp"] is not None and p["settling_after_ramp"] <= SETTLING]
+    text = ("Where the targets conflict: a plain Kalman filter (rho = 0) settles case 6 within "
+            f"{SETTLING} cycles after the ramp only ")
+    if fast:
+        k = min(fast, key=lambda p: p["gain"])
+        ratio = float(np.sqrt(2.0 / (2.0 - k["gain"])))
+        text += (f"from K = {k['gain']:.3f} on, where its noise-test SD is "
+                 f"{k['error_sd']:.3f} CAD "
+                 f"(target {NOISE_SD}) and white variability is amplified by sqrt(2/(2-K)) = "
+                 f"{ratio:.3f} (target {VARIABILITY_RATIO}); the noise target needs K <= 0.4, the "
+                 "variability target K <= 0.19.")
+    else:
+        text += "at none of the swept gains."
+    if chosen is not None:
+        after = chosen["settling_after_ramp"]
+        text += (f" The design's operating-point term keeps K = {chosen['gain']:.3f} at steady "
+                 f"state (noise SD {chosen['error_sd']:.3f} CAD) and settles case 6 in "
+                 + ("no" if after is None else str(after)) + " cycles after the ramp")
+        if after is not None and after > SETTLING:
+            text += (f", {after - SETTLING} more than the target: after the ramp the engine's "
+                     "EGR is still settling (transport delay 0.1 s, manifold lag 0.15 s), so "
+                     "the model error itself keeps changing by up to about 0.1 CAD per cycle; "
+                     "a filter fed by the previous cycle's CA50 trails each change by one cycle "
+                     "even at K = 1, and no gain choice removes that (the feedforward alone "
+                     "takes longer still to reach its own steady state)")
+        text += "."
+    return text
