@@ -154,4 +154,5 @@ def ramp_cycles(case, traces, condition_index):
         return 0
     ch = case.changes[condition_index - 1]
     t = traces["time"]
-    return int(np.sum((t > ch.at + 1e-9) & (t < ch.at + ch.ramp - 1e-9))) + (1 if ch.ramp > 0 else 0)
+    inside = int(np.sum((t > ch.at + 1e-9) & (t < ch.at + ch.ramp - 1e-9)))
+    return inside + (1 if ch.ramp > 0 else 0)
