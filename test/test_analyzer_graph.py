@@ -22,7 +22,9 @@ def shortened(case, duration=3.0, **fields):
 @pytest.fixture(scope="module")
 def analyzer_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("analyzer")
-    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")))
+    # the Table 2 coefficients: with the default (operating) set the adaptive law's start-up
+    # transient reaches into the first condition's steady-state window of this 3-s run
+    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), calibration="table2")
     return out, run_case(case, out)
 
 
