@@ -9,7 +9,9 @@ A case file is YAML::
     controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
     shadow: true                   # the other controllers run in shadow mode
     calibration: operating         # optional: the controllers' model coefficients, one of
-                                   # operating (default), table2, paper (config/params/*.yaml)
+                                   # operating (default), table2, paper (config/params/*.yaml);
+                                   # or per controller: {adaptive: table2, feedforward: table2}
+                                   # (a controller not named gets the default)
     initial:                       # the first operating condition
       speed: 1200                  # rpm
       p_im_gauge: 2.0              # intake-manifold pressure, bar gauge (Table A)
@@ -59,7 +61,7 @@ import yaml
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, VARIATION
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES
 from dualfuel_ros.engine.pressure_sensor import SENSOR_LIMITS as PRESSURE_SENSOR_LIMITS
-from dualfuel_ros.model.coefficients import CALIBRATION_FILES
+from dualfuel_ros.model.coefficients import CALIBRATION_FILES, DEFAULT_CALIBRATION
 
 CONTROLLERS = ("adaptive", "feedforward", "combined")
 CA50_SOURCES = ("sensor", "analyzer")
@@ -119,7 +121,13 @@ class Case:
     cylinders: int = 1
     cylinder_variation: dict = field(default_factory=dict)
     ca50_source: str = "sensor"
-    calibration: str = ""
+    calibration: str | dict = ""
+
+    def calibration_of(self, controller: str) -> str:
+        """Return the name of ``controller``'s coefficient set (``calibration`` key or default)."""
+        if isinstance(self.calibration, dict):
+            return self.calibration.get(controller, DEFAULT_CALIBRATION)
+        return self.calibration or DEFAULT_CALIBRATION
 
     def value(self, signal: str, t: float) -> float:
         """The scheduled value of ``signal`` at simulated time ``t`` (s).
@@ -225,10 +233,7 @@ def parse_case(doc, path: str = "<case>") -> Case:
     shadow = doc.get("shadow", True)
     if not isinstance(shadow, bool):
         raise _err(path, "shadow", shadow, "must be true or false")
-    calibration = doc.get("calibration", "")
-    if calibration != "" and calibration not in CALIBRATION_FILES:
-        raise _err(path, "calibration", calibration,
-                   f"must be one of {', '.join(CALIBRATION_FILES)}")
+    calibration = _calibration(path, doc.get("calibration", ""))
     initial = _signals(path, "initial.", doc["initial"], require_all=True)
     raw_changes = doc.get("changes", []) or []
     if not isinstance(raw_changes, list):
@@ -295,6 +300,23 @@ def parse_case(doc, path: str = "<case>") -> Case:
                 plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,
                 cylinder_variation=variation, ca50_source=source,
                 calibration=calibration)
+
+
+def _calibration(path, value) -> str | dict:
+    """Check the ``calibration`` key: a set's name, or a mapping controller -> name."""
+    names = ", ".join(CALIBRATION_FILES)
+    if isinstance(value, dict):
+        for controller, name in value.items():
+            if controller not in CONTROLLERS:
+                raise _err(path, "calibration", value,
+                           f"keys must be controllers of {list(CONTROLLERS)}")
+            if name not in CALIBRATION_FILES:
+                raise _err(path, f"calibration.{controller}", name, f"must be one of {names}")
+        return dict(value)
+    if value != "" and value not in CALIBRATION_FILES:
+        raise _err(path, "calibration", value,
+                   f"must be one of {names}, or a mapping controller -> one of them")
+    return value
 
 
 def _cylinders(path, doc) -> tuple[int, dict]:

@@ -2,7 +2,9 @@
 
 Scenarios are sampled from a Monte Carlo sweep (random operating points, transitions, sensor
 errors, variability, plant seeds) plus the sensor-dropout fault case, which exercises the
-adaptive controller's hand-over to the feedforward SOI."""
+adaptive controller's hand-over to the feedforward SOI (and, with the combined controller
+driving, its lost-feedback path), each with every controller of the sweep (the combined one
+too) driving and in shadow mode."""
 
 import subprocess
 import sys
@@ -45,7 +47,10 @@ def sampled_cases(tmp_path):
     drive = dataclasses.replace(drive, duration=30.0, changes=tuple(c for c in drive.changes if c.at < 28.0))
     six = load_case(config_path("cases", "six_cylinder", "case1.yaml"))
     six = dataclasses.replace(six, duration=1.5, changes=(), seed=3)
-    return cases + [load_case(config_path("cases", "faults", "sensor_dropout.yaml")), drive, six]
+    dropout = load_case(config_path("cases", "faults", "sensor_dropout.yaml"))
+    dropout_combined = dataclasses.replace(dropout, name="sensor_dropout_combined",
+                                           controllers=("combined", "adaptive"))
+    return cases + [dropout, dropout_combined, drive, six]
 
 
 def _run_graph(case, out):
@@ -60,6 +65,7 @@ def test_loop_and_dualfuel_run_give_identical_traces(tmp_path):
     cases = sampled_cases(tmp_path)
     sampled = cases[:2]   # the Monte Carlo draws really differ
     assert len({(c.initial["speed"], c.seed) for c in sampled}) == len(sampled)
+    assert all("combined" in c.controllers for c in sampled)
     for case in cases:
         out = tmp_path / case.name
         _run_graph(case, out)
@@ -70,7 +76,8 @@ def test_loop_and_dualfuel_run_give_identical_traces(tmp_path):
             pairs = [(graph, loop)] if case.cylinders == 1 else \
                 [(graph["cylinders"][c], loop["cylinders"][c]) for c in range(1, case.cylinders + 1)]
             for g, lp in pairs:
-                for key in ("ca50", "soi", "soi_applied", "soi_adaptive", "soi_feedforward"):
+                for key in ("ca50", "soi", "soi_applied", "soi_adaptive", "soi_feedforward",
+                            "soi_combined", "offset"):
                     assert np.array_equal(g[key], lp[key], equal_nan=True), (case.name, controller, key)
                 assert np.isfinite(lp["ca50"][2:]).all()
 

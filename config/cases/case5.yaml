@@ -5,6 +5,8 @@ duration: 10.0   # s
 seed: 0
 controllers: [adaptive, feedforward, combined]   # one run each, a fresh plant per run
 shadow: true     # the other controllers publish their SOI in shadow mode
+calibration: {adaptive: table2, feedforward: table2}   # the paper's two laws as in its
+  # reproduction (Table 2 calibration); the combined controller: the default (operating)
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge (Table A: 2 bar)

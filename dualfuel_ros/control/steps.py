@@ -19,6 +19,7 @@ import math
 
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
+from dualfuel_ros.control.combined import CombinedController, FilterSettings
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
 from dualfuel_ros.control.input_guard import InputGuard
@@ -55,17 +56,19 @@ class ControllerStep:
         self.guard = InputGuard()
 
     @classmethod
-    def for_run(cls, coeffs: ModelCoefficients, controllers) -> "ControllerStep":
+    def for_run(cls, coeffs: ModelCoefficients, controllers, **kwargs) -> "ControllerStep":
         """Build the step as ``dualfuel run`` configures its node in a graph of ``controllers``.
 
         Parameters
         ----------
         coeffs : ModelCoefficients
-            The CA50 model of the controllers.
+            The CA50 model of the controller.
         controllers : sequence of str
             Every controller of the run (the driving one and those in shadow mode).
+        **kwargs
+            Further keyword arguments of the class (its node's other parameters).
         """
-        return cls(coeffs)
+        return cls(coeffs, **kwargs)
 
     def inputs(self) -> tuple[tuple, dict]:
         """(signal names, signal -> lag) of the cycle this controller needs."""
@@ -185,9 +188,9 @@ class AdaptiveStep(ControllerStep):
         self._realign = False
 
     @classmethod
-    def for_run(cls, coeffs, controllers):
+    def for_run(cls, coeffs, controllers, **kwargs):
         """Build the step with the feedforward fallback when the feedforward controller runs."""
-        return cls(coeffs, fallback_to_feedforward="feedforward" in controllers)
+        return cls(coeffs, fallback_to_feedforward="feedforward" in controllers, **kwargs)
 
     def inputs(self):
         """Name the signals of :attr:`INPUTS`, plus ``soi_feedforward`` with the fallback."""
@@ -241,6 +244,69 @@ class AdaptiveStep(ControllerStep):
         return soi, "ok", "controlling"
 
 
+class CombinedStep(ControllerStep):
+    """The combined controller's cycle: Eqn 71 plus the Kalman filter on the model error.
+
+    The previous cycle's measured CA50 and applied SOI update the model-error estimate first
+    (``dualfuel_ros.control.combined``), then Eqn 71 aimed at the reference minus that estimate
+    gives this cycle's SOI. A CA50 the guard rejects gives no update (the offset is held); after
+    ``feedback_loss_cycles`` of them the feedforward part, with the last offset, is in charge.
+
+    Parameters
+    ----------
+    coeffs, actuator, soi_initial
+        As :class:`ControllerStep`.
+    settings : FilterSettings, optional
+        Tuning of the model-error filter (default ``FilterSettings()``).
+    feedback_loss_cycles : int
+        Cycles without a valid CA50 after which the feedback counts as lost (reported).
+    """
+
+    OUTPUT = "soi_combined"
+    INPUTS = ("ca50_ref", "speed", "phi_ng", "phi_di", "p_ivc", "t_ivc", "egr", "ca50",
+              "soi_applied")
+    LAGS = {"ca50": 1, "soi_applied": 1}
+
+    def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
+                 soi_initial: float = -5.0, settings: FilterSettings | None = None,
+                 feedback_loss_cycles: int = 3):
+        super().__init__(coeffs, actuator, soi_initial)
+        self.law = CombinedController(coeffs, settings, self.actuator,
+                                      soi_initial=self.soi_initial)
+        self.supervisor = FeedbackSupervisor(loss_cycles=feedback_loss_cycles)
+
+    def compute(self, k, named):
+        """Measurement update from cycle k - 1, then the command of cycle k."""
+        notes = []
+        y = named.pop("ca50")
+        u_applied = named.pop("soi_applied")
+        if y is not None and self.law.pending:
+            valid = self.guard.check("ca50", y).ok
+            if self.supervisor.feedback(valid) == "returned":
+                notes.append("CA50 feedback returned: filter resumed")
+            self.law.observe(y if valid else math.nan, u_applied)
+            if not valid:
+                notes.append(f"no valid CA50 for cycle {k - 1} ({y!r}): offset held")
+        x, problems, hold = self.usable_inputs(k, named)
+        if hold:
+            self.law.motored()
+            return hold
+        notes += problems
+        try:
+            soi, saturated = self.law.command(x["ca50_ref"], x["speed"], max(x["phi_ng"], 1e-6),
+                                              x["phi_di"], x["egr"], x["p_ivc"], x["t_ivc"])
+        except ValueError as exc:
+            return self.soi, "warn", f"cycle {k}: {exc}: holding SOI"
+        if self.supervisor.fallback:
+            notes.append(f"CA50 feedback lost for {self.supervisor.missing} cycles: feedforward "
+                         f"with the last model-error offset {self.law.offset:+.2f} CAD")
+        if saturated:
+            notes.append(f"SOI saturated at {soi:.1f} CAD (the filter uses the applied SOI)")
+        if notes:
+            return soi, "warn", f"cycle {k}: " + "; ".join(notes)
+        return soi, "ok", "controlling"
+
+
 class EgrStep:
     """The EGR estimator's cycle: Eqn 69 from the three O2 sensors, held while undefined."""
 
@@ -262,6 +328,7 @@ class EgrStep:
 REGISTRY = {
     "feedforward": "dualfuel_ros.control.steps:FeedforwardStep",
     "adaptive": "dualfuel_ros.control.steps:AdaptiveStep",
+    "combined": "dualfuel_ros.control.steps:CombinedStep",
 }
 """Controller name (as in case files) -> "module:class" of its :class:`ControllerStep`."""
 

@@ -59,6 +59,7 @@ SIGNALS = {
     "ca50_ref": CA50_REF, "speed": SPEED, "phi_ng": PHI_NG, "phi_di": PHI_DI, "p_ivc": P_IVC,
     "t_ivc": T_IVC, "egr": EGR_ESTIMATE, "ca50": CA50_MEASURED, "soi_applied": SOI_APPLIED,
     "soi_feedforward": FEEDFORWARD_SOI, "soi_adaptive": ADAPTIVE_SOI,
+    "soi_combined": COMBINED_SOI,
 }
 """The topic of each signal a controller step (dualfuel_ros.control.steps) reads or writes."""
 

@@ -5,17 +5,20 @@ the design's trade-off.
 
 The graph runs come from :func:`dualfuel_ros.orchestration.report.run`; the feedforward with
 each calibration and the trade-off sweep use the graph's loop without ROS
-(:mod:`dualfuel_ros.orchestration.tradeoff`), a few thousand cycles at about a millisecond each.
+(``orchestration/loop.py``, :mod:`dualfuel_ros.orchestration.tradeoff`), a few thousand cycles.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 
 from dualfuel_ros.control.combined import FilterSettings, steady_state
 from dualfuel_ros.model import calibration as cal
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, load_coefficients
-from dualfuel_ros.orchestration import calibrate, tradeoff
+from dualfuel_ros.orchestration import calibrate
+from dualfuel_ros.orchestration.loop import run_loop
 from dualfuel_ros.orchestration.metrics import ramp_cycles, run_metrics
 from dualfuel_ros.resources import config_path
 
@@ -77,7 +80,8 @@ def calibration_comparison(cases: dict, quick: bool, points: int = 300) -> dict:
     steady = {}
     for name, case in cases.items():
         for set_name, coeffs in sets.items():
-            tr = tradeoff.closed_loop(case, tradeoff.OpenLoop(coeffs))
+            alone = dataclasses.replace(case, controllers=("feedforward",), shadow=False)
+            tr = run_loop(alone, "feedforward", coeffs).traces
             m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
                             np.isfinite(tr["ca50"]), case)
             steady[(name, set_name)] = [c["steady_state_error"]["mean"]

@@ -74,7 +74,10 @@ class GraphRun:
 
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
-    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``)."""
+    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``).
+
+    The controllers are those of ``loop.run_controllers`` (the loop without DDS runs the same).
+    """
     controllers = [CONTROLLER_NODE[c] for c in run_controllers(case, controller)]
     if case.cylinders > 1:
         controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
@@ -161,7 +164,8 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
     elif name in CONTROLLER_NODE.values():
         params["drive_injector"] = name == CONTROLLER_NODE[controller]
         if case.calibration:
-            params["calibration"] = case.calibration
+            which = next(c for c, n in CONTROLLER_NODE.items() if n == name)
+            params["calibration"] = case.calibration_of(which)
         if name == "adaptive_controller":
             params["fallback_to_feedforward"] = "feedforward_controller" in {
                 base_name(n) for n in graph_nodes(case, controller)}

@@ -11,7 +11,8 @@ controller's SOI. For the same case and controller it gives the CA50 and SOI tra
 
 Beyond what a case file can say, a scenario may add errors the plant does not model as sensors
 (``signal_errors``: bias and relative scale on the controllers' phi_di, phi_ng and EGR-estimate
-inputs) and a controller model that differs from the default calibration (``coeffs``).
+inputs), a controller model other than the case's calibration (``coeffs``) and settings of
+a controller that are node parameters in the graph (``step_options``).
 """
 
 from __future__ import annotations
@@ -28,12 +29,9 @@ from dualfuel_ros.engine.multicylinder import MultiCylinderEngine, draw_deviatio
 from dualfuel_ros.engine.plant import ATMOSPHERE, SENSOR_NAMES, Demand, EngineConfig
 from dualfuel_ros.engine.pressure_sensor import PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
-from dualfuel_ros.model.coefficients import ModelCoefficients, load_coefficients
+from dualfuel_ros.model.coefficients import CALIBRATION_FILES, ModelCoefficients, load_coefficients
 from dualfuel_ros.resources import config_path
 from dualfuel_ros.simtime import as_clocked
-
-DEFAULT_PARAMS = "model_calibrated.yaml"
-"""The controllers' default model coefficients (the nodes' default too)."""
 
 SIGNAL_ERROR_TARGETS = ("phi_di", "phi_ng", "egr")
 """Controller inputs a scenario may corrupt with ``signal_errors`` (``egr`` is the estimate)."""
@@ -51,11 +49,23 @@ LAGGED = {"ca50": "ca50_measured", "soi_applied": "soi"}
 
 
 def run_controllers(case: Case, controller: str) -> list[str]:
-    """List the controllers of one run.
+    """List the controllers of one run (the graph's controller nodes too).
 
-    ``controller`` drives; with ``case.shadow`` the others follow, in shadow mode.
+    ``controller`` drives; with ``case.shadow`` the case's other controllers follow in shadow
+    mode, and the feedforward controller always joins the adaptive one (its fallback when the
+    CA50 feedback is lost).
     """
-    return [controller] + ([c for c in CONTROLLERS if c != controller] if case.shadow else [])
+    if not case.shadow:
+        return [controller]
+    shadow = set(case.controllers) | ({"feedforward"} if controller == "adaptive" else set())
+    return [controller] + [c for c in CONTROLLERS if c in shadow and c != controller]
+
+
+def case_coefficients(case: Case, names) -> dict[str, ModelCoefficients]:
+    """Return each controller's CA50 model: the file of its calibration in ``case``."""
+    files = {n: CALIBRATION_FILES[case.calibration_of(n)] for n in names}
+    loaded = {f: load_coefficients(config_path("params", f)) for f in set(files.values())}
+    return {n: loaded[f] for n, f in files.items()}
 
 
 def plant_setup(case: Case) -> tuple[Demand, EngineConfig, tuple]:
@@ -105,13 +115,18 @@ def order_steps(steps: dict[str, ControllerStep]) -> list[tuple[str, ControllerS
     return done
 
 
-def make_steps(names: list[str], coeffs: ModelCoefficients) -> dict[str, ControllerStep]:
+def make_steps(names: list[str], coeffs, options: dict | None = None
+               ) -> dict[str, ControllerStep]:
     """Build the registered step of each controller, as ``dualfuel run`` configures its node.
 
     Each step class knows that configuration (``ControllerStep.for_run``): e.g. the adaptive
-    controller falls back to the feedforward one when that one runs.
+    controller falls back to the feedforward one when that one runs. ``coeffs`` is one
+    ModelCoefficients for every controller or a mapping controller -> ModelCoefficients;
+    ``options`` maps a controller to keyword arguments of its step class.
     """
-    return {n: step_class(n).for_run(coeffs, names) for n in names}
+    options = options or {}
+    per = coeffs if isinstance(coeffs, dict) else {n: coeffs for n in names}
+    return {n: step_class(n).for_run(per[n], names, **options.get(n, {})) for n in names}
 
 
 @dataclass
@@ -130,7 +145,8 @@ WIDE_TRACES = ("time", "ca50_ref", "speed", "phi_ng", "phi_di", "egr", "egr_esti
 """Engine-wide per-cycle traces."""
 
 CYLINDER_TRACES = ("ca50", "ca50_measured", "soi", "soi_applied", "soi_adaptive",
-                   "soi_feedforward", "p_ivc", "t_ivc", "x_r", "soc", "imep", "alpha", "beta")
+                   "soi_feedforward", "soi_combined", "p_ivc", "t_ivc", "x_r", "soc", "imep",
+                   "alpha", "beta", "offset")
 """Per-cylinder per-cycle traces."""
 
 TRACE_KEYS = WIDE_TRACES + CYLINDER_TRACES
@@ -151,8 +167,8 @@ class LoopRun:
     warnings: int = 0
 
 
-def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = None,
-             signal_errors: dict | None = None) -> LoopRun:
+def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | None = None,
+             step_options: dict | None = None) -> LoopRun:
     """Run ``case`` with ``controller`` driving the injectors, without ROS.
 
     Parameters
@@ -161,10 +177,14 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
         The schedule, plant settings, cylinders and faults (as for ``dualfuel run``).
     controller : str
         The driving controller (a name of ``control.steps.REGISTRY``).
-    coeffs : ModelCoefficients, optional
-        The controllers' CA50 model; default ``config/params/model_calibrated.yaml``.
+    coeffs : ModelCoefficients or dict, optional
+        The controllers' CA50 model, for all of them or per controller name; default the file
+        of each controller's calibration in the case (:func:`case_coefficients`), as the graph.
     signal_errors : dict, optional
         ``{signal: SignalError}`` for signals of :data:`SIGNAL_ERROR_TARGETS`.
+    step_options : dict, optional
+        ``{controller: {keyword: value}}`` for its step class (what are node parameters in the
+        graph, e.g. ``{"combined": {"settings": FilterSettings(drift_sd=0.05)}}``).
 
     Returns
     -------
@@ -174,7 +194,6 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
     if case.ca50_source != "sensor":
         raise ValueError(f"{case.path}: ca50_source={case.ca50_source!r}: the loop without DDS "
                          "has no combustion analyzer yet; allowed: sensor")
-    coeffs = coeffs or load_coefficients(config_path("params", DEFAULT_PARAMS))
     errors = dict(signal_errors or {})
     unknown = set(errors) - set(SIGNAL_ERROR_TARGETS)
     if unknown:
@@ -184,8 +203,10 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
     commands = PlantCommands(engine.soi)
     egr_step = EgrStep()
     names = run_controllers(case, controller)
+    coeffs = coeffs or case_coefficients(case, names)
     cylinders = range(1, case.cylinders + 1)
-    steps = {c: order_steps(make_steps(names, coeffs)) for c in cylinders}  # a node set each
+    steps = {c: order_steps(make_steps(names, coeffs, step_options))  # a node set each
+             for c in cylinders}
     wide = {k: [] for k in WIDE_TRACES}
     per = {c: {k: [] for k in CYLINDER_TRACES} for c in cylinders}
     last = {c: None for c in cylinders}
@@ -220,10 +241,12 @@ def run_loop(case: Case, controller: str, coeffs: ModelCoefficients | None = Non
                 if name == controller:
                     soi_now[c] = soi
             adaptive = dict(steps[c]).get("adaptive")
+            combined = dict(steps[c]).get("combined")
             row = per[c]
             row["soi"].append(soi_now[c])
-            for key in ("soi_adaptive", "soi_feedforward"):
+            for key in ("soi_adaptive", "soi_feedforward", "soi_combined"):
                 row[key].append(float(sig.get(key, math.nan)))
+            row["offset"].append(combined.law.offset if combined else math.nan)
             for key in ("p_ivc", "t_ivc", "x_r"):
                 row[key].append(float(getattr(i, key)))
             row["alpha"].append(adaptive.law.alpha_bar if adaptive else math.nan)

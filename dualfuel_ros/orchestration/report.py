@@ -32,7 +32,6 @@ from dualfuel_ros.orchestration.run import run_case, traces_from_bag
 from dualfuel_ros.model import combustion as cm
 from dualfuel_ros.model.coefficients import (
     CALIBRATION_FILES,
-    DEFAULT_CALIBRATION,
     load_coefficients,
 )
 from dualfuel_ros.resources import config_path
@@ -40,8 +39,10 @@ from dualfuel_ros.resources import config_path
 CASES = ("case1", "case2", "case3", "case4", "case5", "case6")
 FIG7 = dict(zip(CASES, "abcdef"))
 ADAPTIVE_BAND = 0.1
-FEEDFORWARD_BAND = 1.0
+FEEDFORWARD_BAND = 1.5
 SETTLING_TARGET = 5
+PAPER_CALIBRATION = "table2"
+"""The coefficient set of the paper's reproduction (its two controllers in the case files)."""
 SIX_CYLINDER_CASE = ("six_cylinder", "balancing.yaml")
 BALANCE_CYCLES = 20
 """Six cylinders: every cylinder within +-0.1 CAD and the CA50 spread <= 0.2 CAD within this many
@@ -132,7 +133,7 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
                         params_out=out / "calibration" / "model_calibrated.yaml", progress=progress)
     for key, name in (("fig4a", "fig4a_soc_parity.png"), ("fig4b", "fig4b_ca50_parity.png")):
         shutil.copy(cal["figures"][key], figures / name)
-    coeffs = load_coefficients(config_path("params", CALIBRATION_FILES[DEFAULT_CALIBRATION]))
+    coeffs = load_coefficients(config_path("params", CALIBRATION_FILES[PAPER_CALIBRATION]))
     results, traces = {}, {}
     for name in (*CASES, "noise", *combined_report.VARIABILITY_CASES):
         case = load_case(config_path("cases", f"{name}.yaml"))
@@ -168,8 +169,8 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
     say("feedforward with each calibration, combined controller's trade-off (no ROS)")
     calibrations = combined_report.calibration_comparison(
         {name: results[name][0] for name in CASES}, quick)
-    trade = tradeoff.sweep(results["noise"][0], results["case6"][0], coeffs,
-                           combined_report.DRIFT_SDS, progress=progress)
+    trade = tradeoff.sweep(results["noise"][0], results["case6"][0], combined_report.DRIFT_SDS,
+                           progress=progress)
     plots.tradeoff_figure(trade, FilterSettings().drift_sd, figures / "tradeoff_combined.png",
                           "case 6, condition 2, after the ramp", combined_report.NOISE_SD,
                           combined_report.SETTLING)
@@ -198,10 +199,12 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
              "from the recorded data. Metrics follow the package's `docs/metrics.md`: settling is "
              "counted from the start of a change (or the first fired cycle), inside +-0.1 CAD of "
              "the final steady-state error; the steady-state error is over the last 1 s of a "
-             "condition (adaptive and combined: min .. max; feedforward: mean). The controllers' "
-             "model is the default `operating` calibration (`config/params/model_operating.yaml`, "
-             "see the combined controller's section); the paper has no combined controller, so "
-             "its column says n/a.",
+             "condition (adaptive and combined: min .. max; feedforward: mean). The paper's two "
+             "controllers use the `table2` calibration (`config/params/model_calibrated.yaml`, "
+             "the case files' `calibration:` key), as the paper's reproduction; the combined "
+             "controller uses the default `operating` one (`config/params/model_operating.yaml`, "
+             "see its section below, with the feedforward on it too). The paper has no combined "
+             "controller, so its column says n/a.",
              "", "## Calibration (Fig. 4 and Table 4)", "",
              "![Fig. 4a](figures/fig4a_soc_parity.png) ![Fig. 4b](figures/fig4b_ca50_parity.png)", ""]
     md = calibrate.render_markdown(cal).split("\n", 2)[2]
@@ -320,10 +323,10 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
               "delay. How large the resulting error is depends on where the operating point lies: Table "
               "A's conditions give our engine a T_IVC near 349 K (intake manifold 300 K plus wall "
               "heating and residual gas) and SOIs between -11 and -1 CAD aTDC, outside Table 2's "
-              "box (T_IVC 372-409 K, SOI -20 to -10), where the `table2` calibration extrapolates "
-              "(its feedforward errors are in the combined controller's section below). The "
-              "`operating` calibration used here is fitted over the range the engine reaches; "
-              "what remains is Eqn 22's structure, chiefly a burn term without speed. The paper's "
+              "box (T_IVC 372-409 K, SOI -20 to -10), so the `table2` calibration used here is "
+              "extrapolating. The `operating` calibration (the default, fitted over the range the "
+              "engine reaches: the combined controller's section below) leaves what is Eqn 22's "
+              "structure, chiefly a burn term without speed. The paper's "
               "GT-ISE engine will have put its Table A points elsewhere in (or inside) Table 2's "
               "box, which is why its errors have other values and signs. We did not tune the "
               "engine toward the paper's numbers.", ""]

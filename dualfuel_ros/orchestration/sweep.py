@@ -31,10 +31,14 @@ from pathlib import Path
 import numpy as np
 
 from dualfuel_ros.cases import SIGNALS
-from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients, load_coefficients
-from dualfuel_ros.orchestration.loop import DEFAULT_PARAMS, SignalError, run_loop
+from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients
+from dualfuel_ros.orchestration.loop import (
+    SignalError,
+    case_coefficients,
+    run_controllers,
+    run_loop,
+)
 from dualfuel_ros.orchestration.metrics import run_metrics
-from dualfuel_ros.resources import config_path
 from dualfuel_ros.sweeps import Scenario, Sweep, SweepError, scenario_case, scenarios
 
 METRICS = ("steady_state_error", "abs_steady_state_error", "settling_cycles", "overshoot",
@@ -44,8 +48,13 @@ METRICS = ("steady_state_error", "abs_steady_state_error", "settling_cycles", "o
 PERCENTILES = (5, 25, 50, 75, 95)
 
 
-def loop_errors(scenario: Scenario) -> tuple[dict, ModelCoefficients | None]:
-    """(signal errors, controller model coefficients or None) the loop adds to the case."""
+def loop_errors(scenario: Scenario, case=None, controller: str = ""
+                ) -> tuple[dict, dict | None]:
+    """(signal errors, controller models or None) the loop adds to the case.
+
+    A model error perturbs each controller's own coefficient set (the case's ``calibration``
+    for it): the models are given per controller of ``controller``'s run of ``case``.
+    """
     signals, model = {}, {}
     for key, v in scenario.values.items():
         part = key.split(".")
@@ -55,11 +64,15 @@ def loop_errors(scenario: Scenario) -> tuple[dict, ModelCoefficients | None]:
             model.setdefault(part[1], {})[part[2]] = v
     if not model:
         return signals, None
-    base = load_coefficients(config_path("params", DEFAULT_PARAMS))
-    d = {n: getattr(base, n) for n in PARAMETER_NAMES}
-    for name, err in model.items():
-        d[name] = d[name] * (1.0 + err.get("scale", 0.0)) + err.get("bias", 0.0)
-    return signals, ModelCoefficients(**d)
+    case = case or scenario_case(scenario)
+    names = run_controllers(case, controller or case.controllers[0])
+    out = {}
+    for ctrl, base in case_coefficients(case, names).items():
+        d = {n: getattr(base, n) for n in PARAMETER_NAMES}
+        for name, err in model.items():
+            d[name] = d[name] * (1.0 + err.get("scale", 0.0)) + err.get("bias", 0.0)
+        out[ctrl] = ModelCoefficients(**d)
+    return signals, out
 
 
 def _num(x):
@@ -80,7 +93,7 @@ def run_scenario(scenario: Scenario) -> list[dict]:
     for controller in scenario.controllers:
         try:
             case = scenario_case(scenario)
-            signal_errors, coeffs = loop_errors(scenario)
+            signal_errors, coeffs = loop_errors(scenario, case, controller)
             run = run_loop(case, controller, coeffs, signal_errors)
         except ValueError as exc:
             rows.append({**head, "controller": controller, "cylinder": 0, "condition": -1,

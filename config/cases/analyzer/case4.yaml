@@ -6,6 +6,7 @@ duration: 10.0   # s
 seed: 0
 controllers: [adaptive]   # the loop closed on the analysed CA50
 shadow: true     # the feedforward controller in shadow mode: the fallback when no CA50 comes
+calibration: table2   # the paper's reproduction: the Table 2 calibration
 ca50_source: analyzer
 initial:
   speed: 1200   # rpm

@@ -7,6 +7,7 @@ duration: 10.0
 seed: 0
 controllers: [adaptive]
 shadow: true
+calibration: table2   # the paper's reproduction: the Table 2 calibration
 ca50_source: analyzer
 initial:
   speed: 1200   # rpm

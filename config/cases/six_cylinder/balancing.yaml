@@ -16,6 +16,7 @@ cylinder_variation:   # the defaults, spelled out (SD over the cylinders)
   seed: 0
 controllers: [adaptive, feedforward]
 shadow: true
+calibration: table2   # the paper's reproduction: the Table 2 calibration
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge
