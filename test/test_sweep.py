@@ -14,6 +14,7 @@ import pyarrow.parquet as pq
 import pytest
 import yaml
 
+from dualfuel_ros.cases import CONTROLLERS
 from dualfuel_ros.sweeps import SweepError, load_sweep, parse_sweep, scenarios
 
 BIN = Path(sys.executable).parent
@@ -96,8 +97,8 @@ def test_local_sweep_writes_table_summary_and_figures(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = _table(out)
     # case1 changes its reference at 5 s: two operating conditions
-    assert len(rows) == 4 * 2 * 2
-    assert {r["controller"] for r in rows} == {"adaptive", "feedforward"}
+    assert len(rows) == 4 * len(CONTROLLERS) * 2
+    assert {r["controller"] for r in rows} == set(CONTROLLERS)
     assert len({(r["scenario"], r["controller"], r["condition"]) for r in rows}) == len(rows)
     for r in rows:
         assert r["error"] == "" and r["cycles"] > 0
@@ -156,7 +157,7 @@ def test_ctrl_c_then_rerun_finishes_without_recomputing(tmp_path):
     assert len(after) == 12
     assert all(after[name] == before[name] for name in before)  # not recomputed, not rewritten
     rows = _table(out)
-    assert len({r["scenario"] for r in rows}) == 12 and len(rows) == 12 * 2
+    assert len({r["scenario"] for r in rows}) == 12 and len(rows) == 12 * len(CONTROLLERS)
 
 
 def free_port():
@@ -208,7 +209,7 @@ def test_sweep_on_a_separately_started_scheduler_with_two_workers(tmp_path, dask
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert f"cluster: {address}, 2 workers" in proc.stderr
     rows = _table(out)
-    assert len(rows) == 4 * 2 and all(r["error"] == "" for r in rows)
+    assert len(rows) == 4 * len(CONTROLLERS) and all(r["error"] == "" for r in rows)
     local = tmp_path / "local"
     assert dualfuel("sweep", path, "--out", local, "--workers", 1).returncode == 0
     strip = [{k: v for k, v in r.items() if k != "scenario_wall_s"} for r in _table(local)]
@@ -233,7 +234,7 @@ def test_a_killed_worker_loses_no_scenario(tmp_path, dask_cluster):
     assert proc.returncode == 0, err[-3000:]
     assert at_kill < 16  # the worker died while scenarios were still running
     rows = _table(out)
-    assert len({r["scenario"] for r in rows}) == 16 and len(rows) == 16 * 2
+    assert len({r["scenario"] for r in rows}) == 16 and len(rows) == 16 * len(CONTROLLERS)
     assert json.loads((out / "sweep.json").read_text())["ran"] == 16
 
 
@@ -295,7 +296,7 @@ def test_a_six_cylinder_base_case_gives_rows_per_cylinder(tmp_path):
     proc = dualfuel("sweep", path, "--out", out, "--workers", 1)
     assert proc.returncode == 0, proc.stderr[-3000:]
     rows = _table(out)
-    assert len(rows) == 2 * 2 * 6 and {r["cylinder"] for r in rows} == set(range(1, 7))
+    assert len(rows) == 2 * len(CONTROLLERS) * 6 and {r["cylinder"] for r in rows} == set(range(1, 7))
     # the cylinders differ (deviations), so their errors do
     errors = {r["steady_state_error"] for r in rows if r["controller"] == "feedforward"}
     assert len(errors) > 2
