@@ -99,7 +99,7 @@ def render(traces: dict, results: dict, calibrations: dict, trade: list, quick: 
     """Return the report's section on the combined controller (Markdown)."""
     lines = _design_lines() + _calibration_lines(calibrations)
     lines += _noise_lines(traces) + _variability_lines(results, traces)
-    lines += _tradeoff_lines(trade, quick)
+    lines += _tradeoff_lines(trade, quick) + [""]
     return "\n".join(lines) + "\n"
 
 
