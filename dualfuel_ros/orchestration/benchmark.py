@@ -321,7 +321,7 @@ def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1):
     case = load_case(config_path("cases", "case1.yaml"))
     initial = {**case.initial, "speed": speed}
     return dataclasses.replace(case, duration=duration, changes=(), initial=initial, shadow=True,
-                               cylinders=cylinders)
+                               cylinders=cylinders, controllers=("adaptive", "feedforward"))
 
 
 SIX_CYLINDER_REALTIME_S = {1500.0: 60.0, 2400.0: 30.0}
