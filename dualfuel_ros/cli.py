@@ -16,7 +16,7 @@ try:
     from rclpy.executors import ExternalShutdownException
 except ImportError:  # the pure layers work without ROS
     class ExternalShutdownException(Exception):
-        pass
+        """Stand-in for rclpy's exception when ROS is not installed: never raised."""
 
 
 class UserError(Exception):
@@ -68,7 +68,8 @@ def _cmd_bench(args) -> int:
     from dualfuel_ros.orchestration import benchmark
     from dualfuel_ros.orchestration.progress import Progress
     progress = Progress("bench")
-    results = benchmark.run(args.out, quick=args.quick, realtime_cycles=args.realtime_cycles, progress=progress)
+    results = benchmark.run(args.out, quick=args.quick, realtime_cycles=args.realtime_cycles,
+                            progress=progress)
     print(benchmark.table(results))
     print(f"saved {args.out} ({progress.elapsed():.0f} s)")
     return 0
@@ -102,7 +103,8 @@ def _cmd_sweep(args) -> int:
 
 def _cmd_echo(args) -> int:
     from dualfuel_ros.orchestration.echo import echo
-    return echo(args.topic, count=1 if args.once else args.n, wait=args.wait, namespace=args.namespace)
+    return echo(args.topic, count=1 if args.once else args.n, wait=args.wait,
+                namespace=args.namespace)
 
 
 def _cmd_record(args) -> int:
@@ -124,12 +126,15 @@ def _positive_int(text: str) -> int:
 
 
 def _namespace(text: str) -> str:
-    """A ROS namespace given on the command line ("rig2", "/rig2", "a/b"), without leading slash."""
+    """Check a ROS namespace given on the command line and drop its leading slash.
+
+    ``"rig2"``, ``"/rig2"`` and ``"a/b"`` are accepted; argparse reports anything else.
+    """
     ns = text.strip("/")
     if ns and not all(part and (part[0].isalpha() or part[0] == "_")
                       and all(c.isalnum() or c == "_" for c in part) for part in ns.split("/")):
-        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (letters, digits, _ and /, "
-                                         "each part starting with a letter or _)")
+        raise argparse.ArgumentTypeError(f"{text!r} is not a ROS namespace (letters, digits, _ "
+                                         "and /, each part starting with a letter or _)")
     return ns
 
 
@@ -140,12 +145,20 @@ def calibrate_boxes():
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Build the ``dualfuel`` argument parser, one subcommand per job.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Parser whose parsed arguments carry ``func``, the subcommand's handler.
+    """
     parser = argparse.ArgumentParser(prog="dualfuel", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    p = sub.add_parser("calibrate", help="fit the CA50 model (Eqn 22) to the virtual engine or to a CSV",
-                       description="Generate (or read) steady-state data, fit Eqn 22 by gradient descent "
-                       "and Levenberg-Marquardt, write the ROS parameter file, the parity plots (Fig. 4) "
-                       "and the measurement-error study (Table 4).")
+    p = sub.add_parser("calibrate",
+                       help="fit the CA50 model (Eqn 22) to the virtual engine or to a CSV",
+                       description="Generate (or read) steady-state data, fit Eqn 22 by gradient "
+                       "descent and Levenberg-Marquardt, write the ROS parameter file, the parity "
+                       "plots (Fig. 4) and the measurement-error study (Table 4).")
     p.add_argument("--data", metavar="CSV", help="your own data (columns: see README); default: "
                    "generate from the virtual engine")
     p.add_argument("--box", choices=list(calibrate_boxes()), default="table2",
@@ -154,10 +167,13 @@ def build_parser() -> argparse.ArgumentParser:
                    "Fig. 4), "
                    "operating = the range the engine reaches in the cases "
                    "(config/params/model_operating.yaml, the nodes' default)")
-    p.add_argument("--points", type=_positive_int, default=1054, help="points to generate (default 1054)")
+    p.add_argument("--points", type=_positive_int, default=1054,
+                   help="points to generate (default 1054)")
     p.add_argument("--seed", type=int, default=0, help="seed of the data set and hold-out split")
-    p.add_argument("--holdout", type=float, default=0.2, help="share of points held out (default 0.2)")
-    p.add_argument("--out", default="out/calibration", help="output folder (default out/calibration)")
+    p.add_argument("--holdout", type=float, default=0.2,
+                   help="share of points held out (default 0.2)")
+    p.add_argument("--out", default="out/calibration",
+                   help="output folder (default out/calibration)")
     p.add_argument("--params-out", metavar="YAML", default=None,
                    help="parameter file to write (default: the --box's shipped file)")
     p.add_argument("--method", choices=["gradient-descent", "levenberg-marquardt"],
@@ -166,81 +182,108 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--objective", choices=["soc+ca50", "ca50"], default=None,
                    help="fit objective of the written fit (default: the --box's: table2 soc+ca50, "
                    "operating ca50)")
-    p.add_argument("--max-iter", type=_positive_int, default=20000, help="gradient-descent iterations")
+    p.add_argument("--max-iter", type=_positive_int, default=20000,
+                   help="gradient-descent iterations")
     p.set_defaults(func=_cmd_calibrate)
 
-    p = sub.add_parser("run", help="run a case file through the ROS graph, record a bag, compute metrics",
-                       description="Run each controller the case lists (a fresh plant each), record every "
-                       "topic to DIR/bag/<controller>/ (rosbag2, MCAP), write DIR/metrics.json and "
-                       "DIR/fig7_<case>.png.")
+    p = sub.add_parser("run",
+                       help="run a case file through the ROS graph, record a bag, compute metrics",
+                       description="Run each controller the case lists (a fresh plant each), "
+                       "record every topic to DIR/bag/<controller>/ (rosbag2, MCAP), write "
+                       "DIR/metrics.json and DIR/fig7_<case>.png.")
     p.add_argument("case", help="case file (YAML), e.g. config/cases/case1.yaml")
-    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default out/<case name>)")
+    p.add_argument("--out", metavar="DIR", default=None,
+                   help="output folder (default out/<case name>)")
     p.add_argument("--processes", action="store_true", help="run every node in its own process")
     p.add_argument("--realtime", action="store_true", help="pace the plant by the wall clock")
     p.add_argument("--executor", choices=["events", "single"], default="events",
                    help="executor of the in-process graph (default: rclpy's EventsExecutor)")
     p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
-                   help="run the whole graph under /NS (its topics /NS/engine/..., its clock /NS/clock), "
-                   "e.g. to run two graphs in one ROS domain")
+                   help="run the whole graph under /NS (its topics /NS/engine/..., its clock "
+                   "/NS/clock), e.g. to run two graphs in one ROS domain")
     p.set_defaults(func=_cmd_run)
 
     p = sub.add_parser("sweep", help="many closed-loop scenarios from a sweep file, on Dask",
-                       description="Run every scenario of a sweep file (config/sweeps/) with every "
-                       "controller in the closed loop without DDS, on an embedded Dask LocalCluster "
-                       "or an existing scheduler; write DIR/results.parquet, DIR/results.csv, "
-                       "DIR/summary.md and DIR/figures/. Rerunning resumes: finished scenarios "
-                       "(DIR/parts/) are kept.")
+                       description="Run every scenario of a sweep file (config/sweeps/) with "
+                       "every controller in the closed loop without DDS, on an embedded Dask "
+                       "LocalCluster or an existing scheduler; write DIR/results.parquet, "
+                       "DIR/results.csv, DIR/summary.md and DIR/figures/. Rerunning resumes: "
+                       "finished scenarios (DIR/parts/) are kept.")
     p.add_argument("sweep", help="sweep file (YAML), e.g. config/sweeps/table4_closed_loop.yaml")
     p.add_argument("--out", metavar="DIR", default=None,
                    help="output folder (default out/sweeps/<sweep name>)")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", type=_positive_int, default=None, metavar="N",
-                       help="worker processes of the embedded LocalCluster (default: one per core)")
+                       help="worker processes of the embedded LocalCluster "
+                       "(default: one per core)")
     where.add_argument("--scheduler", metavar="ADDRESS", default=None,
                        help="an existing Dask scheduler, e.g. tcp://host:8786")
     p.set_defaults(func=_cmd_sweep)
 
-    p = sub.add_parser("report", help="reproduce the paper: calibration, all cases, noise test, REPORT.md",
-                       description="Run the calibration, the six cases of Table A for both controllers and "
-                       "the noise test through the ROS graph; write DIR/REPORT.md and the figures (Fig. 4, "
-                       "Fig. 7 a-f, Fig. 8) to DIR/figures/.")
-    p.add_argument("--out", metavar="DIR", default="out/report", help="output folder (default out/report)")
-    p.add_argument("--quick", action="store_true", help="shortened runs and a small calibration (for tests)")
+    p = sub.add_parser("report",
+                       help="reproduce the paper: calibration, all cases, noise test, REPORT.md",
+                       description="Run the calibration, the six cases of Table A for both "
+                       "controllers and the noise test through the ROS graph; write DIR/REPORT.md "
+                       "and the figures (Fig. 4, Fig. 7 a-f, Fig. 8) to DIR/figures/.")
+    p.add_argument("--out", metavar="DIR", default="out/report",
+                   help="output folder (default out/report)")
+    p.add_argument("--quick", action="store_true",
+                   help="shortened runs and a small calibration (for tests)")
     p.set_defaults(func=_cmd_report)
 
-    p = sub.add_parser("bench", help="measure the plant and the node network against their targets",
-                       description="Plant cost, the closed loop without ROS, through the ROS graph "
-                       "(both executors, --processes), real-time SOI delays at 1500 rpm, calibration "
-                       "times and peak memory, with targets; printed and saved as JSON.")
+    p = sub.add_parser("bench",
+                       help="measure the plant and the node network against their targets",
+                       description="Plant cost, the closed loop without ROS, through the ROS "
+                       "graph (both executors, --processes), real-time SOI delays at 1500 rpm, "
+                       "calibration times and peak memory, with targets; printed and saved as "
+                       "JSON.")
     p.add_argument("--quick", action="store_true", help="fewer cycles (a minute instead of ~15)")
     p.add_argument("--realtime-cycles", type=_positive_int, default=None,
                    help="cycles of the real-time measurement (default 10000; --quick 250)")
-    p.add_argument("--out", default="out/bench/bench.json", help="JSON file (default out/bench/bench.json)")
+    p.add_argument("--out", default="out/bench/bench.json",
+                   help="JSON file (default out/bench/bench.json)")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
     p.add_argument("topic", help="topic name, e.g. /engine/ca50")
     p.add_argument("--once", action="store_true", help="print one message and exit")
     p.add_argument("-n", type=_positive_int, default=None, help="print N messages and exit")
-    p.add_argument("--wait", type=float, default=10.0, help="seconds to wait for the topic to appear")
+    p.add_argument("--wait", type=float, default=10.0,
+                   help="seconds to wait for the topic to appear")
     p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
-                   help="resolve relative topic names (engine/ca50) and /clock as a graph run with "
-                   "dualfuel run --namespace NS names them")
+                   help="resolve relative topic names (engine/ca50) and /clock as a graph run "
+                   "with dualfuel run --namespace NS names them")
     p.set_defaults(func=_cmd_echo)
 
     p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")
     p.add_argument("topics", nargs="*", help="topics to record")
     p.add_argument("-a", "--all", action="store_true", help="record every topic")
-    p.add_argument("-o", "--output", default=None, help="bag folder (default rosbag2_<date>_<time>)")
+    p.add_argument("-o", "--output", default=None,
+                   help="bag folder (default rosbag2_<date>_<time>)")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
     p.add_argument("--namespace", metavar="NS", default="", type=_namespace,
-                   help="resolve relative topic names (engine/ca50) and /clock as a graph run with "
-                   "dualfuel run --namespace NS names them")
+                   help="resolve relative topic names (engine/ca50) and /clock as a graph run "
+                   "with dualfuel run --namespace NS names them")
     p.set_defaults(func=_cmd_record)
     return parser
 
 
 def main(argv=None) -> int:
+    """Run the ``dualfuel`` subcommand named in ``argv``.
+
+    SIGTERM ends a run as Ctrl-C does. A user error (bad case file or argument) is printed as
+    one line on stderr.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        Command-line arguments without the program name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        Exit status: the subcommand's (0 on success), 2 for a user error, 130 when interrupted.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     # SIGTERM ends a run like Ctrl-C: nodes stopped, bags closed; neither interrupts a callback
@@ -251,7 +294,8 @@ def main(argv=None) -> int:
         print(f"dualfuel {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
-        print(f"dualfuel {args.command}: interrupted; every node stopped, bags closed", file=sys.stderr)
+        print(f"dualfuel {args.command}: interrupted; every node stopped, bags closed",
+              file=sys.stderr)
         return 130
     finally:
         interrupts.restore(previous)

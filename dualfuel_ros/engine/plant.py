@@ -212,15 +212,18 @@ class EngineConfig:
     def __post_init__(self):
         unknown = set(self.sensors) - set(SENSOR_NAMES)
         if unknown:
-            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; known: {', '.join(SENSOR_NAMES)}")
+            raise ValueError(f"unknown sensor(s) {sorted(unknown)}; "
+                             f"known: {', '.join(SENSOR_NAMES)}")
         for f in self.faults:
             if not isinstance(f, Fault):
                 raise ValueError(f"faults must be Fault objects, got {f!r}")
             if f.sensor and f.sensor not in SENSOR_NAMES:
-                raise ValueError(f"fault on unknown sensor {f.sensor!r}; known: {', '.join(SENSOR_NAMES)}")
+                raise ValueError(f"fault on unknown sensor {f.sensor!r}; "
+                                 f"known: {', '.join(SENSOR_NAMES)}")
         if self.motored_cycles < 0:
             raise ValueError(f"motored_cycles={self.motored_cycles} must be >= 0")
-        for name in ("ignition_variability", "burn_variability", "egr_delay", "manifold_time_constant"):
+        for name in ("ignition_variability", "burn_variability", "egr_delay",
+                     "manifold_time_constant"):
             check_range(name, getattr(self, name), 0.0, 10.0)
 
 
@@ -334,7 +337,8 @@ class Engine:
         initial = {"p_ivc": self.demand.p_im, "t_ivc": t_ivc, "o2_ambient": X_O2_AIR,
                    "o2_intake": self.airpath.x_o2_intake, "o2_exhaust": x_o2_exhaust, "ca50": 0.0}
         self.sensors = {n: FaultySensor(specs[n], self.rng, initial[n],
-                                        [f for f in self.config.faults if f.sensor == n]) for n in SENSOR_NAMES}
+                                        [f for f in self.config.faults if f.sensor == n])
+                        for n in SENSOR_NAMES}
         self.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta,
                                               self.config.seed)
         self._pending = None
@@ -382,7 +386,8 @@ class Engine:
         inputs = CycleInputs(
             index=self.index, time=self.time, speed=d.speed, phi_di=d.phi_di if fired else 0.0,
             phi_ng=d.phi_ng if fired else 0.0,
-            p_ivc=s["p_ivc"].read_at(d.p_im, dt, self.time), t_ivc=s["t_ivc"].read_at(t_ivc, dt, self.time),
+            p_ivc=s["p_ivc"].read_at(d.p_im, dt, self.time),
+            t_ivc=s["t_ivc"].read_at(t_ivc, dt, self.time),
             o2_ambient=s["o2_ambient"].read_at(X_O2_AIR, dt, self.time),
             o2_intake=s["o2_intake"].read_at(self.airpath.x_o2_intake, dt, self.time),
             o2_exhaust=s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, self.time),
@@ -425,7 +430,8 @@ class Engine:
         ca50 = float(res.ca50[0])
         out = CycleOutputs(
             index=self.index, time=self.time, soi=applied, soi_clamped=clamped,
-            soc=float(res.soc[0]), ca50=ca50, ca50_measured=self.sensors["ca50"].read_at(ca50, dt, self.time),
+            soc=float(res.soc[0]), ca50=ca50,
+            ca50_measured=self.sensors["ca50"].read_at(ca50, dt, self.time),
             soi_lost=lost,
             imep=float(res.imep[0]), pressure=res.pressure[0], p_ivc_true=self.demand.p_im,
             t_ivc_true=t_ivc, x_o2_exhaust=float(comp.x_o2_exhaust[0]),
@@ -442,7 +448,8 @@ class Engine:
         self._pending = None
         return out
 
-    def run_cycle(self, soi: float, demand: Demand | None = None) -> tuple[CycleInputs, CycleOutputs]:
+    def run_cycle(self, soi: float,
+                  demand: Demand | None = None) -> tuple[CycleInputs, CycleOutputs]:
         """Run :meth:`start_cycle` then :meth:`finish_cycle` with a SOI fixed in advance.
 
         Parameters

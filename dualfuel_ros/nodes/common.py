@@ -14,7 +14,13 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSPolicyKind, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSPolicyKind,
+    QoSProfile,
+    ReliabilityPolicy,
+)
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.model.coefficients import (
@@ -57,8 +63,10 @@ publisher before its first cycle and every SOI answers a cycle, so no history is
 
 
 class CycleSubscription:
-    """A per-cycle input that accepts every reliable publisher and still gets the history of
-    transient-local ones.
+    """Subscribe to a per-cycle input from any reliable publisher, with transient-local history.
+
+    The input accepts every reliable publisher and still gets the history that transient-local
+    ones keep for late joiners.
 
     Why not one subscription: a transient-local subscription does not match a volatile
     publisher (DDS refuses the pair: "offering incompatible QoS"), and a volatile one does not
@@ -100,19 +108,24 @@ class CycleSubscription:
         return self.durable.topic_name
 
     def _on_incompatible(self, event) -> None:
-        if self.volatile is not None or int(event.last_policy_kind) != int(QoSPolicyKind.DURABILITY):
+        if (self.volatile is not None
+                or int(event.last_policy_kind) != int(QoSPolicyKind.DURABILITY)):
             return
         self.node.get_logger().info(f"a volatile publisher appeared on {self.topic_name}: "
                                     "subscribing with volatile durability as well")
-        self.volatile = self.node.create_subscription(self.msg_type, self.topic_name, self._on_volatile,
-                                                      VOLATILE_SUB_QOS, raw=self.raw)
+        self.volatile = self.node.create_subscription(self.msg_type, self.topic_name,
+                                                      self._on_volatile, VOLATILE_SUB_QOS,
+                                                      raw=self.raw)
 
     def _on_volatile(self, msg) -> None:
         if self.durable.get_publisher_count() == 0:
             self.callback(msg)
 
     def get_publisher_count(self) -> int:
-        """Publishers matched (the volatile subscription, once it exists, matches all of them)."""
+        """Count the publishers matched to this input.
+
+        Once the volatile subscription exists it matches all of them, so its count is returned.
+        """
         if self.volatile is not None:
             return self.volatile.get_publisher_count()
         return self.durable.get_publisher_count()
@@ -131,37 +144,84 @@ STEADY = ClockType.STEADY_TIME
 
 
 def steady_clock() -> Clock:
-    """A wall clock for timers that must run while simulated time stands still."""
+    """Return a wall (steady) clock for timers that must run while simulated time stands still."""
     return Clock(clock_type=STEADY)
 
 
 def float_param(node: Node, name: str, default: float, description: str, lo: float, hi: float,
                 unit: str = "") -> float:
-    """Declare a double parameter with a range; returns its value (from overrides or default).
+    """Declare a read-only double parameter with a range and return its value.
 
     The nodes read their parameters once, at start, so every parameter is declared read-only:
     a run-time ``set`` is refused by rclpy with "parameter is read-only" instead of being
-    silently ignored."""
+    silently ignored.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node that declares the parameter.
+    name : str
+        Parameter name.
+    default : float
+        Value when no override (``-p``, ``--params-file``) is given.
+    description : str
+        Description shown by ``ros2 param describe``; ``unit`` is appended in brackets.
+    lo, hi : float
+        Allowed range, inclusive; rclpy refuses a value outside it.
+    unit : str, optional
+        Unit of the value, e.g. ``"deg CA"``.
+
+    Returns
+    -------
+    float
+        The parameter's value, from an override or ``default``.
+    """
     desc = ParameterDescriptor(
         description=f"{description}{f' [{unit}]' if unit else ''}", read_only=True,
-        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi), step=0.0)])
+        floating_point_range=[FloatingPointRange(from_value=float(lo), to_value=float(hi),
+                                                 step=0.0)])
     return node.declare_parameter(name, float(default), desc).value
 
 
 def int_param(node: Node, name: str, default: int, description: str, lo: int, hi: int) -> int:
+    """Declare a read-only integer parameter with the inclusive range ``lo`` ... ``hi``.
+
+    Returns
+    -------
+    int
+        The parameter's value, from an override or ``default``.
+    """
     desc = ParameterDescriptor(description=description, read_only=True,
-                               integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi), step=1)])
+                               integer_range=[IntegerRange(from_value=int(lo), to_value=int(hi),
+                                                           step=1)])
     return node.declare_parameter(name, int(default), desc).value
 
 
 def bool_param(node: Node, name: str, default: bool, description: str) -> bool:
+    """Declare a read-only boolean parameter and return its value (an override or ``default``)."""
     return node.declare_parameter(name, bool(default),
-                                  ParameterDescriptor(description=description, read_only=True)).value
+                                  ParameterDescriptor(description=description,
+                                                      read_only=True)).value
 
 
 def str_param(node: Node, name: str, default: str, description: str, choices=None) -> str:
+    """Declare a read-only string parameter, optionally limited to ``choices``.
+
+    The choices are appended to the description.
+
+    Returns
+    -------
+    str
+        The parameter's value, from an override or ``default``.
+
+    Raises
+    ------
+    ValueError
+        If ``choices`` is given and the value is not one of them.
+    """
     text = description + (f" (one of: {', '.join(choices)})" if choices else "")
-    value = node.declare_parameter(name, default, ParameterDescriptor(description=text, read_only=True)).value
+    value = node.declare_parameter(name, default,
+                                   ParameterDescriptor(description=text, read_only=True)).value
     if choices and value not in choices:
         raise ValueError(f"parameter {name}={value!r} must be one of {', '.join(choices)}")
     return value
@@ -192,17 +252,21 @@ def declare_model_coefficients(node: Node) -> ModelCoefficients:
     for name in PARAMETER_NAMES:
         lo, hi = COEFFICIENT_RANGES[name]
         values[name] = float_param(node, name, getattr(defaults, name),
-                                   f"CA50 model coefficient {name} (Eqn 22; Table 3 layout, bar, K, rpm)",
+                                   f"CA50 model coefficient {name} (Eqn 22; Table 3 layout, "
+                                   "bar, K, rpm)",
                                    lo, hi)
     return ModelCoefficients(**values)
 
 
 class Health:
-    """A node's health on /diagnostics: level, message and key values, published on change and
-    every DIAGNOSTICS_PERIOD seconds."""
+    """Report a node's health on /diagnostics.
 
-    LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR,
-              "stale": DiagnosticStatus.STALE}
+    Level, message and key values are published on change and every
+    :data:`DIAGNOSTICS_PERIOD` seconds (wall clock).
+    """
+
+    LEVELS = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN,
+              "error": DiagnosticStatus.ERROR, "stale": DiagnosticStatus.STALE}
 
     def __init__(self, node: Node, hardware_id: str = "dualfuel_ros"):
         self.node = node
@@ -213,6 +277,19 @@ class Health:
         self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self.publish, clock=steady_clock())
 
     def set(self, level: str, message: str, **values) -> None:
+        """Set the health and add key values; publish at once when level or message changed.
+
+        A change to ``warn`` or ``error`` is also logged as a warning.
+
+        Parameters
+        ----------
+        level : {"ok", "warn", "error", "stale"}
+            Diagnostic level.
+        message : str
+            One-line status message.
+        **values
+            Key values to add or update (converted with ``str``); earlier keys are kept.
+        """
         changed = (level, message) != (self.level, self.message)
         self.level, self.message = level, message
         self.values.update({k: str(v) for k, v in values.items()})
@@ -222,9 +299,12 @@ class Health:
             self.publish()
 
     def publish(self) -> None:
-        status = DiagnosticStatus(level=self.LEVELS[self.level], name=self.node.get_fully_qualified_name(),
+        """Publish the current health as one DiagnosticStatus, stamped with the node's clock."""
+        status = DiagnosticStatus(level=self.LEVELS[self.level],
+                                  name=self.node.get_fully_qualified_name(),
                                   message=self.message, hardware_id=self.hardware_id,
-                                  values=[KeyValue(key=k, value=v) for k, v in sorted(self.values.items())])
+                                  values=[KeyValue(key=k, value=v)
+                                          for k, v in sorted(self.values.items())])
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self.pub.publish(msg)
@@ -262,10 +342,24 @@ def spin(node: Node, kind: str | None = None) -> None:
 
 
 def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
-    """The demo_nodes_py main() pattern: init, spin, catch Ctrl-C and external shutdown.
+    """Run a node as demo_nodes_py's main() does: init, spin, catch Ctrl-C and external shutdown.
 
     A parameter outside its declared range or of the wrong type, or any other invalid
     configuration, ends the node with one line on stderr and exit status 2.
+
+    Parameters
+    ----------
+    factory : callable
+        Builds the node (called after ``rclpy.init``).
+    name : str
+        Executable name used in error messages.
+    args : list of str, optional
+        Command-line arguments passed to ``rclpy.init`` (``--ros-args ...``).
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 for an invalid configuration.
     """
     # Ctrl-C / SIGTERM: rclpy's handler (chained to this one) shuts the context down and spin
     # returns between callbacks, never with an interrupt raised inside one
@@ -285,7 +379,8 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except RuntimeError:  # rcl's RCLError among them
-        if not interrupts.requested():  # the context was shut down while the node was being built
+        # the context was shut down while the node was being built
+        if not interrupts.requested():
             raise
     except (InvalidParameterValueException, InvalidParameterTypeException, ValueError) as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)

@@ -12,28 +12,45 @@ from std_msgs.msg import Float64
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.control.steps import ControllerStep
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (CYCLE_PUB_QOS, CycleSubscription, Health, bool_param,
-                                       declare_model_coefficients, float_param)
+from dualfuel_ros.nodes.common import (
+    CYCLE_PUB_QOS,
+    CycleSubscription,
+    Health,
+    bool_param,
+    declare_model_coefficients,
+    float_param,
+)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 
 
 class SoiControllerNode(Node):
-    """Base of the controllers: subclasses build their step (``make_step``) from parameters."""
+    """Run a SOI controller step as a node: parameters, input topics, SOI output, diagnostics.
+
+    Subclasses build their step (``make_step``) from their own parameters; this base declares
+    the model coefficients and actuator limits, assembles each cycle's inputs from their topics,
+    calls the step and publishes its SOI (and, when driving the injector, the SOI command).
+    """
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
         coeffs = declare_model_coefficients(self)
         actuator = SoiActuator(
-            soi_min=float_param(self, "soi_min", -25.0, "earliest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
-            soi_max=float_param(self, "soi_max", 5.0, "latest SOI the controller commands", -45.0, 25.0, "CAD aTDC"),
-            resolution=float_param(self, "soi_resolution", 0.1, "SOI command resolution (0 = none)", 0.0, 1.0, "CAD"))
-        self.drive = bool_param(self, "drive_injector", True, "publish on /engine/soi_cmd; false = shadow "
-                                "mode, only /control/<name>/soi")
-        soi_initial = float_param(self, "soi_initial", -5.0, "SOI sent while the engine is motored "
-                                  "and before the first computed command", -45.0, 25.0, "CAD aTDC")
+            soi_min=float_param(self, "soi_min", -25.0, "earliest SOI the controller commands",
+                                -45.0, 25.0, "CAD aTDC"),
+            soi_max=float_param(self, "soi_max", 5.0, "latest SOI the controller commands",
+                                -45.0, 25.0, "CAD aTDC"),
+            resolution=float_param(self, "soi_resolution", 0.1,
+                                   "SOI command resolution (0 = none)", 0.0, 1.0, "CAD"))
+        self.drive = bool_param(self, "drive_injector", True, "publish on /engine/soi_cmd; "
+                                "false = shadow mode, only /control/<name>/soi")
+        soi_initial = float_param(self, "soi_initial", -5.0, "SOI sent while the engine is "
+                                  "motored and before the first computed command",
+                                  -45.0, 25.0, "CAD aTDC")
         self.step: ControllerStep = self.make_step(coeffs, actuator, soi_initial)
-        self.pub_soi = self.create_publisher(Float64, topics.SIGNALS[self.step.OUTPUT], CYCLE_PUB_QOS)
-        self.pub_cmd = self.create_publisher(Float64, topics.SOI_CMD, CYCLE_PUB_QOS) if self.drive else None
+        self.pub_soi = self.create_publisher(Float64, topics.SIGNALS[self.step.OUTPUT],
+                                             CYCLE_PUB_QOS)
+        self.pub_cmd = (self.create_publisher(Float64, topics.SOI_CMD, CYCLE_PUB_QOS)
+                        if self.drive else None)
         names, lags = self.step.inputs()
         self.input_topics = {n: topics.SIGNALS[n] for n in names}
         self.cycles = CycleAssembler(list(self.input_topics.values()),

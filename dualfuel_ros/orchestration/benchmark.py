@@ -22,13 +22,13 @@ import numpy as np
 import yaml
 
 from dualfuel_ros.cases import load_case, materialise
-from dualfuel_ros.orchestration.graph import run_graph
 from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine import heat_release as hr
 from dualfuel_ros.engine import kernel
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.kernel import closed_cycle
 from dualfuel_ros.engine.plant import Demand, Engine
+from dualfuel_ros.orchestration.graph import run_graph
 from dualfuel_ros.orchestration.loop import run_loop
 from dualfuel_ros.resources import config_path
 
@@ -47,8 +47,10 @@ def _rate(n, seconds):
 
 
 def best_of(measure, repeats: int = 3) -> float:
-    """The highest of ``repeats`` rates: on a shared machine the slower blocks measure the
-    neighbours, not the code."""
+    """Return the highest of ``repeats`` rates measured by ``measure()``.
+
+    On a shared machine the slower blocks measure the neighbours, not the code.
+    """
     return max(measure() for _ in range(repeats))
 
 
@@ -213,7 +215,8 @@ def plant_vectorised(points: int, repeats: int) -> float:
     rng = np.random.default_rng(0)
     comp = gx.trapped_charge(rng.uniform(2.85, 4.37, points), rng.uniform(372, 409, points),
                              rng.uniform(1200, 1500, points), rng.uniform(0.2, 0.5, points),
-                             rng.uniform(0.2, 0.7, points), rng.uniform(0.0, 0.5, points), 0.08, 2e-4, 0.08, True)
+                             rng.uniform(0.2, 0.7, points), rng.uniform(0.0, 0.5, points),
+                             0.08, 2e-4, 0.08, True)
     soi = rng.uniform(-20, -10, points)
     closed_cycle(comp.charge, soi)
     t0 = time.perf_counter()
@@ -346,6 +349,25 @@ def six_cylinders(quick: bool, say) -> dict:
 
 
 def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progress=None) -> dict:
+    """Measure every benchmark of ``dualfuel bench`` in this run and save them as JSON.
+
+    Parameters
+    ----------
+    out_path : str or pathlib.Path
+        JSON file written (its folder is created); without ``quick`` the main job's report goes
+        to the folder ``report`` beside it.
+    quick : bool, optional
+        Fewer cycles and no main-job run (about a minute instead of ~15).
+    realtime_cycles : int, optional
+        Cycles of the real-time measurement at 1500 rpm; default 10000, 250 with ``quick``.
+    progress : dualfuel_ros.orchestration.progress.Progress, optional
+        Receives one line per measurement.
+
+    Returns
+    -------
+    dict
+        The measured figures (rates in cycles/s, times in s, memory in MB), as saved.
+    """
     say = progress.say if progress else (lambda text: None)
     n_plant = 300 if quick else 2000
     results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
@@ -379,12 +401,13 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     results["graph_processes_single"] = graph_with_node_executor(case, "single")
     n_rt = realtime_cycles or (250 if quick else 10000)
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
-    results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0), realtime=True)
+    results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0),
+                                     realtime=True)
     results.update(six_cylinders(quick, say))
     say("calibration: data set and fits for 1054 points")
-    from dualfuel_ros.orchestration import calibrate
     from dualfuel_ros.model import calibration as cal
     from dualfuel_ros.model.coefficients import PAPER_TABLE3
+    from dualfuel_ros.orchestration import calibrate
     t0 = time.perf_counter()
     data = calibrate.generate_dataset(1054, 0)
     results["calibration_data_s"] = time.perf_counter() - t0
@@ -401,13 +424,27 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
                         str(Path(out_path).parent / "report")], check=True, capture_output=True)
         results["main_job_s"] = time.perf_counter() - t0
     results["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
-    results["peak_rss_children_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    results["peak_rss_children_mb"] = (resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+                                       / 1024.0)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     Path(out_path).write_text(json.dumps(results, indent=2))
     return results
 
 
 def table(r: dict) -> str:
+    """Render the results of :func:`run` as a text table beside their targets.
+
+    Parameters
+    ----------
+    r : dict
+        Results of :func:`run` (or read back from its JSON file).
+
+    Returns
+    -------
+    str
+        One row per figure (measured, target, verdict with the ratio to the target), followed by
+        the reasons (:func:`reasons`) derived from the same numbers.
+    """
     base = r["loop_without_ros"]
     rows = [("quantity", "measured", "target", "verdict")]
 
@@ -433,7 +470,8 @@ def table(r: dict) -> str:
         floor = f"{lim['limit_us']:.1f} us" if "limit_us" in lim else "-"
         rows.append(("closed cycle in the kernel alone / operation-count floor, us",
                      f"{r['kernel_alone_us']:.1f}", floor, "-"))
-    rows.append(("plant, cycles/s, 256 operating points per call", f"{r['plant_vectorised_256']:.0f}", "-", "-"))
+    rows.append(("plant, cycles/s, 256 operating points per call",
+                 f"{r['plant_vectorised_256']:.0f}", "-", "-"))
     if "analyzer_us_per_cycle" in r:
         us = r["analyzer_us_per_cycle"]
         rows.append(("combustion analyzer, us per cycle", f"{us:.0f}",
@@ -450,19 +488,24 @@ def table(r: dict) -> str:
         rows.append(("sweep: 1000 such scenarios on 2 workers (projected), s",
                      f"{sw['projected_1000_s']:.0f}", f"<= {TARGETS['sweep_1000_s']:.0f}",
                      verdict(sw["projected_1000_s"], TARGETS["sweep_1000_s"], higher=False)))
-    for key, label, target in (("graph_inprocess_events", "graph in one process, EventsExecutor", "graph_inprocess"),
-                               ("graph_inprocess_single", "graph in one process, SingleThreadedExecutor", "graph_inprocess"),
+    for key, label, target in (("graph_inprocess_events", "graph in one process, EventsExecutor",
+                                "graph_inprocess"),
+                               ("graph_inprocess_single",
+                                "graph in one process, SingleThreadedExecutor", "graph_inprocess"),
                                ("graph_processes", "graph with --processes", "graph_processes"),
                                ("graph_processes_single", "graph with --processes, rclpy.spin",
                                 "graph_processes")):
         g = r[key]
-        rows.append((f"{label}, cycles/s (ratio to no ROS)", f"{g['cycles_per_s']:.0f} ({g['cycles_per_s'] / base:.2f})",
+        rows.append((f"{label}, cycles/s (ratio to no ROS)",
+                     f"{g['cycles_per_s']:.0f} ({g['cycles_per_s'] / base:.2f})",
                      f">= {TARGETS[target]:.0f}", verdict(g["cycles_per_s"], TARGETS[target])))
     rt = r["realtime_1500"]
     p99 = rt.get("soi_delay_p99_ms", float("nan"))
     rows.append((f"real time, 1500 rpm, {rt['cycles']} cycles: SOI delay p50 / p99 / max, ms",
-                 f"{rt.get('soi_delay_p50_ms', float('nan')):.3f} / {p99:.3f} / {rt.get('soi_delay_max_ms', float('nan')):.3f}",
-                 f"p99 < {TARGETS['realtime_p99_ms']:g} (cycle {CYCLE_MS_1500:.0f}, firing {FIRING_INTERVAL_MS:.1f})",
+                 f"{rt.get('soi_delay_p50_ms', float('nan')):.3f} / {p99:.3f} / "
+                 f"{rt.get('soi_delay_max_ms', float('nan')):.3f}",
+                 f"p99 < {TARGETS['realtime_p99_ms']:g} (cycle {CYCLE_MS_1500:.0f}, "
+                 f"firing {FIRING_INTERVAL_MS:.1f})",
                  verdict(p99, TARGETS["realtime_p99_ms"], higher=False)))
     rows.append(("real time: late SOIs", f"{rt['late_soi']} of {rt['cycles']}", "0",
                  "met" if rt["late_soi"] == 0 else "missed"))
@@ -481,17 +524,21 @@ def table(r: dict) -> str:
                          f"{rt6.get('soi_delay_max_ms', float('nan')):.3f}",
                          f"0 (firing {firing:.1f} ms)",
                          "met" if rt6["late_soi"] == 0 else "missed"))
-    rows.append(("calibration: 1054-point data set, s", f"{r['calibration_data_s']:.1f}", "-", "-"))
+    rows.append(("calibration: 1054-point data set, s", f"{r['calibration_data_s']:.1f}", "-",
+                 "-"))
     rows.append(("calibration: gradient descent / Levenberg-Marquardt fit, s",
                  f"{r['calibration_gd_s']:.1f} / {r['calibration_lm_s']:.2f}", "-", "-"))
     if "main_job_s" in r:
-        rows.append(("main job (dualfuel report), s", f"{r['main_job_s']:.0f}", f"< {TARGETS['main_job_s']:.0f}",
+        rows.append(("main job (dualfuel report), s", f"{r['main_job_s']:.0f}",
+                     f"< {TARGETS['main_job_s']:.0f}",
                      verdict(r["main_job_s"], TARGETS["main_job_s"], higher=False)))
-    rows.append(("peak memory (this process / children), MB", f"{r['peak_rss_mb']:.0f} / {r['peak_rss_children_mb']:.0f}", "-", "-"))
+    rows.append(("peak memory (this process / children), MB",
+                 f"{r['peak_rss_mb']:.0f} / {r['peak_rss_children_mb']:.0f}", "-", "-"))
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     lines = [" | ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
     lines.insert(1, "-+-".join("-" * w for w in widths))
-    return "\n".join(lines + ["", "Why (from this run's numbers):"] + [f"- {w}" for w in reasons(r)])
+    return "\n".join(lines + ["", "Why (from this run's numbers):"]
+                     + [f"- {w}" for w in reasons(r)])
 
 
 MESSAGES_PER_CYCLE = 32
@@ -533,21 +580,24 @@ def reasons(r: dict) -> list[str]:
     loop_ms = 1e3 / r["loop_without_ros"]
     out = [_plant_reason(r)] + [
            f"the same work without ROS (plant, both controllers, EGR estimator, schedule) takes "
-           f"{loop_ms:.2f} ms per cycle: no graph can run faster than {r['loop_without_ros']:.0f} cycles/s here"]
+           f"{loop_ms:.2f} ms per cycle: no graph can run faster than "
+           f"{r['loop_without_ros']:.0f} cycles/s here"]
     for key, label in (("graph_inprocess_events", "one process, EventsExecutor"),
                        ("graph_inprocess_single", "one process, SingleThreadedExecutor"),
                        ("graph_processes", "--processes"),
                        ("graph_processes_single", "--processes with rclpy.spin in the nodes")):
         g_ms = 1e3 / r[key]["cycles_per_s"]
         per_msg = (g_ms - loop_ms) * 1e3 / MESSAGES_PER_CYCLE
-        out.append(f"{label}: {g_ms:.2f} ms per cycle, {g_ms - loop_ms:.2f} ms more than without ROS, "
-                   f"about {per_msg:.0f} us for each of the {MESSAGES_PER_CYCLE} messages a cycle needs "
-                   f"(serialise, publish, wake the executor, deserialise, Python callback)")
+        out.append(f"{label}: {g_ms:.2f} ms per cycle, {g_ms - loop_ms:.2f} ms more than "
+                   f"without ROS, about {per_msg:.0f} us for each of the {MESSAGES_PER_CYCLE} "
+                   f"messages a cycle needs (serialise, publish, wake the executor, deserialise, "
+                   f"Python callback)")
     rt = r["realtime_1500"]
     if "soi_delay_p99_ms" in rt:
-        out.append(f"real time: the SOI answers the IVC publication through plant -> EGR estimator -> "
-                   f"feedforward controller -> plant, three message hops of Python callbacks; p99 "
-                   f"{rt['soi_delay_p99_ms']:.3f} ms is {rt['soi_delay_p99_ms'] / CYCLE_MS_1500 * 100:.1f} % of "
-                   f"the 80-ms cycle and {rt['soi_delay_p99_ms'] / FIRING_INTERVAL_MS * 100:.1f} % of the "
+        out.append(f"real time: the SOI answers the IVC publication through plant -> EGR "
+                   f"estimator -> feedforward controller -> plant, three message hops of Python "
+                   f"callbacks; p99 {rt['soi_delay_p99_ms']:.3f} ms is "
+                   f"{rt['soi_delay_p99_ms'] / CYCLE_MS_1500 * 100:.1f} % of the 80-ms cycle and "
+                   f"{rt['soi_delay_p99_ms'] / FIRING_INTERVAL_MS * 100:.1f} % of the "
                    f"13.3-ms firing interval")
     return out
