@@ -37,6 +37,7 @@ TARGETS = {
     "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
     "analyzer_us_per_cycle": 150.0,
     "sweep_speedup": 1.7, "sweep_1000_s": 300.0,
+    "six_cylinder_lockstep_x_realtime": 25.0,
 }
 FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
 CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
@@ -327,8 +328,9 @@ def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1):
                                cylinders=cylinders, controllers=("adaptive", "feedforward"))
 
 
-SIX_CYLINDER_REALTIME_S = {1500.0: 60.0, 2400.0: 30.0}
-"""Wall seconds of the six-cylinder real-time runs (the issue's 60 s at 1500 rpm)."""
+SIX_CYLINDER_REALTIME_S = {1500.0: 60.0, 2400.0: 10000 * 120.0 / 2400.0}
+"""Wall seconds of the six-cylinder real-time runs: 60 s at 1500 rpm, and 10 000 engine cycles
+(500 s) at 2400 rpm, the performance targets' durations."""
 
 
 def six_cylinders(quick: bool, say) -> dict:
@@ -512,9 +514,12 @@ def table(r: dict) -> str:
     if "six_cylinder_lockstep" in r:
         six = r["six_cylinder_lockstep"]
         one = r["graph_inprocess_events"]["cycles_per_s"]
+        x_rt = six["cycles_per_s"] * CYCLE_MS_1500 / 1e3
         rows.append(("six cylinders, lockstep, one process, engine cycles/s (ratio to one "
-                     "cylinder)",
-                     f"{six['cycles_per_s']:.0f} ({six['cycles_per_s'] / one:.2f})", "-", "-"))
+                     "cylinder; times real time at 1500 rpm)",
+                     f"{six['cycles_per_s']:.0f} ({six['cycles_per_s'] / one:.2f}; {x_rt:.1f}x)",
+                     f">= {TARGETS['six_cylinder_lockstep_x_realtime']:.0f}x real time",
+                     verdict(x_rt, TARGETS["six_cylinder_lockstep_x_realtime"])))
         for speed in SIX_CYLINDER_REALTIME_S:
             rt6 = r[f"six_cylinder_realtime_{speed:.0f}"]
             firing = 120.0 / speed / 6 * 1e3
@@ -592,6 +597,15 @@ def reasons(r: dict) -> list[str]:
                    f"without ROS, about {per_msg:.0f} us for each of the {MESSAGES_PER_CYCLE} "
                    f"messages a cycle needs (serialise, publish, wake the executor, deserialise, "
                    f"Python callback)")
+    six = r.get("six_cylinder_lockstep")
+    if six:
+        six_ms = 1e3 / six["cycles_per_s"]
+        out.append(f"six cylinders, lockstep: {six_ms:.2f} ms per engine cycle = "
+                   f"{six_ms / 6:.2f} ms per firing (one cylinder's closed cycle, its "
+                   f"controllers' callbacks and messages), against "
+                   f"{1e3 / r['graph_inprocess_events']['cycles_per_s']:.2f} ms per cycle of "
+                   f"the one-cylinder graph; 25x real time at 1500 rpm needs "
+                   f"{CYCLE_MS_1500 / 25:.1f} ms per engine cycle")
     rt = r["realtime_1500"]
     if "soi_delay_p99_ms" in rt:
         out.append(f"real time: the SOI answers the IVC publication through plant -> EGR "
