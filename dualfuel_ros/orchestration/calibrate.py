@@ -103,8 +103,8 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
     out = {k: [] for k in cal.DATA_COLUMNS}
     for start in range(0, n_points, batch):
         sl = slice(start, start + batch)
-        st = steady_state(x["speed_rpm"][sl], x["p_ivc_bar"][sl], x["t_ivc_k"][sl], x["phi_di"][sl],
-                          x["phi_ng"][sl], x["egr"][sl], x["soi_cad"][sl])
+        st = steady_state(x["speed_rpm"][sl], x["p_ivc_bar"][sl], x["t_ivc_k"][sl],
+                          x["phi_di"][sl], x["phi_ng"][sl], x["egr"][sl], x["soi_cad"][sl])
         for k in names:
             out[k].append(x[k][sl])
         out["x_r"].append(st["x_r"])
@@ -129,12 +129,44 @@ FIT_METHODS = {"gradient-descent": cal.fit_gradient_descent,
 
 def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=None,
         method=None, objective=None, max_iter=20000, progress=None, box="table2") -> dict:
-    """The whole workflow; returns the summary also written to ``out_dir/calibration.json``.
+    """Calibrate the CA50 model (Eqn 22) on a data set and write the parameter file.
+
+    The data set is generated on the virtual engine over the ranges of ``box`` (or read from
+    ``data_csv``), split into fitted and held-out points, and fitted with every method and
+    objective; the summary is written to ``out_dir/calibration.json`` and
+    ``out_dir/calibration.md`` beside the data set and the Fig. 4 parity figures.
 
     Both methods are fitted with both objectives (:data:`cal.OBJECTIVES`) for the comparison
     table; the parameter file (default: the shipped file of calibration ``box``, see
     :data:`CALIBRATIONS`) gets the fit of ``method`` with ``objective`` (default: the box's).
     ``box`` names the ranges of the generated data set.
+
+    Parameters
+    ----------
+    out_dir : path
+        Directory for the data set, figures, ``calibration.json`` and ``calibration.md``.
+    data_csv : path, optional
+        A data set to fit instead of generating ``n_points`` with ``seed``.
+    holdout : float
+        Fraction of the points held out of the fit to measure the prediction errors.
+    params_out : path, optional
+        Parameter file to write instead of the box's shipped one.
+    max_iter : int
+        Iteration limit of gradient descent.
+    progress : Progress, optional
+        Receives the progress of the data set and the fits.
+
+    Returns
+    -------
+    dict
+        The summary written to ``calibration.json``: data source, per method and objective the
+        fitted coefficients and their errors (fitted, held-out and all points), the paper's
+        errors, the Table 4 study, timings (s) and the figures.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``box``, ``method`` or ``objective``, or too few points to fit.
     """
     from dualfuel_ros.orchestration import plots
 
@@ -189,8 +221,10 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
         fits[key] = coeffs
         methods[key] = {"method": fit.method, "objective": obj, "iterations": fit.iterations,
                         "train_rmse": fit.rmse, "train": cal.prediction_errors(train, coeffs),
-                        "holdout": cal.prediction_errors(test, coeffs) if len(test_idx) else None,
-                        "all": cal.prediction_errors(data, coeffs), "coefficients": coeffs.as_dict(),
+                        "holdout": (cal.prediction_errors(test, coeffs)
+                                    if len(test_idx) else None),
+                        "all": cal.prediction_errors(data, coeffs),
+                        "coefficients": coeffs.as_dict(),
                         "seconds": timings[f"{key}_s"]}
     methods["paper-table3"] = {"method": "paper's Table 3 (no fit)", "objective": "-",
                                "all": cal.prediction_errors(data, PAPER_TABLE3),
@@ -200,10 +234,12 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     params_out = Path(params_out) if params_out else config_path("params", shipped_file)
     stats = methods[chosen_key]["holdout"] or methods[chosen_key]["all"]
     save_coefficients(chosen, params_out, comment=(
-        f"CA50 model (Eqn 22) calibrated by `dualfuel calibrate`: {methods[chosen_key]['method']}, "
+        "CA50 model (Eqn 22) calibrated by `dualfuel calibrate`: "
+        f"{methods[chosen_key]['method']}, "
         f"objective {objective}.\n"
         f"Data: {source}; {len(test_idx)} points held out.\n"
-        f"Held-out errors: CA50 SD {stats['ca50_sd']:.4f} CAD, max {stats['ca50_max']:.4f} CAD; "
+        f"Held-out errors: CA50 SD {stats['ca50_sd']:.4f} CAD, "
+        f"max {stats['ca50_max']:.4f} CAD; "
         f"SOC SD {stats['soc_sd']:.4f} CAD, max {stats['soc_max']:.4f} CAD.\n"
         "Units: pressure bar, temperature K, speed rpm, fractions 0-1, angles CAD.\n"
         "x_r_mean is the mean residual gas fraction of the fitted points."))
@@ -212,15 +248,18 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     table4 = cal.measurement_error_study(data, chosen)
     soc_pred, ca50_pred = cal.predict(data, chosen)
     label = f"{methods[chosen_key]['method']}, objective {objective}"
-    figs = {"fig4a": plots.parity(data["soc_cad"], soc_pred, "SOC", out_dir / "fig4a_soc_parity.png",
+    figs = {"fig4a": plots.parity(data["soc_cad"], soc_pred, "SOC",
+                                  out_dir / "fig4a_soc_parity.png",
                                   f"Eqn 21 ({label}) vs virtual engine"),
-            "fig4b": plots.parity(data["ca50_cad"], ca50_pred, "CA50", out_dir / "fig4b_ca50_parity.png",
+            "fig4b": plots.parity(data["ca50_cad"], ca50_pred, "CA50",
+                                  out_dir / "fig4b_ca50_parity.png",
                                   f"Eqn 22 ({label}) vs virtual engine")}
     summary = {"box": box, "ranges": ranges, "source": source, "csv": str(csv_path), "points": n,
                "holdout_points": int(len(test_idx)),
                "params_file": str(params_out), "written": chosen_key, "methods": methods,
                "paper_errors": PAPER_ERRORS, "table4": table4,
-               "table4_paper": [dict(source=s, error=e, sd=sd, max=mx) for s, e, sd, mx in PAPER_TABLE4],
+               "table4_paper": [dict(source=s, error=e, sd=sd, max=mx)
+                                for s, e, sd, mx in PAPER_TABLE4],
                "timings": timings, "figures": {k: str(v) for k, v in figs.items()}}
     (out_dir / "calibration.json").write_text(json.dumps(summary, indent=2))
     (out_dir / "calibration.md").write_text(render_markdown(summary))
@@ -228,33 +267,49 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
 
 
 def render_markdown(summary: dict) -> str:
-    """The two tables of the calibration: prediction errors beside the paper's, and Table 4."""
+    """Render the calibration summary of :func:`run` as Markdown.
+
+    Two tables: the prediction errors of every method and objective beside the paper's, and
+    Table 4 (CA50 error with one measurement error at a time) beside the paper's.
+
+    Parameters
+    ----------
+    summary : dict
+        What :func:`run` returned.
+
+    Returns
+    -------
+    str
+        The text of ``calibration.md``.
+    """
     p = summary["paper_errors"]
     rows = []
     for key, m in summary["methods"].items():
         for part in ("train", "holdout", "all"):
             e = m.get(part)
             if e:
-                rows.append([m["method"], m["objective"], part, f"{e['soc_sd']:.4f}", f"{e['soc_max']:.4f}",
-                             f"{e['ca50_sd']:.4f}", f"{e['ca50_max']:.4f}"])
-    rows.append(["paper (GT-ISE, Table 3)", "CA50", "all 1054", f"{p['soc_sd']:.4f}", f"{p['soc_max']:.4f}",
-                 f"{p['ca50_sd']:.4f}", f"{p['ca50_max']:.4f}"])
-    err = _fmt_table(["coefficients", "objective", "points", "SOC error SD", "SOC error max", "CA50 error SD",
-                      "CA50 error max"], rows)
+                rows.append([m["method"], m["objective"], part, f"{e['soc_sd']:.4f}",
+                             f"{e['soc_max']:.4f}", f"{e['ca50_sd']:.4f}", f"{e['ca50_max']:.4f}"])
+    rows.append(["paper (GT-ISE, Table 3)", "CA50", "all 1054", f"{p['soc_sd']:.4f}",
+                 f"{p['soc_max']:.4f}", f"{p['ca50_sd']:.4f}", f"{p['ca50_max']:.4f}"])
+    err = _fmt_table(["coefficients", "objective", "points", "SOC error SD", "SOC error max",
+                      "CA50 error SD", "CA50 error max"], rows)
     paper4 = {(r["source"], i): r for i, r in enumerate(summary["table4_paper"])}
     t4 = []
     for i, r in enumerate(summary["table4"]):
         pr = paper4.get((r["source"], i))
         t4.append([r["source"], r["error"], f"{r['sd']:.4f}", f"{r['max']:.4f}",
                    f"{pr['sd']:.4f}" if pr else "", f"{pr['max']:.4f}" if pr else ""])
-    t4_text = _fmt_table(["error source", "error value", "SD ours", "max ours", "SD paper", "max paper"], t4)
+    t4_text = _fmt_table(["error source", "error value", "SD ours", "max ours", "SD paper",
+                          "max paper"], t4)
     return (f"# Calibration of the CA50 model\n\nData: {summary['source']}.\n"
             f"Parameter file written: `{summary['params_file']}` ({summary['written']}).\n\n"
-            "Objective `soc+ca50` fits SOC (Eqn 21) and CA50 (Eqn 22) errors together; `ca50` is "
-            "the CA50 RMSE alone. CA50 alone cannot separate Eqn 22's ignition-delay term from its "
-            "burn term, which shows as a large SOC error.\n\n"
+            "Objective `soc+ca50` fits SOC (Eqn 21) and CA50 (Eqn 22) errors together; `ca50` "
+            "is the CA50 RMSE alone. CA50 alone cannot separate Eqn 22's ignition-delay term from "
+            "its burn term, which shows as a large SOC error.\n\n"
             "## Prediction errors (CAD; error = model - engine; max is of |error|)\n\n"
-            f"{err}\n\n## Table 4: CA50 prediction error with one measurement error at a time (CAD)\n\n"
-            "EGR +-5 % is read as +-5 percentage points (0.05 as a fraction); the equivalence-ratio "
-            "errors are relative.\n\n"
+            f"{err}\n\n"
+            "## Table 4: CA50 prediction error with one measurement error at a time (CAD)\n\n"
+            "EGR +-5 % is read as +-5 percentage points (0.05 as a fraction); the "
+            "equivalence-ratio errors are relative.\n\n"
             f"{t4_text}\n")

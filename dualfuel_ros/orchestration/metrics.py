@@ -40,6 +40,31 @@ def _f(x):
 
 
 def condition_metrics(time, ca50, ref, start, end, t_end, direction):
+    """Compute the metrics of one operating condition, cycles ``start`` to ``end`` (exclusive).
+
+    Parameters
+    ----------
+    time, ca50, ref : (K,) arrays
+        Cycle times (s), CA50 and reference CA50 (CAD aTDC) of the whole run.
+    start, end : int
+        Index of the condition's first cycle and one past its last.
+    t_end : float
+        Time the condition ends (s); the steady-state window is the last
+        :data:`STEADY_WINDOW` seconds before it.
+    direction : float
+        Sign of the approach to the reference (+1 or -1, for the start and reference changes),
+        or 0 for a disturbance, where an excursion either way counts as overshoot.
+
+    Returns
+    -------
+    dict
+        ``start_time``, ``end_time`` (s), ``cycles``, ``steady_state_error`` (``min``, ``max``,
+        ``mean`` of e in the steady-state window, CAD), ``settling_cycles`` (None if e does not
+        stay within +-:data:`SETTLING_BAND` of its final value before that window begins),
+        ``overshoot`` (CAD), ``transient_min`` and ``transient_max`` (CA50 until settling),
+        ``max_abs_error`` and ``error_sd`` (CAD). Only ``cycles``, ``steady_state_error`` and
+        ``settling_cycles`` (both None) when no finite cycle falls in the steady-state window.
+    """
     t, y, r = time[start:end], ca50[start:end], ref[start:end]
     e = y - r
     ok = np.isfinite(e)
@@ -50,7 +75,7 @@ def condition_metrics(time, ca50, ref, start, end, t_end, direction):
     final = float(np.mean(ew))
     outside = np.nonzero(~ok | (np.abs(e - final) > SETTLING_BAND))[0]
     settle = 0 if outside.size == 0 else int(outside[-1] + 1)
-    settled = settle < int(np.argmax(window))  # settled before the steady-state window ends
+    settled = settle < int(np.argmax(window))  # settled before the steady-state window begins
     transient = slice(0, max(settle, 1))
     et, yt = e[transient][ok[transient]], y[transient][ok[transient]]
     if direction == 0:

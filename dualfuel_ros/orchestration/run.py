@@ -1,5 +1,8 @@
-"""``dualfuel run CASE.yaml``: each of the case's controllers through the ROS graph, a bag per
-run, metrics (docs/metrics.md) and a Fig. 7-style figure."""
+"""Run a case's controllers through the ROS graph: ``dualfuel run CASE.yaml``.
+
+Each controller of the case drives the graph in turn; each run leaves a bag, its metrics
+(docs/metrics.md) go into ``metrics.json``, and a Fig. 7-style figure shows them all.
+"""
 
 from __future__ import annotations
 
@@ -10,15 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from dualfuel_ros.orchestration import plots
 from dualfuel_ros.cases import Case, load_case, materialise
+from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.orchestration import plots
 from dualfuel_ros.orchestration.graph import run_graph
 from dualfuel_ros.orchestration.metrics import cylinder_metrics, run_metrics
 from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.nodes import topics as T
 
 TRACE_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
-                "soi": T.SOI_CMD, "soi_applied": T.SOI_APPLIED, "soi_adaptive": T.ADAPTIVE_SOI, "soi_feedforward": T.FEEDFORWARD_SOI,
+                "soi": T.SOI_CMD, "soi_applied": T.SOI_APPLIED, "soi_adaptive": T.ADAPTIVE_SOI,
+                "soi_feedforward": T.FEEDFORWARD_SOI,
                 "soi_combined": T.COMBINED_SOI, "offset": T.COMBINED_OFFSET,
                 "speed": T.SPEED, "phi_ng": T.PHI_NG, "phi_di": T.PHI_DI, "p_ivc": T.P_IVC,
                 "t_ivc": T.T_IVC, "x_r": T.X_R, "egr": T.EGR, "egr_estimate": T.EGR_ESTIMATE,
@@ -32,7 +36,8 @@ def memory_mb() -> dict:
     try:
         for line in Path("/proc/self/status").read_text().splitlines():
             if line.startswith(("VmRSS:", "VmHWM:")):
-                out["rss_mb" if line.startswith("VmRSS") else "peak_rss_mb"] = int(line.split()[1]) / 1024.0
+                out["rss_mb" if line.startswith("VmRSS") else "peak_rss_mb"] = (
+                    int(line.split()[1]) / 1024.0)
     except OSError:
         pass
     return out
@@ -78,13 +83,15 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
              progress=None, namespace: str = "") -> dict:
     """Run every controller of the case; write bags, metrics.json and the figure into ``out_dir``.
 
-    With ``namespace``, the graph runs under ``/<namespace>`` (its bags hold those names)."""
+    With ``namespace``, the graph runs under ``/<namespace>`` (its bags hold those names).
+    """
     case = case if isinstance(case, Case) else load_case(case)
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     case = materialise(case, out_dir)
     results = {"case": case.name, "description": case.description, "duration": case.duration,
-               "mode": ("realtime" if realtime else "lockstep") + (", processes" if processes else ", one executor"),
+               "mode": (("realtime" if realtime else "lockstep")
+                        + (", processes" if processes else ", one executor")),
                "namespace": f"/{namespace.strip('/')}", "runs": {}}
     traces = {}
     for controller in case.controllers:
@@ -95,16 +102,19 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
         if progress:
             def report(done, status, c=controller):
                 t = status.get("message", "")
-                progress(f"{case.name} {c}: cycle {done}" + (f" ({t})" if t.startswith("finished") else ""))
+                progress(f"{case.name} {c}: cycle {done}"
+                         + (f" ({t})" if t.startswith("finished") else ""))
         mem_start = memory_mb()
-        run = run_graph(case, controller, bag, processes=processes, realtime=realtime, executor=executor,
-                        progress=report, log_dir=out_dir / "logs", namespace=namespace)
+        run = run_graph(case, controller, bag, processes=processes, realtime=realtime,
+                        executor=executor, progress=report, log_dir=out_dir / "logs",
+                        namespace=namespace)
         mem_end = memory_mb()
         tr = traces_from_bag(bag, namespace, case.cylinders)
         traces[controller] = tr
         metrics = _metrics(tr, case)
         metrics.update(bag=str(bag), wall_seconds=run.wall_seconds,
-                       cycles_per_second=run.cycles / run.wall_seconds if run.wall_seconds > 0 else None,
+                       cycles_per_second=(run.cycles / run.wall_seconds
+                                          if run.wall_seconds > 0 else None),
                        late_soi=int(run.plant_status.get("late_soi", 0) or 0),
                        plant_message=run.plant_status.get("message", ""),
                        memory_start=mem_start, memory_end=mem_end,
@@ -157,6 +167,20 @@ def _json_default(x):
 
 
 def summary_lines(results: dict) -> list[str]:
+    """Summarise the results of :func:`run_case` as lines for the terminal.
+
+    Parameters
+    ----------
+    results : dict
+        What :func:`run_case` returned (or its ``metrics.json``).
+
+    Returns
+    -------
+    list of str
+        A header line, per controller its speed and late SOIs followed by one line per
+        condition (a single summary line when there are more than six, an N-cylinder summary
+        with :func:`cylinder_summary`), and the files written.
+    """
     lines = [f"{results['case']}: {results['description']} ({results['mode']})"]
     for controller, m in results["runs"].items():
         lines.append(f"  {controller}: {m['cycles']} cycles in {m['wall_seconds']:.1f} s "
@@ -168,11 +192,15 @@ def summary_lines(results: dict) -> list[str]:
         if len(conds) > 6:
             sses = [c["steady_state_error"] for c in conds if c.get("steady_state_error")]
             settled = sum(c["settling_cycles"] is not None for c in conds)
-            lines.append(f"    {len(conds)} conditions: steady-state error {min(x['min'] for x in sses):+.3f} .. "
+            lines.append(f"    {len(conds)} conditions: steady-state error "
+                         f"{min(x['min'] for x in sses):+.3f} .. "
                          f"{max(x['max'] for x in sses):+.3f} CAD, {settled} settled; SOI "
-                         f"{m['soi_min']:+.1f} .. {m['soi_max']:+.1f} CAD; CA50 error SD {m['error_sd']:.3f}, "
-                         f"max {m['error_max']:.3f} CAD; {m['nonfinite_ca50_fired']} fired cycles without CA50; "
-                         f"RSS {m['memory_start'].get('rss_mb', 0):.0f} -> {m['memory_end'].get('rss_mb', 0):.0f} MB")
+                         f"{m['soi_min']:+.1f} .. {m['soi_max']:+.1f} CAD; CA50 error SD "
+                         f"{m['error_sd']:.3f}, "
+                         f"max {m['error_max']:.3f} CAD; {m['nonfinite_ca50_fired']} fired cycles "
+                         f"without CA50; "
+                         f"RSS {m['memory_start'].get('rss_mb', 0):.0f} -> "
+                         f"{m['memory_end'].get('rss_mb', 0):.0f} MB")
             conds = []
         for i, c in enumerate(conds):
             sse = c.get("steady_state_error")
@@ -180,10 +208,12 @@ def summary_lines(results: dict) -> list[str]:
                 lines.append(f"    condition {i + 1}: no steady-state window")
                 continue
             settle = c["settling_cycles"]
-            lines.append(f"    condition {i + 1}: steady-state error {sse['min']:+.3f} .. {sse['max']:+.3f} "
-                         f"CAD (mean {sse['mean']:+.3f}), "
-                         f"{f'settled in {settle} cycles' if settle is not None else 'not settled'}, overshoot {c['overshoot']:.3f} CAD, "
-                         f"CA50 {c['transient_min']:.2f} .. {c['transient_max']:.2f} during the transient")
+            lines.append(
+                f"    condition {i + 1}: steady-state error {sse['min']:+.3f} .. "
+                f"{sse['max']:+.3f} CAD (mean {sse['mean']:+.3f}), "
+                f"{f'settled in {settle} cycles' if settle is not None else 'not settled'}, "
+                f"overshoot {c['overshoot']:.3f} CAD, "
+                f"CA50 {c['transient_min']:.2f} .. {c['transient_max']:.2f} during the transient")
     lines.append(f"  wrote {results['figure']} and metrics.json")
     return lines
 
