@@ -292,9 +292,6 @@ def parse_case(doc, path: str = "<case>") -> Case:
     source = doc.get("ca50_source", "sensor")
     if source not in CA50_SOURCES:
         raise _err(path, "ca50_source", source, f"must be one of {', '.join(CA50_SOURCES)}")
-    if source == "analyzer" and cylinders > 1:
-        raise _err(path, "ca50_source", source, "analyzer needs cylinders: 1 (the combustion "
-                   "analyzer runs for one cylinder)")
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
                 plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,

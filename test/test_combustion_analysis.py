@@ -225,7 +225,6 @@ def test_case_keys_of_the_pressure_sensor_and_the_ca50_source(tmp_path):
            "initial": dict(speed=1200, p_im_gauge=2, t_im=300, phi_di=0.4, phi_ng=0.4, egr=0.25,
                            ca50_ref=8)}
     for bad, message in (({"ca50_source": "magic"}, "ca50_source='magic': must be one of"),
-                         ({"cylinders": 6}, "analyzer needs cylinders: 1"),
                          ({"plant": {"sensors": {"cylinder_pressure": {"tdc_error": 5}}}},
                           "plant.sensors.cylinder_pressure.tdc_error=5.0: must be between -2 and 2"),
                          ({"plant": {"sensors": {"cylinder_pressure": {"gain": 1}}}},

@@ -54,7 +54,7 @@ def test_dualfuel_run_refuses_seven_cylinders_in_one_line(tmp_path):
     assert len(lines) == 1 and f"{path}: cylinders=7: must be a whole number 1-6" in lines[0]
 
 
-@pytest.mark.parametrize("name", ["case1", "case6", "balancing"])
+@pytest.mark.parametrize("name", ["case1", "case6", "balancing", "analyzer_balancing"])
 def test_six_cylinder_case_files_load(name):
     case = load_case(config_path("cases", "six_cylinder", f"{name}.yaml"))
     assert case.cylinders == 6

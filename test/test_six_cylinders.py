@@ -120,3 +120,66 @@ def test_six_cylinders_in_a_namespace(tmp_path):
     assert len(data["/rig6/clock"]) == 10 and "/clock" not in data
     tr = traces_from_bag(run.bag, "rig6", cylinders=6)
     assert all(np.all(np.isfinite(tr["cylinders"][c]["ca50"][2:])) for c in range(1, 7))
+
+
+
+@pytest.fixture(scope="module")
+def analysed(tmp_path_factory):
+    """The six-cylinder analyzer case, shortened to 4 s (reference step at 2 s)."""
+    import dataclasses
+
+    from dualfuel_ros.resources import config_path
+
+    out = tmp_path_factory.mktemp("six_analyzer")
+    case = load_case(config_path("cases", "six_cylinder", "analyzer_balancing.yaml"))
+    case = dataclasses.replace(case, duration=4.0, changes=tuple(
+        dataclasses.replace(ch, at=2.0) for ch in case.changes))
+    results = run_case(case, out)
+    return case, results["runs"]["adaptive"], traces_from_bag(out / "bag" / "adaptive",
+                                                              cylinders=6), out
+
+
+def test_one_analyzer_per_cylinder_reads_and_publishes_its_own_cylinders_topics(analysed):
+    """ca50_source: analyzer with six cylinders: one combustion_analyzer per cylinder under
+    /cyl<i> reads that cylinder's measured trace and publishes its measured CA50 and results
+    (the plant's CA50 sensor is silent, nothing of the analyzers at the root)."""
+    case, m, tr, out = analysed
+    assert [n for n in graph_nodes(case, "adaptive") if n.endswith("combustion_analyzer")] == \
+        [f"cyl{i}/combustion_analyzer" for i in range(1, 7)]
+    assert m["cycles"] == 40 and m["late_soi"] == 0 and m["nonfinite_ca50_fired"] == 0
+    data = read_bag(out / "bag" / "adaptive")
+    for c in range(1, 7):
+        for t in (T.CA50_MEASURED, T.CYLINDER_PRESSURE_MEASURED, *T.ANALYZER_OUTPUTS):
+            assert len(data[T.resolve(T.in_cylinder(t, c, 6))]) == 40, (c, t)
+    for t in (T.CA50_MEASURED, *T.ANALYZER_OUTPUTS):
+        assert T.resolve(t) not in data, t
+    for c in range(1, 7):
+        cyl = tr["cylinders"][c]
+        fired = np.isfinite(cyl["ca50"])
+        assert fired.sum() == 38 and np.all(np.isnan(cyl["ca50_measured"][:2]))
+        np.testing.assert_array_equal(cyl["ca50_measured"][fired], cyl["analysed_ca50"][fired])
+        # it is this cylinder's trace that was analysed: within 0.5 CAD of its own true CA50,
+        # while the cylinders differ by more than that in the open-loop cycles
+        assert np.all(np.abs(cyl["analysed_ca50"] - cyl["ca50"])[fired] < 0.5), c
+        e = (cyl["analysed_ca50"] - cyl["ca50"])[fired]
+        assert np.sqrt(np.mean(e ** 2)) <= 0.26, (c, e)
+    first = [tr["cylinders"][c]["ca50"][2] for c in range(1, 7)]
+    assert np.ptp(first) > 0.5
+
+
+@pytest.mark.xfail(strict=True, reason="the analyzer assumes the nominal compression ratio: "
+                   "cylinders with the default compression-ratio spread are analysed with a "
+                   "bias of about -0.7 CAD per unit of compression-ratio error (cylinder 1, "
+                   "-0.35: +0.25 CAD), which the adaptive loop then follows")
+def test_every_cylinders_analysed_ca50_is_unbiased_and_the_loop_holds_it(analysed):
+    """The targets of one cylinder on every cylinder: |mean| <= 0.15 CAD of the analysed CA50's
+    error, and the adaptive loop closed on it holds the true CA50 within 0.2 CAD."""
+    _, m, tr, _ = analysed
+    for c in range(1, 7):
+        cyl = tr["cylinders"][c]
+        fired = np.isfinite(cyl["ca50"])
+        e = (cyl["analysed_ca50"] - cyl["ca50"])[fired]
+        assert abs(e.mean()) <= 0.15, (c, e.mean())
+        for cond in m["cylinders"][c]["conditions"]:
+            sse = cond["steady_state_error"]
+            assert -0.2 <= sse["min"] <= sse["max"] <= 0.2, (c, sse)

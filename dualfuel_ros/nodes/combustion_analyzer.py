@@ -17,6 +17,13 @@ analysed (dualfuel_ros.control.combustion_analysis). One message per cycle on ea
 A fired cycle without a valid CA50 (misfire, flatline, saturation, implausible compression after
 pegging, burned fraction not through 0.5 once) is reported as a WARN on /diagnostics.
 
+The node analyses one cylinder. For an N-cylinder engine, ``dualfuel run`` starts one per cylinder
+from this executable in namespace ``cyl<i>`` with the engine-wide inputs remapped to the root:
+
+    ros2 run dualfuel_ros combustion_analyzer --ros-args -r __ns:=/cyl3 \
+        -r engine/speed:=/engine/speed -r engine/phi_di:=/engine/phi_di \
+        -r engine/phi_ng:=/engine/phi_ng -p ca50_source:=analyzer
+
     ros2 run dualfuel_ros combustion_analyzer --ros-args -p ca50_source:=analyzer
 """
 

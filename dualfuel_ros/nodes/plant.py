@@ -38,6 +38,7 @@ from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CycleSubscription, Health, float_param,
                                        int_param, run_node, steady_clock, str_param)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
+from dualfuel_ros.nodes.soi_book import LATE, REJECTED, SoiBook
 
 MODES = ("lockstep", "realtime")
 CA50_SOURCES = ("sensor", "analyzer")
@@ -119,6 +120,7 @@ class PlantNode(Node):
         self.engine = MultiCylinderEngine(self.param_demand, config, n, deviations)
         self.n = n
         self.commands = PlantCommands(self.engine.soi)
+        self.book = SoiBook(range(1, n + 1), self.commands)  # which SOI each injection uses
 
         def cyl(name, c):
             return topics.in_cylinder(name, c, n)
@@ -149,10 +151,6 @@ class PlantNode(Node):
         self.sub_soi = {c: self.create_subscription(
             Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, m), COMMAND_SUB_QOS)
             for c in range(1, n + 1)}
-        self.awaiting: set[int] = set()   # cylinders whose IVC data are out and SOI is due
-        self.soi_now: dict[int, float] = {}  # each cylinder's SOI command for its coming injection
-        self.early_soi = 0
-        self.late_by_cylinder = {c: 0 for c in range(1, n + 1)}
         self.slot = 0                      # real time: the firing (0..N-1) of the next tick
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
@@ -163,9 +161,6 @@ class PlantNode(Node):
         self.bench = False
         self.state = "waiting"  # waiting -> need_demand -> need_soi -> ... -> finished
         self.since = time.monotonic()
-        self.late_soi = 0
-        self.soi_delays: list[float] = []
-        self._published_at: dict[int, float] = {}
         self._started_at = 0.0
         self.timer = self.create_timer(POLL_PERIOD, self._poll, clock=steady_clock())
         self.health.set("ok", f"waiting for a SOI publisher on {self.sub_soi[n].topic_name}",
@@ -202,10 +197,7 @@ class PlantNode(Node):
         if self.mode != "lockstep":
             return
         if self.state == "need_soi" and now - self.since > self.soi_timeout:
-            missing = sorted(self.awaiting - set(self.soi_now))
-            for c in missing:
-                self._late(c, f"no SOI command within {self.soi_timeout:g} s")
-            self._finish_all()
+            self._finish_all(f"no SOI command within {self.soi_timeout:g} s")
         elif self.state == "need_demand" and now - self.since > self.soi_timeout:
             self.health.set("warn", f"no operating-point demand within {self.soi_timeout:g} s for cycle "
                             f"{self.engine.index}: holding the previous one")
@@ -247,9 +239,6 @@ class PlantNode(Node):
                              (topics.O2_EXHAUST, w.o2_exhaust), (topics.EGR, w.egr)):
             self.pub[topic].publish(Float64(data=float(value)))
         self.state, self.since = "need_soi", time.monotonic()
-        if self.mode == "lockstep":
-            self.soi_now = {}
-        self.awaiting = set()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
             self._publish_ivc(c)
 
@@ -259,52 +248,39 @@ class PlantNode(Node):
         for topic, value in ((topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc),
                              (topics.X_R, i.x_r)):
             pub[topic].publish(Float64(data=float(value)))
-        self.awaiting.add(c)
-        self._published_at[c] = time.perf_counter()
+        self.book.ivc_published(c, time.perf_counter())
 
     def _on_soi(self, c: int, msg: Float64) -> None:
-        soi, problem = self.commands.soi(c, msg.data)
-        if problem:
+        """Book cylinder ``c``'s command (:class:`SoiBook`: the k-th is for its k-th injection)."""
+        kind, problem = self.book.command(c, msg.data, time.perf_counter())
+        if kind == REJECTED:
             self.health.set("warn", f"{self._name(c)}{problem}", bad_soi=self.commands.bad_soi)
-        if self.mode == "realtime" and self.state in ("need_demand", "need_soi"):
-            # the injector takes the latest command before its deadline, also one sent before
-            # the cylinder's IVC data (the adaptive law needs only engine-wide inputs and the
-            # cylinder's previous CA50)
-            if c in self.awaiting:
-                self.soi_delays.append(time.perf_counter() - self._published_at[c])
-            else:
-                self.early_soi += 1
-            self.soi_now[c] = soi
+        if kind == LATE:  # counted when its injection closed without it
             return
-        if self.state != "need_soi" or c not in self.awaiting:
-            self.commands.applied(c, soi)  # arrived between cycles (a periodic publisher?): next cycle
-            return
-        self.soi_delays.append(time.perf_counter() - self._published_at[c])
-        self.soi_now[c] = soi
-        if self.mode == "lockstep" and len(self.soi_now) == self.n:
+        if self.mode == "lockstep" and self.state == "need_soi" and \
+                all(self.book.has_command(c) for c in self.engine.order):
             self._finish_all()
 
     def _name(self, c: int) -> str:
         return f"cylinder {c}: " if self.n > 1 else ""
 
-    def _late(self, c: int, why: str) -> None:
-        """Cylinder ``c``'s SOI missed its cycle: held, counted and reported."""
-        self.late_soi += 1
-        self.late_by_cylinder[c] += 1
-        extra = {f"late_soi_cyl{c}": self.late_by_cylinder[c]} if self.n > 1 else {}
-        self.health.set("warn", f"{self._name(c)}{why} for cycle {self.engine.index}: holding "
-                        f"SOI {self.commands.held_soi[c]:.1f} CAD", late_soi=self.late_soi, **extra)
-        self.soi_now[c] = self.commands.held_soi[c]
+    def _close(self, c: int, why: str) -> None:
+        """Close cylinder ``c``'s injection and finish its cycle; a missing SOI is reported."""
+        soi, late = self.book.close(c)
+        if late:
+            extra = {f"late_soi_cyl{c}": self.book.late[c]} if self.n > 1 else {}
+            self.health.set("warn", f"{self._name(c)}{why} for cycle {self.engine.index}: "
+                            f"holding SOI {soi:.1f} CAD", **self.book.counts(), **extra)
+        self._finish(c, soi)
 
-    def _finish_all(self) -> None:
+    def _finish_all(self, why: str = "") -> None:
         """Lockstep: every cylinder in firing order, then the next cycle."""
         for c in self.engine.order:
-            self._finish(c, self.soi_now[c])
+            self._close(c, why)
 
     def _finish(self, c: int, soi: float) -> None:
         out = self.engine.finish_cylinder(c, soi)
-        self.awaiting.discard(c)
-        self.commands.applied(c, out.soi)
+        self.book.applied(c, out.soi)
         pub = self.pub_cyl[c]
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
                              (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
@@ -338,11 +314,11 @@ class PlantNode(Node):
             self.timer.cancel()
             wall = time.perf_counter() - self._started_at
             self.health.set("ok", f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
-                            state="finished", cycles=self.engine.index, late_soi=self.late_soi,
-                            wall_s=f"{wall:.6f}", **self._delay_stats(),
-                            **({"early_soi": self.early_soi} if self.n > 1 else {}))
+                            state="finished", cycles=self.engine.index, wall_s=f"{wall:.6f}",
+                            **self.book.counts(), **self._delay_stats())
             return
-        self.health.values.update(state="running", cycles=str(self.engine.index), late_soi=str(self.late_soi))
+        self.health.values.update(state="running", cycles=str(self.engine.index),
+                                  late_soi=str(self.book.late_soi))
         if self.mode == "lockstep":
             self._publish_clock()
 
@@ -362,10 +338,8 @@ class PlantNode(Node):
         if self.state != "need_soi":
             return
         prev = self.engine.order[self.slot - 1]
-        if prev in self.awaiting:
-            if prev not in self.soi_now:
-                self._late(prev, "SOI late")
-            self._finish(prev, self.soi_now.pop(prev))
+        if prev in self.book.open:
+            self._close(prev, "SOI late")
         if self.state == "finished":
             return
         if self.slot == 0:
@@ -378,9 +352,9 @@ class PlantNode(Node):
         self.slot = (self.slot + 1) % self.n
 
     def _delay_stats(self) -> dict:
-        if not self.soi_delays:
+        if not self.book.delays:
             return {}
-        d = np.array(self.soi_delays) * 1e3
+        d = np.array(self.book.delays) * 1e3
         return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}", "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
                 "soi_delay_max_ms": f"{d.max():.4f}"}
 

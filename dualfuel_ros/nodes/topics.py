@@ -110,13 +110,14 @@ def resolve(topic: str, namespace: str = "") -> str:
 
 PER_CYLINDER = (P_IVC, T_IVC, X_R, CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
                 CYLINDER_PRESSURE_MEASURED, SOI_CMD, ADAPTIVE_SOI, ADAPTIVE_ALPHA, ADAPTIVE_BETA,
-                FEEDFORWARD_SOI, COMBINED_SOI, COMBINED_OFFSET)
+                FEEDFORWARD_SOI, COMBINED_SOI, COMBINED_OFFSET, *ANALYZER_OUTPUTS)
 """Topics of which an N-cylinder graph has one per cylinder, under ``cyl<i>/``: the plant's
-per-cylinder signals and the controllers' outputs (one controller node per cylinder)."""
+per-cylinder signals, the controllers' outputs (one controller node per cylinder) and the
+combustion analyzer's results (one analyzer node per cylinder)."""
 
 ENGINE_WIDE_INPUTS = (CA50_REF, SPEED, PHI_NG, PHI_DI, EGR_ESTIMATE)
-"""Controller inputs that stay at the root in an N-cylinder graph (a cylinder's controller,
-started in namespace /cyl<i>, has them remapped there)."""
+"""Controller and analyzer inputs that stay at the root in an N-cylinder graph (a cylinder's
+controller or analyzer, started in namespace /cyl<i>, has them remapped there)."""
 
 
 def in_cylinder(name: str, cylinder: int, cylinders: int) -> str:

@@ -13,8 +13,9 @@ domain do not mix (:func:`dualfuel_ros.nodes.topics.resolve`). :func:`create_nod
 :func:`spawn_node` start one node under a namespace with extra remappings, e.g. a controller
 under ``/cyl1`` reading the engine-wide speed: ``remaps=[("engine/speed", "/engine/speed")]``.
 
-With ``cylinders`` N > 1 every controller node is started once per cylinder, from the same
-class or executable, in namespace ``<namespace>/cyl<i>`` (graph node name ``cyl<i>/<controller>``):
+With ``cylinders`` N > 1 every controller node (and the combustion analyzer when it is the CA50
+source) is started once per cylinder, from the same class or executable, in namespace
+``<namespace>/cyl<i>`` (graph node name ``cyl<i>/<controller>``):
 its per-cylinder topics resolve there, and remappings (:func:`cylinder_remaps`) point its
 engine-wide inputs (:data:`~dualfuel_ros.nodes.topics.ENGINE_WIDE_INPUTS`) at the graph's root.
 """
@@ -74,14 +75,16 @@ class GraphRun:
 
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
-    """Names of the graph's nodes: one per controller and cylinder (``cyl<i>/<controller>``).
+    """Names of the graph's nodes: one per controller (and combustion analyzer) and cylinder
+    (``cyl<i>/<controller>``, ``cyl<i>/combustion_analyzer``).
 
     The controllers are those of ``loop.run_controllers`` (the loop without DDS runs the same).
     """
     controllers = [CONTROLLER_NODE[c] for c in run_controllers(case, controller)]
+    analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []
     if case.cylinders > 1:
         controllers = [f"cyl{i}/{c}" for c in controllers for i in range(1, case.cylinders + 1)]
-    analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []
+        analyzer = [f"cyl{i}/{a}" for a in analyzer for i in range(1, case.cylinders + 1)]
     return ["plant", *analyzer, "egr_estimator", "test_bench", *controllers]
 
 
@@ -93,7 +96,7 @@ def base_name(name: str) -> str:
 def node_placement(name: str, namespace: str = "") -> tuple[str, list]:
     """Return the namespace and ``(from, to)`` remappings of graph node ``name``.
 
-    A root node runs in the graph's ``namespace``; ``cyl<i>/<controller>`` in
+    A root node runs in the graph's ``namespace``; ``cyl<i>/<node>`` in
     ``<namespace>/cyl<i>`` with :func:`cylinder_remaps`.
     """
     if "/" not in name:
@@ -103,7 +106,7 @@ def node_placement(name: str, namespace: str = "") -> tuple[str, list]:
 
 
 def cylinder_remaps(namespace: str = "") -> list[tuple[str, str]]:
-    """Return the remappings of a cylinder's controller: engine-wide inputs to the graph's root.
+    """Return the remappings of a cylinder's node: engine-wide inputs to the graph's root.
 
     The graph's clock stays the graph's (not ``/<namespace>/cyl<i>/clock``).
 
