@@ -357,6 +357,11 @@ class MultiCylinderEngine:
                                  egr=self.airpath.egr, fired=fired, cylinders=cylinders, **wide)
 
     @property
+    def next_time(self) -> float:
+        """Return the start time of the next engine cycle, s (the current time between cycles)."""
+        return self.time + self._started if self._started is not None else self.time
+
+    @property
     def next_cylinder(self) -> int | None:
         """The cylinder whose cycle is to be finished next (firing order), None between cycles."""
         if self._started is None:

@@ -12,7 +12,9 @@ engine-wide signals stay where they are. Lockstep waits for every cylinder's SOI
 cylinders in firing order. Real time steps once per firing (720/N CAD): each cylinder's IVC data
 are published at its own firing, and its SOI must arrive before the next firing (120 CAD later
 with six cylinders, before its injection); a SOI that misses it is held for that cylinder and
-reported.
+reported (``late_soi``, ``late_soi_cyl<i>`` on /diagnostics; :mod:`dualfuel_ros.nodes.soi_book`
+decides which command each injection uses). The next cycle's /clock goes out at the last firing
+of a cycle, so that the test bench's demand for it is there when the first cylinder fires.
 
     ros2 run dualfuel_ros plant --ros-args -p mode:=realtime -p speed:=1500.0
 """
@@ -152,6 +154,7 @@ class PlantNode(Node):
             Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, m), COMMAND_SUB_QOS)
             for c in range(1, n + 1)}
         self.slot = 0                      # real time: the firing (0..N-1) of the next tick
+        self.clock_cycle = -1              # the engine cycle whose /clock went out last
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
@@ -204,11 +207,17 @@ class PlantNode(Node):
             self._start_cycle(self.engine.demand)
 
     # -- the cycle ------------------------------------------------------------------------------
-    def _publish_clock(self) -> None:
-        ns = int(round(self.engine.time * 1e9))
+    def _send_clock(self, cycle: int, t: float) -> None:
+        """Publish /clock: engine cycle ``cycle`` starts at ``t`` (s)."""
         msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(ns, 1_000_000_000)
+        msg.clock.sec, msg.clock.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
         self.pub_clock.publish(msg)
+        self.clock_cycle = cycle
+
+    def _publish_clock(self) -> None:
+        """The next cycle: its /clock (unless sent ahead), then its demand, then its start."""
+        if self.clock_cycle != self.engine.index:
+            self._send_clock(self.engine.index, self.engine.time)
         self.state, self.since = "need_demand", time.monotonic()
         if not self.bench:
             self._start_cycle(self.param_demand)
@@ -264,19 +273,19 @@ class PlantNode(Node):
     def _name(self, c: int) -> str:
         return f"cylinder {c}: " if self.n > 1 else ""
 
-    def _close(self, c: int, why: str) -> None:
-        """Close cylinder ``c``'s injection and finish its cycle; a missing SOI is reported."""
+    def _close(self, c: int, why: str) -> float:
+        """Close cylinder ``c``'s injection: return its SOI; a missing command is reported."""
         soi, late = self.book.close(c)
         if late:
             extra = {f"late_soi_cyl{c}": self.book.late[c]} if self.n > 1 else {}
             self.health.set("warn", f"{self._name(c)}{why} for cycle {self.engine.index}: "
                             f"holding SOI {soi:.1f} CAD", **self.book.counts(), **extra)
-        self._finish(c, soi)
+        return soi
 
     def _finish_all(self, why: str = "") -> None:
         """Lockstep: every cylinder in firing order, then the next cycle."""
         for c in self.engine.order:
-            self._close(c, why)
+            self._finish(c, self._close(c, why))
 
     def _finish(self, c: int, soi: float) -> None:
         out = self.engine.finish_cylinder(c, soi)
@@ -329,27 +338,39 @@ class PlantNode(Node):
     def _tick(self) -> None:
         """Real-time mode: step one firing per timer period.
 
-        The cylinder that fired one period ago is finished (with its SOI, or its held SOI if the
-        command missed it); at the first firing of a cycle the clock advances and the cycle
-        starts, at the others the firing cylinder's IVC data are published.
+        The injection of the cylinder that fired one period ago closes (with its SOI, or its
+        held SOI if the command missed it). At the other firings the firing cylinder's IVC data
+        go out first and the closed one's cycle is computed after, so that its SOI window is
+        not spent on that; at the last firing the next cycle's /clock goes out (the test bench
+        answers it with the next cycle's demand); at the first firing of a cycle the last
+        cylinder's cycle (whose residual gas the next cycle's charge takes) is computed and the
+        cycle starts.
         """
         if self.state == "need_demand":  # the bench did not answer in time: hold its last demand
             self._start_cycle(self.engine.demand)
         if self.state != "need_soi":
             return
         prev = self.engine.order[self.slot - 1]
-        if prev in self.book.open:
-            self._close(prev, "SOI late")
+        soi = self._close(prev, "SOI late") if prev in self.book.open else None
+        slot, self.slot = self.slot, (self.slot + 1) % self.n
+        if slot != 0:
+            self._publish_ivc(self.engine.order[slot])
+            if soi is not None:
+                self._finish(prev, soi)
+            t_next = self.engine.next_time
+            if slot == self.n - 1 and (self.duration == 0.0 or t_next < self.duration - 1e-9):
+                # the next cycle's clock one firing ahead: the test bench's demand for it is
+                # back when it starts, and cylinder 1's window is not spent on that round trip
+                self._send_clock(self.engine.index + 1, t_next)
+            return
+        if soi is not None:
+            self._finish(prev, soi)
         if self.state == "finished":
             return
-        if self.slot == 0:
-            period = self._firing_period()
-            if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
-                self.timer.timer_period_ns = int(period * 1e9)
-            self._publish_clock()
-        else:
-            self._publish_ivc(self.engine.order[self.slot])
-        self.slot = (self.slot + 1) % self.n
+        period = self._firing_period()
+        if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
+            self.timer.timer_period_ns = int(period * 1e9)
+        self._publish_clock()
 
     def _delay_stats(self) -> dict:
         if not self.book.delays:
