@@ -131,7 +131,7 @@ def test_foreign_controller_drives_the_plant():
             deadline -= 1
         for _ in range(20):
             exe.spin_once(timeout_sec=0.02)
-        assert plant.state == "finished" and plant.late_soi == 0
+        assert plant.state == "finished" and plant.book.late_soi == 0
         assert plant.engine.soi == {1: -6.0}
         assert len(ca50) == 10 and math.isnan(ca50[0]) and all(math.isfinite(v) for v in ca50[2:])
     finally:

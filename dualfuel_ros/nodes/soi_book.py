@@ -112,7 +112,7 @@ class SoiBook:
         return self.held[c], True
 
     def applied(self, c: int, soi: float) -> None:
-        """The injector of cylinder ``c`` applied ``soi``: the SOI held until a new command."""
+        """Record that cylinder ``c``'s injector applied ``soi``: held until a new command."""
         self.commands.applied(c, float(soi))
 
     @property
@@ -121,6 +121,6 @@ class SoiBook:
         return sum(self.late.values())
 
     def counts(self) -> dict[str, int]:
-        """The engine-wide counts, as the plant reports them on /diagnostics."""
+        """Return the engine-wide counts, as the plant reports them on /diagnostics."""
         return {"late_soi": self.late_soi, "early_soi": self.early,
                 "duplicate_soi": self.duplicate, "bad_soi": self.bad}
