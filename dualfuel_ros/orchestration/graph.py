@@ -75,10 +75,10 @@ class GraphRun:
 
 
 def graph_nodes(case: Case, controller: str) -> list[str]:
-    """Names of the graph's nodes: one per controller (and combustion analyzer) and cylinder
-    (``cyl<i>/<controller>``, ``cyl<i>/combustion_analyzer``).
+    """Names of the graph's nodes: one per controller (and analyzer) and cylinder.
 
-    The controllers are those of ``loop.run_controllers`` (the loop without DDS runs the same).
+    With N cylinders they are ``cyl<i>/<controller>`` and ``cyl<i>/combustion_analyzer``. The
+    controllers are those of ``loop.run_controllers`` (the loop without DDS runs the same).
     """
     controllers = [CONTROLLER_NODE[c] for c in run_controllers(case, controller)]
     analyzer = ["combustion_analyzer"] if case.ca50_source == "analyzer" else []
