@@ -81,8 +81,8 @@ SIGNALS = {
 }
 """Scheduled signals with the plant's validity limits."""
 
-TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial", "changes",
-            "plant", "faults", "cylinders", "cylinder_variation", "ca50_source",
+TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial",
+            "changes", "plant", "faults", "cylinders", "cylinder_variation", "ca50_source",
             "calibration"}
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "sensors"}
 SENSOR_KEYS = {"noise", "bias", "lag"}
@@ -100,6 +100,8 @@ class CaseError(ValueError):
 
 @dataclass(frozen=True)
 class Change:
+    """One entry of a case's ``changes``: from ``at`` (s), go to ``values`` over ``ramp`` (s)."""
+
     at: float
     ramp: float
     values: dict
@@ -107,6 +109,8 @@ class Change:
 
 @dataclass(frozen=True)
 class Case:
+    """A validated case file: what to run, for how long, and the schedule of its signals."""
+
     name: str
     description: str
     duration: float
@@ -130,10 +134,10 @@ class Case:
         return self.calibration or DEFAULT_CALIBRATION
 
     def value(self, signal: str, t: float) -> float:
-        """The scheduled value of ``signal`` at simulated time ``t`` (s).
+        """Return the scheduled value of ``signal`` at simulated time ``t`` (s).
 
-        A step applies strictly after its ``at`` instant (the paper's "still 8 CAD at 5 s"); a ramp
-        goes linearly from the value before it to the new value over ``ramp`` seconds.
+        A step applies strictly after its ``at`` instant (the paper's "still 8 CAD at 5 s"); a
+        ramp goes linearly from the value before it to the new value over ``ramp`` seconds.
         """
         v = self.initial[signal]
         for ch in self.changes:
@@ -187,7 +191,8 @@ _number = number
 def _unknown(path, where, got: dict, allowed: set):
     extra = sorted(set(got) - allowed)
     if extra:
-        raise _err(path, f"{where}{extra[0]}", got[extra[0]], f"unknown key; allowed: {', '.join(sorted(allowed))}")
+        raise _err(path, f"{where}{extra[0]}", got[extra[0]],
+                   f"unknown key; allowed: {', '.join(sorted(allowed))}")
 
 
 def _signals(path, where, values, require_all):
@@ -213,7 +218,8 @@ def parse_case(doc, path: str = "<case>") -> Case:
     _unknown(path, "", doc, TOP_KEYS)
     for key in ("name", "duration", "initial", "controllers"):
         if key not in doc:
-            raise _err(path, key, None, "missing; required keys: name, duration, initial, controllers")
+            raise _err(path, key, None,
+                       "missing; required keys: name, duration, initial, controllers")
     name = doc["name"]
     if not isinstance(name, str) or not name.strip() or "/" in name:
         raise _err(path, "name", name, "must be a non-empty string without '/'")
@@ -229,7 +235,8 @@ def parse_case(doc, path: str = "<case>") -> Case:
         ctrls = [ctrls]
     if not isinstance(ctrls, list) or not ctrls or any(c not in CONTROLLERS for c in ctrls) \
             or len(set(ctrls)) != len(ctrls):
-        raise _err(path, "controllers", doc["controllers"], f"must be a list of distinct names from {list(CONTROLLERS)}")
+        raise _err(path, "controllers", doc["controllers"],
+                   f"must be a list of distinct names from {list(CONTROLLERS)}")
     shadow = doc.get("shadow", True)
     if not isinstance(shadow, bool):
         raise _err(path, "shadow", shadow, "must be true or false")
@@ -248,7 +255,8 @@ def parse_case(doc, path: str = "<case>") -> Case:
             raise _err(path, f"{where}{'at' if 'at' not in ch else 'set'}", None, "missing")
         at = _number(path, f"{where}at", ch["at"], 0.0, duration, "s (within duration)")
         if at < last:
-            raise _err(path, f"{where}at", at, f"must not be before the previous change at {last:g} s")
+            raise _err(path, f"{where}at", at,
+                       f"must not be before the previous change at {last:g} s")
         ramp = _number(path, f"{where}ramp", ch.get("ramp", 0.0), 0.0, duration, "s")
         values = _signals(path, f"{where}set.", ch["set"], require_all=False)
         if not values:
@@ -278,7 +286,8 @@ def parse_case(doc, path: str = "<case>") -> Case:
             sens_out[sname] = _pressure_sensor(path, spec)
             continue
         if not isinstance(spec, dict):
-            raise _err(path, f"plant.sensors.{sname}", spec, "must be a mapping of noise, bias, lag")
+            raise _err(path, f"plant.sensors.{sname}", spec,
+                       "must be a mapping of noise, bias, lag")
         _unknown(path, f"plant.sensors.{sname}.", spec, SENSOR_KEYS)
         sens_out[sname] = {k: _number(path, f"plant.sensors.{sname}.{k}", v, *SENSOR_LIMITS[k])
                            for k, v in spec.items()}
@@ -359,7 +368,8 @@ def _fault(path, i, f, duration) -> dict:
     from dualfuel_ros.engine.sensors import FAULT_TYPES
     where = f"faults[{i}]."
     if not isinstance(f, dict):
-        raise _err(path, f"faults[{i}]", f, "must be a mapping with type, start, end (and sensor, value)")
+        raise _err(path, f"faults[{i}]", f,
+                   "must be a mapping with type, start, end (and sensor, value)")
     _unknown(path, where, f, FAULT_KEYS)
     for key in ("type", "start", "end"):
         if key not in f:
@@ -413,10 +423,12 @@ def load_case(path) -> Case:
 
 
 def case_document(case: Case) -> dict:
-    """The YAML document of ``case`` (parse_case of it gives the same case back)."""
-    doc = {"name": case.name, "description": case.description, "duration": case.duration, "seed": case.seed,
-           "controllers": list(case.controllers), "shadow": case.shadow, "initial": dict(case.initial),
-           "changes": [{"at": ch.at, "ramp": ch.ramp, "set": dict(ch.values)} for ch in case.changes]}
+    """Return the YAML document of ``case`` (parse_case of it gives the same case back)."""
+    doc = {"name": case.name, "description": case.description, "duration": case.duration,
+           "seed": case.seed, "controllers": list(case.controllers), "shadow": case.shadow,
+           "initial": dict(case.initial),
+           "changes": [{"at": ch.at, "ramp": ch.ramp, "set": dict(ch.values)}
+                       for ch in case.changes]}
     if case.plant:
         doc["plant"] = {k: (dict(v) if isinstance(v, dict) else v) for k, v in case.plant.items()}
     if case.faults:
@@ -433,9 +445,11 @@ def case_document(case: Case) -> dict:
 
 
 def materialise(case: Case, folder) -> Case:
-    """Write ``case`` to ``folder/<name>.yaml`` and return it with that path: the test bench node
-    reads its schedule from a file, which must be the case actually run (a shortened or edited
-    copy included)."""
+    """Write ``case`` to ``folder/<name>.yaml`` and return it with that path.
+
+    The test bench node reads its schedule from a file, which must be the case actually run (a
+    shortened or edited copy included).
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"{case.name}.yaml"

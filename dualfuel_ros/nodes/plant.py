@@ -16,6 +16,8 @@ reported (``late_soi``, ``late_soi_cyl<i>`` on /diagnostics; :mod:`dualfuel_ros.
 decides which command each injection uses). The next cycle's /clock goes out at the last firing
 of a cycle, so that the test bench's demand for it is there when the first cylinder fires.
 
+Run it alone with::
+
     ros2 run dualfuel_ros plant --ros-args -p mode:=realtime -p speed:=1500.0
 """
 
@@ -31,14 +33,23 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from dualfuel_ros.engine.commands import PlantCommands
+from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.multicylinder import MAX_CYLINDERS, MultiCylinderEngine, draw_deviations
 from dualfuel_ros.engine.plant import ATMOSPHERE, DEMAND_LIMITS, SENSOR_NAMES, Demand, EngineConfig
-from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.pressure_sensor import SENSOR_LIMITS, PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, SensorSpec
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.nodes.common import (COMMAND_SUB_QOS, CYCLE_PUB_QOS, CycleSubscription, Health, float_param,
-                                       int_param, run_node, steady_clock, str_param)
+from dualfuel_ros.nodes.common import (
+    COMMAND_SUB_QOS,
+    CYCLE_PUB_QOS,
+    CycleSubscription,
+    Health,
+    float_param,
+    int_param,
+    run_node,
+    steady_clock,
+    str_param,
+)
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
 from dualfuel_ros.nodes.soi_book import LATE, REJECTED, SoiBook
 
@@ -58,26 +69,41 @@ POLL_PERIOD = 0.01  # s, lockstep supervision timer (start condition, timeouts)
 
 
 class PlantNode(Node):
+    """The virtual engine node, in lockstep with the SOI commands or paced by the wall clock.
+
+    Its parameters (operating point, sensors, faults, cylinders, timing) are declared with ranges
+    and descriptions in ``__init__``; keyword arguments go to :class:`rclpy.node.Node`.
+    """
+
     def __init__(self, **kwargs):
         super().__init__("plant", **kwargs)
-        self.mode = str_param(self, "mode", "lockstep", "lockstep: as fast as SOI commands arrive; "
+        self.mode = str_param(self, "mode", "lockstep",
+                              "lockstep: as fast as SOI commands arrive; "
                               "realtime: paced by the wall clock", MODES)
-        self.soi_timeout = float_param(self, "soi_timeout", 2.0, "lockstep: wall time to wait for the "
-                                       "SOI command before holding the previous one", 0.001, 60.0, "s")
-        self.duration = float_param(self, "duration", 0.0, "simulated time after which the plant stops "
+        self.soi_timeout = float_param(self, "soi_timeout", 2.0,
+                                       "lockstep: wall time to wait for the "
+                                       "SOI command before holding the previous one",
+                                       0.001, 60.0, "s")
+        self.duration = float_param(self, "duration", 0.0,
+                                    "simulated time after which the plant stops "
                                     "(0 = run until shut down)", 0.0, 1e6, "s")
-        self.demand_source = str_param(self, "demand_source", "auto", "where the operating point comes "
-                                       "from: the test bench's /bench/demand/* topics, the parameters "
-                                       "below, or auto (the bench if one is publishing)", DEMAND_SOURCES)
+        self.demand_source = str_param(self, "demand_source", "auto",
+                                       "where the operating point comes "
+                                       "from: the test bench's /bench/demand/* topics, "
+                                       "the parameters "
+                                       "below, or auto (the bench if one is publishing)",
+                                       DEMAND_SOURCES)
         params = {}
         for name, default, desc in (("speed", 1200.0, "engine speed"),
-                                    ("p_im", 2.0 + ATMOSPHERE, "intake-manifold pressure (absolute)"),
+                                    ("p_im", 2.0 + ATMOSPHERE,
+                                     "intake-manifold pressure (absolute)"),
                                     ("t_im", 300.0, "intake-manifold temperature"),
                                     ("phi_di", 0.4, "diesel equivalence ratio"),
                                     ("phi_ng", 0.4, "natural-gas equivalence ratio"),
                                     ("egr", 0.25, "EGR valve command (mass fraction)")):
             lo, hi, unit = DEMAND_LIMITS[name]
-            params[name] = float_param(self, name, default, f"operating point when not driven by the "
+            params[name] = float_param(self, name, default,
+                                       f"operating point when not driven by the "
                                        f"test bench: {desc}", lo, hi, unit)
         self.param_demand = Demand(**params)
         sensors = {}
@@ -85,7 +111,8 @@ class PlantNode(Node):
             spec = {k: float_param(self, f"sensors.{s}.{k}", 0.0, f"{s} sensor {k}"
                                    + (" (standard deviation)" if k == "noise" else
                                       " (first-order time constant, s)" if k == "lag" else ""),
-                                   0.0 if k != "bias" else -1e3, 1e3) for k in ("noise", "bias", "lag")}
+                                   0.0 if k != "bias" else -1e3, 1e3)
+                    for k in ("noise", "bias", "lag")}
             if any(spec.values()):
                 sensors[s] = SensorSpec(**spec)
         cp_default = PressureSensorSpec()
@@ -99,14 +126,21 @@ class PlantNode(Node):
                                      "combustion_analyzer node from "
                                      "/engine/cylinder_pressure_measured", CA50_SOURCES)
         config = EngineConfig(
-            seed=int_param(self, "seed", 0, "seed of sensor noise and cycle-to-cycle variability", 0, 2**31 - 1),
-            motored_cycles=int_param(self, "motored_cycles", 2, "cycles without fuel at the start", 0, 100),
-            initial_soi=float_param(self, "initial_soi", -5.0, "SOI of the warm engine before the run "
-                                    "(initial air-path state) and the SOI held until the first command",
+            seed=int_param(self, "seed", 0, "seed of sensor noise and cycle-to-cycle variability",
+                           0, 2**31 - 1),
+            motored_cycles=int_param(self, "motored_cycles", 2,
+                                     "cycles without fuel at the start", 0, 100),
+            initial_soi=float_param(self, "initial_soi", -5.0,
+                                    "SOI of the warm engine before the run "
+                                    "(initial air-path state) and the SOI held until the first "
+                                    "command",
                                     -45.0, 25.0, "CAD aTDC"),
-            ignition_variability=float_param(self, "ignition_variability", 0.0, "cycle-to-cycle "
-                                             "variability: SD of ln(ignition-delay multiplier)", 0.0, 0.5),
-            burn_variability=float_param(self, "burn_variability", 0.0, "cycle-to-cycle variability: "
+            ignition_variability=float_param(self, "ignition_variability", 0.0,
+                                             "cycle-to-cycle "
+                                             "variability: SD of ln(ignition-delay multiplier)",
+                                             0.0, 0.5),
+            burn_variability=float_param(self, "burn_variability", 0.0,
+                                         "cycle-to-cycle variability: "
                                          "SD of ln(burn-duration multiplier)", 0.0, 0.5),
             sensors=sensors, cylinder_pressure=cylinder_pressure, faults=parse_faults(str_param(
                 self, "faults", "[]", "fault injection: a YAML list of {type: nan|inf|stuck|bias|"
@@ -147,7 +181,8 @@ class PlantNode(Node):
             stride=self.engine.cylinders[c].pressure_sensor.angles.size) for c in range(1, n + 1)}
         theta = self.engine.theta
         self._pressure_dim = MultiArrayDimension(
-            label=f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) CAD aTDC; bar",
+            label=(f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) "
+                   f"CAD aTDC; bar"),
             size=theta.size, stride=theta.size)
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
         self.sub_soi = {c: self.create_subscription(
@@ -158,7 +193,8 @@ class PlantNode(Node):
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
-        self.sub_demand = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on_demand(t, m.data))
+        self.sub_demand = [CycleSubscription(self, Float64, t,
+                                             lambda m, t=t: self._on_demand(t, m.data))
                            for t in topics.DEMAND.values()]
         self.health = Health(self)
         self.bench = False
@@ -202,8 +238,8 @@ class PlantNode(Node):
         if self.state == "need_soi" and now - self.since > self.soi_timeout:
             self._finish_all(f"no SOI command within {self.soi_timeout:g} s")
         elif self.state == "need_demand" and now - self.since > self.soi_timeout:
-            self.health.set("warn", f"no operating-point demand within {self.soi_timeout:g} s for cycle "
-                            f"{self.engine.index}: holding the previous one")
+            self.health.set("warn", f"no operating-point demand within {self.soi_timeout:g} s "
+                            f"for cycle {self.engine.index}: holding the previous one")
             self._start_cycle(self.engine.demand)
 
     # -- the cycle ------------------------------------------------------------------------------
@@ -215,7 +251,7 @@ class PlantNode(Node):
         self.clock_cycle = cycle
 
     def _publish_clock(self) -> None:
-        """The next cycle: its /clock (unless sent ahead), then its demand, then its start."""
+        """Begin the next cycle: its /clock (unless sent ahead), its demand, then its start."""
         if self.clock_cycle != self.engine.index:
             self._send_clock(self.engine.index, self.engine.time)
         self.state, self.since = "need_demand", time.monotonic()
@@ -292,7 +328,8 @@ class PlantNode(Node):
         self.book.applied(c, out.soi)
         pub = self.pub_cyl[c]
         for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
-                             (topics.SOC, out.soc), (topics.IMEP, out.imep), (topics.SOI_APPLIED, out.soi)):
+                             (topics.SOC, out.soc), (topics.IMEP, out.imep),
+                             (topics.SOI_APPLIED, out.soi)):
             if topic in pub:
                 pub[topic].publish(Float64(data=float(value)))
         for publisher, dim, trace in ((self.pub_pressure[c], self._pressure_dim, out.pressure),
@@ -322,7 +359,8 @@ class PlantNode(Node):
             self.state = "finished"
             self.timer.cancel()
             wall = time.perf_counter() - self._started_at
-            self.health.set("ok", f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
+            self.health.set("ok",
+                            f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
                             state="finished", cycles=self.engine.index, wall_s=f"{wall:.6f}",
                             **self.book.counts(), **self._delay_stats())
             return
@@ -376,7 +414,8 @@ class PlantNode(Node):
         if not self.book.delays:
             return {}
         d = np.array(self.book.delays) * 1e3
-        return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}", "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
+        return {"soi_delay_p50_ms": f"{np.percentile(d, 50):.4f}",
+                "soi_delay_p99_ms": f"{np.percentile(d, 99):.4f}",
                 "soi_delay_max_ms": f"{d.max():.4f}"}
 
 
@@ -424,6 +463,7 @@ def parse_faults(text: str) -> tuple:
 
 
 def main(args=None):
+    """Run the plant node until it finishes or is shut down; return the exit status."""
     return run_node(PlantNode, "plant", args)
 
 

@@ -63,7 +63,8 @@ SIGNALS = {
 }
 """The topic of each signal a controller step (dualfuel_ros.control.steps) reads or writes."""
 
-PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR, X_R)
+PLANT_CYCLE_INPUTS = (SPEED, PHI_NG, PHI_DI, P_IVC, T_IVC, O2_AMBIENT, O2_INTAKE, O2_EXHAUST, EGR,
+                      X_R)
 """Published by the plant at IVC of each cycle, before it needs the SOI."""
 
 PLANT_CYCLE_OUTPUTS = (CA50, CA50_MEASURED, SOC, IMEP, SOI_APPLIED, CYLINDER_PRESSURE,
@@ -84,7 +85,8 @@ CYCLE_TOPICS = (*PER_CYCLE, COMBINED_SOI, COMBINED_OFFSET, *ANALYZER_OUTPUTS)
 TYPES = {t: "std_msgs/msg/Float64" for t in PER_CYCLE}
 TYPES.update({t: "std_msgs/msg/Float64"
               for t in (*COMBUSTION.values(), COMBINED_SOI, COMBINED_OFFSET)})
-TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
+TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock",
+              CYLINDER_PRESSURE: "std_msgs/msg/Float64MultiArray",
               CYLINDER_PRESSURE_MEASURED: "std_msgs/msg/Float64MultiArray",
               BURNED_FRACTION: "std_msgs/msg/Float64MultiArray",
               DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray"})
@@ -92,12 +94,15 @@ TYPES.update({CLOCK: "rosgraph_msgs/msg/Clock", CYLINDER_PRESSURE: "std_msgs/msg
 
 
 def resolve(topic: str, namespace: str = "") -> str:
-    """The absolute name a node in ``namespace`` uses for ``topic`` in a ``dualfuel run`` graph.
+    """Return the absolute name a node in ``namespace`` uses for ``topic`` in a graph.
+
+    The graph is that of ``dualfuel run``.
 
     Relative names are expanded as rcl expands them; ``/clock`` is remapped to ``/<ns>/clock``
     in a namespaced graph (:data:`CLOCK`), other absolute names are unchanged.
 
-    >>> resolve(CA50), resolve(CA50, "rig2"), resolve(CLOCK, "/rig2"), resolve(DIAGNOSTICS, "rig2")
+    >>> (resolve(CA50), resolve(CA50, "rig2"), resolve(CLOCK, "/rig2"),
+    ...  resolve(DIAGNOSTICS, "rig2"))
     ('/engine/ca50', '/rig2/engine/ca50', '/rig2/clock', '/diagnostics')
     """
     ns = namespace.strip("/")

@@ -1,5 +1,7 @@
-"""Running one controller's run of a case through the ROS graph, in one process (all nodes on one
-executor) or with every node in its own process (``--processes``), recording a bag.
+"""Run one controller's run of a case through the ROS graph and record a bag.
+
+The nodes run in one process (all nodes on one executor) or each in its own process
+(``--processes``).
 
 The graph: plant, egr_estimator, test_bench (and combustion_analyzer when the case has
 ca50_source: analyzer), the controller that drives the injector and, when
@@ -40,12 +42,12 @@ from rclpy.parameter import Parameter
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.cases import Case
-from dualfuel_ros.orchestration.loop import run_controllers
-from dualfuel_ros.orchestration.recording import BagRecorder
-from dualfuel_ros.orchestration.ros_context import shared_context
 from dualfuel_ros.engine.multicylinder import firing_order
 from dualfuel_ros.engine.plant import ATMOSPHERE
 from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.orchestration.loop import run_controllers
+from dualfuel_ros.orchestration.recording import BagRecorder
+from dualfuel_ros.orchestration.ros_context import shared_context
 
 NODES = {
     "plant": ("dualfuel_ros.nodes.plant", "PlantNode"),
@@ -67,6 +69,11 @@ class RunError(RuntimeError):
 
 @dataclass
 class GraphRun:
+    """What one run of the graph gave: its bag, cycle count, wall time and the plant's last status.
+
+    ``plant_status`` is the plant's last /diagnostics entry (state, cycles, timing figures).
+    """
+
     controller: str
     bag: Path
     cycles: int
@@ -120,7 +127,7 @@ def cylinder_remaps(namespace: str = "") -> list[tuple[str, str]]:
 
 
 def expected_topics(names: list[str], controller: str, cylinders: int = 1) -> set[str]:
-    """The per-cycle topics the graph of ``names`` publishes (what a complete bag holds)."""
+    """Return the per-cycle topics the graph of ``names`` publishes (what a complete bag holds)."""
     out = {T.CLOCK, *T.PLANT_CYCLE_INPUTS, *T.PLANT_CYCLE_OUTPUTS, T.SOI_CMD}
     bases = {base_name(n) for n in names}
     if "egr_estimator" in bases:
@@ -145,10 +152,11 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
     name = base_name(name)
     if name == "plant":
         init = case.initial
-        params.update(mode="realtime" if realtime else "lockstep", duration=case.duration, seed=case.seed,
-                      demand_source="bench", speed=float(init["speed"]),
+        params.update(mode="realtime" if realtime else "lockstep", duration=case.duration,
+                      seed=case.seed, demand_source="bench", speed=float(init["speed"]),
                       p_im=float(init["p_im_gauge"] + ATMOSPHERE), t_im=float(init["t_im"]),
-                      phi_di=float(init["phi_di"]), phi_ng=float(init["phi_ng"]), egr=float(init["egr"]))
+                      phi_di=float(init["phi_di"]), phi_ng=float(init["phi_ng"]),
+                      egr=float(init["egr"]))
         plant = case.plant
         for key in ("motored_cycles", "ignition_variability", "burn_variability"):
             if key in plant:
@@ -178,6 +186,11 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
 
 
 def make_executor(kind: str, context: Context):
+    """Return a new executor of ``kind`` (one of :data:`EXECUTORS`) in ``context``.
+
+    ``events`` is rclpy's experimental EventsExecutor, ``single`` the SingleThreadedExecutor;
+    another ``kind`` raises :class:`ValueError`.
+    """
     if kind == "events":
         from rclpy.experimental import EventsExecutor
         return EventsExecutor(context=context)
@@ -219,23 +232,30 @@ class Monitor(Node):
         if self.running_since is None and self.plant.get("state") in ("running", "finished"):
             self.running_since = now
 
-    def silent(self, names, timeout: float, started: float, startup: float = STARTUP_TIMEOUT) -> list[str]:
-        """Nodes (by name) not heard within ``timeout`` s; or never heard, ``startup`` s after
-        ``started`` (monotonic time) or :data:`UNHEARD_WHILE_RUNNING` s after the plant began
-        to cycle, whichever comes first."""
+    def silent(self, names, timeout: float, started: float,
+               startup: float = STARTUP_TIMEOUT) -> list[str]:
+        """Return the nodes (by name) not heard within ``timeout`` s.
+
+        A node never heard counts once ``startup`` s have passed since ``started`` (monotonic
+        time) or :data:`UNHEARD_WHILE_RUNNING` s since the plant began to cycle, whichever comes
+        first.
+        """
         now = time.monotonic()
         give_up = started + startup
         if self.running_since is not None:
             give_up = min(give_up, self.running_since + UNHEARD_WHILE_RUNNING)
         return [n for n in names
-                if (now - self.heard[f"{self.prefix}/{n}"] > timeout if f"{self.prefix}/{n}" in self.heard
+                if (now - self.heard[f"{self.prefix}/{n}"] > timeout
+                    if f"{self.prefix}/{n}" in self.heard
                     else now > give_up)]
 
     @property
     def plant(self) -> dict:
+        """The plant's last /diagnostics status (empty until it is heard)."""
         return self.status.get(f"{self.prefix}/plant", {})
 
     def finished(self) -> bool:
+        """Return whether the plant has reported its state "finished"."""
         return self.plant.get("state") == "finished"
 
 
@@ -266,16 +286,21 @@ def _remap_rules(namespace: str, remaps) -> list[str]:
 
 
 def in_process_args(namespace: str = "", remaps=()) -> dict:
-    """Keyword arguments of ``rclpy.node.Node`` placing an in-process node as :func:`remap_args`
-    places a node process: ``namespace=`` and the remappings as the node's own arguments."""
+    """Return keyword arguments of ``rclpy.node.Node`` placing an in-process node.
+
+    They place it as :func:`remap_args` places a node process: ``namespace=`` and the remappings
+    as the node's own arguments.
+    """
     rules = _remap_rules(namespace, remaps)
-    return {"namespace": f"/{namespace.strip('/')}", "cli_args": ["--ros-args", *rules] if rules else None}
+    return {"namespace": f"/{namespace.strip('/')}",
+            "cli_args": ["--ros-args", *rules] if rules else None}
 
 
 def _ros_args(params: dict, namespace: str = "", remaps=()) -> list[str]:
     args = ["--ros-args", *remap_args(namespace, remaps)]
     for k, v in params.items():
-        text = ("true" if v else "false") if isinstance(v, bool) else repr(v) if isinstance(v, float) else str(v)
+        text = (("true" if v else "false") if isinstance(v, bool)
+                else repr(v) if isinstance(v, float) else str(v))
         if isinstance(v, str) and v[:1] in "[{":  # YAML/JSON text: a string, not a mapping
             text = "'" + v.replace("'", "''") + "'"
         args += ["-p", f"{k}:={text}"]
@@ -284,8 +309,11 @@ def _ros_args(params: dict, namespace: str = "", remaps=()) -> list[str]:
 
 def create_node(name: str, context: Context, params: dict | None = None, namespace: str = "",
                 remaps=()) -> Node:
-    """Node ``name`` (a key of :data:`NODES`) in this process, under ``namespace``, with the
-    ``(from, to)`` remappings and the parameters ``params``."""
+    """Create node ``name`` (a key of :data:`NODES`) in this process.
+
+    It is placed under ``namespace``, with the ``(from, to)`` remappings and the parameters
+    ``params``.
+    """
     module, cls = NODES[name]
     node_cls = getattr(importlib.import_module(module), cls)
     return node_cls(context=context, **in_process_args(namespace, remaps),
@@ -294,26 +322,67 @@ def create_node(name: str, context: Context, params: dict | None = None, namespa
 
 def spawn_node(name: str, log, params: dict | None = None, namespace: str = "",
                remaps=()) -> subprocess.Popen:
-    """Node ``name`` (a key of :data:`NODES`) in its own process, under ``namespace``, with the
-    ``(from, to)`` remappings and the parameters ``params``; its output goes to ``log`` (a file).
+    """Start node ``name`` (a key of :data:`NODES`) in its own process.
+
+    It is placed under ``namespace``, with the ``(from, to)`` remappings and the parameters
+    ``params``; its output goes to ``log`` (a file).
 
     The process has its own session: a Ctrl-C in the terminal reaches the orchestrator, which
-    then stops the nodes in order (and does not mistake their exit for a crash)."""
+    then stops the nodes in order (and does not mistake their exit for a crash).
+    """
     module, _ = NODES[name]
-    return subprocess.Popen([sys.executable, "-m", module, *_ros_args(params or {}, namespace, remaps)],
+    return subprocess.Popen([sys.executable, "-m", module,
+                             *_ros_args(params or {}, namespace, remaps)],
                             stdout=log, stderr=subprocess.STDOUT, text=True,
                             env=dict(os.environ, PYTHONUNBUFFERED="1"), start_new_session=True)
 
 
-def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, realtime: bool = False,
-              executor: str = "events", progress=None, timeout: float | None = None,
-              log_dir: Path | None = None, record: bool = True, namespace: str = "") -> GraphRun:
-    """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``
-    (``record=False``: no recorder, for measuring the graph alone). With ``processes``, each
-    node's output goes to ``log_dir/<controller>_<node>.log``. With ``namespace``, the graph
-    runs (and is recorded) under ``/<namespace>``."""
+def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
+              realtime: bool = False, executor: str = "events", progress=None,
+              timeout: float | None = None, log_dir: Path | None = None, record: bool = True,
+              namespace: str = "") -> GraphRun:
+    """Run ``case`` with ``controller`` driving the injector; record everything to ``bag``.
+
+    Parameters
+    ----------
+    case : Case
+        The case to run.
+    controller : str
+        Key of :data:`CONTROLLER_NODE`: the controller whose SOI drives the injector.
+    bag : Path
+        Where the recorder writes the run.
+    processes : bool
+        Every node in its own process; each node's output goes to
+        ``log_dir/<controller>_<node>.log``.
+    realtime : bool
+        The plant paced by the wall clock instead of lockstep.
+    executor : str
+        One of :data:`EXECUTORS` (see :func:`make_executor`).
+    progress : callable, optional
+        Called as ``progress(cycles_done, plant_status)`` about every 0.5 s and at the end.
+    timeout : float, optional
+        Wall seconds after which the run fails (default 120 s, plus twice the case's duration
+        in real time).
+    log_dir : Path, optional
+        Folder of the node logs with ``processes`` (default: the bag's folder).
+    record : bool
+        ``False``: no recorder, for measuring the graph alone.
+    namespace : str
+        The graph runs (and is recorded) under ``/<namespace>``.
+
+    Returns
+    -------
+    GraphRun
+        The bag, the number of cycles, the wall time and the plant's last status.
+
+    Raises
+    ------
+    RunError
+        A node died, hung or refused its parameters, the run timed out, or the bag is incomplete.
+    """
     names = graph_nodes(case, controller)
-    timeout = timeout if timeout is not None else 120.0 + (case.duration * 2.0 if realtime else 0.0)
+    timeout = timeout if timeout is not None else \
+        120.0 + (case.duration * 2.0 if realtime else 0.0)
     ctx = shared_context()
     nodes, children, exe, recorder, monitor = [], {}, None, None, None
     t0 = time.perf_counter()
@@ -361,7 +430,8 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
                    check=lambda: _check_children(children, monitor, spawned))
         if progress:
             progress(cycles, monitor.plant)
-        return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0, dict(monitor.plant))
+        return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0,
+                        dict(monitor.plant))
     finally:
         _stop_children(children)
         if exe is not None:
@@ -376,7 +446,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False, r
 
 
 def _check_children(children: dict, monitor: Monitor, spawned: float) -> None:
-    """Raise a :class:`RunError` naming a node process that exited or stopped sending heartbeats."""
+    """Raise a :class:`RunError` naming a node process that exited or stopped its heartbeats."""
     for name, (proc, log) in children.items():
         if proc.poll() is not None:
             log.flush()
@@ -389,7 +459,8 @@ def _check_children(children: dict, monitor: Monitor, spawned: float) -> None:
                        f"{HANG_TIMEOUT:g} s (log: {children[hung[0]][1].name})")
 
 
-def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: float = 15.0, check=None):
+def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: float = 15.0,
+           check=None):
     """Spin until the recorder holds ``cycles`` messages of every expected per-cycle topic.
 
     The publishers are transient-local, so a writer the recorder matched late still delivers its
@@ -403,7 +474,8 @@ def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: floa
             return
         if time.monotonic() > deadline:
             counts = ", ".join(f"{t} {recorder.counts.get(t, 0)}" for t in short)
-            raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: {counts}")
+            raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: "
+                           f"{counts}")
         interrupts.spin_once(exe, 0.02)
         if check is not None:
             check()
