@@ -34,10 +34,11 @@ def test_six_cylinder_section_has_every_controller_and_condition(quick_report):
     assert "## Six cylinders: cylinder-to-cylinder variation" in text
     assert (quick_report / "figures" / "six_cylinders.png").read_bytes()[:4] == b"\x89PNG"
     assert "figures/six_cylinders.png" in text
-    rows = re.findall(r"^\| (adaptive|feedforward) \| ([12]) \| ([0-9.]+) \| ([0-9.]+) \| (.+) \|$", text,
-                      re.MULTILINE)
-    assert len(rows) == 4, rows
-    assert re.search(r"- adaptive, condition 1: balanced after \d+ cycles", text)
+    rows = re.findall(r"^\| (adaptive|feedforward|combined) \| ([12]) \| ([0-9.]+) \| ([0-9.]+) \| (.+) \|$",
+                      text, re.MULTILINE)
+    assert len(rows) == 6, rows
+    for controller in ("adaptive", "combined"):
+        assert re.search(rf"- {controller}, condition 1: balanced after \d+ cycles", text)
 
 
 def test_analyzer_section_has_its_figures_and_tables(quick_report):

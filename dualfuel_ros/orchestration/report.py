@@ -442,9 +442,9 @@ def six_cylinder_section(case, res) -> list[str]:
             spread = f"{c['ca50_spread']:.3f}"
             lines.append(f"| {controller} | {i + 1} | {spread} | {c['imep_spread_pct']:.1f} | "
                          f"{means} | {worst} | {'never' if bal is None else bal} |")
-            if controller == "adaptive":
+            if controller in ("adaptive", "combined"):
                 ok = bal is not None and bal <= BALANCE_CYCLES
-                verdicts.append(f"- adaptive, condition {i + 1}: balanced after "
+                verdicts.append(f"- {controller}, condition {i + 1}: balanced after "
                                 f"{'no' if bal is None else bal} cycles (target <= "
                                 f"{BALANCE_CYCLES}), CA50 spread {spread} CAD"
                                 + (" - met" if ok else " - NOT met"))
@@ -453,7 +453,7 @@ def six_cylinder_section(case, res) -> list[str]:
                                 "feedback: one model for every cylinder, so each cylinder's "
                                 "deviations show)")
     lines += ["", *verdicts, "",
-              "The IMEP spread stays with either controller: SOI moves CA50, not the fuel each "
+              "The IMEP spread stays with every controller: SOI moves CA50, not the fuel each "
               "cylinder receives (pilot-quantity error and gas maldistribution).", "",
               "![Six cylinders: per-cylinder CA50 and spread](figures/six_cylinders.png)", ""]
     return lines

@@ -14,9 +14,9 @@ cylinder_variation:   # the defaults, spelled out (SD over the cylinders)
   ng_maldistribution: 4.0   # %
   wall_temperature: 10.0    # K
   seed: 0
-controllers: [adaptive, feedforward]
+controllers: [adaptive, feedforward, combined]
 shadow: true
-calibration: table2   # the paper's reproduction: the Table 2 calibration
+calibration: {adaptive: table2, feedforward: table2}   # the paper's laws on Table 2; combined on the default
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge

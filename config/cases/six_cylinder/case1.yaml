@@ -5,9 +5,9 @@ duration: 10.0   # s
 seed: 0
 cylinders: 6      # firing order 1-5-3-6-2-4; one controller per cylinder under /cyl<i>/
 cylinder_variation: {seed: 0}   # the default deviations (engine/multicylinder.py VARIATION)
-controllers: [adaptive, feedforward]   # one run each, a fresh plant per run
+controllers: [adaptive, feedforward, combined]   # one run each, a fresh plant per run
 shadow: true     # the other controller publishes its SOI in shadow mode
-calibration: table2   # the paper's reproduction: the Table 2 calibration
+calibration: {adaptive: table2, feedforward: table2}   # the paper's laws on Table 2; combined on the default
 initial:
   speed: 1200   # rpm
   p_im_gauge: 2   # bar gauge (Table A: 2 bar)
