@@ -122,6 +122,51 @@ def test_the_whole_law_with_default_settings_meets_its_theory_on_an_eqn23_plant(
     assert abs(np.mean(e)) < 0.03
 
 
+def _settling_drift(settings, cycles=14):
+    """After a change, the model's prediction settles geometrically (the EGR through the air
+    path) and the model error with it, by half of each move; no noise. Returns d - d^-."""
+    f = ModelErrorFilter(settings)
+    for _ in range(30):
+        f.predict()
+        f.update(0.0)
+    d, errors = 0.0, []
+    for k in range(cycles):
+        move = 0.2 * 0.55 ** k
+        f.predict(move)
+        d += 0.5 * move
+        errors.append(d - f.offset)
+        f.update(d - f.offset)
+    return np.array(errors)
+
+
+def test_the_rate_state_follows_a_settling_model_error_closer_than_the_scalar_filter():
+    rate = _settling_drift(FilterSettings(**PLAIN | {"model_change_gain": 8.0}))
+    scalar = _settling_drift(FilterSettings(**PLAIN | {"model_change_gain": 8.0,
+                                                        "rate_change_gain": 0.0}))
+    assert rate[:2] == pytest.approx(scalar[:2])  # no rate before the filter has seen one
+    assert np.sum(np.abs(rate[2:])) < 0.6 * np.sum(np.abs(scalar[2:]))
+
+
+def test_without_operating_point_motion_the_rate_dies_away_and_the_filter_is_the_scalar_one():
+    settings = FilterSettings(outlier_gate=0.0)
+    f = ModelErrorFilter(settings)
+    for m in (0.3, 0.2, 0.1):
+        f.predict(m)
+        f.update(0.4)
+    assert f.rate != 0.0 and f.rate_variance > 0.0
+    for _ in range(400):
+        f.predict()
+        f.update(0.0)
+    assert abs(f.rate) < 1e-12 and f.rate_variance < 1e-20 and abs(f.covariance) < 1e-12
+    _, gain, post = steady_state(settings.q, settings.r)
+    assert f.gain == pytest.approx(gain, rel=1e-6) and f.variance == pytest.approx(post, rel=1e-6)
+    off = ModelErrorFilter(FilterSettings(outlier_gate=0.0, rate_change_gain=0.0))
+    for m in (0.3, 0.2, 0.1):
+        off.predict(m)
+        off.update(0.4)
+    assert off.rate == 0.0 and off.rate_variance == 0.0  # rho_s = 0: the scalar filter
+
+
 def test_paper_learning_rate_is_the_k1_case_and_passes_all_the_noise():
     """Eqns 39-41 move the prediction by the whole error: K = 1, var(e) = r."""
     assert closed_loop_error_variance(1.0, 0.25) == pytest.approx(0.25)
@@ -131,11 +176,14 @@ def test_paper_learning_rate_is_the_k1_case_and_passes_all_the_noise():
     assert np.var(errors[10:]) == pytest.approx(0.25, rel=0.10)
 
 
-def test_command_is_eqn71_minus_the_offset_and_the_first_fired_cycle_is_not_used():
+def test_command_is_eqn71_minus_the_offset_and_the_first_fired_cycles_are_not_used():
+    assert CombinedController.WARMUP_CYCLES == 2
     law = CombinedController(C, actuator=SoiActuator(-60.0, 60.0, 0.0))
     u0, _ = law.command(8.0, **POINT)
     assert u0 == pytest.approx(float(feedforward_soi(8.0, soi_prev=-5.0, coeffs=C, **POINT)))
     assert not law.observe(20.0, u0) and law.offset == 0.0  # warm-up: first fired cycle
+    u0, _ = law.command(8.0, **POINT)
+    assert not law.observe(6.0, u0) and law.offset == 0.0  # and the second
     u1, _ = law.command(8.0, **POINT)
     assert law.observe(9.0, u1)  # the engine burns 1 CAD later than the model
     assert law.offset == pytest.approx(law.filter.gain * 1.0) and 0.5 < law.filter.gain < 1.0
@@ -209,7 +257,8 @@ def test_an_operating_point_change_raises_the_gain():
 
 @pytest.mark.parametrize("kwargs, match", [
     ({"noise_sd": 0.0}, "noise_sd"), ({"drift_sd": math.nan}, "drift_sd"),
-    ({"model_change_gain": -1.0}, "model_change_gain"), ({"outlier_limit": 0}, "outlier_limit"),
+    ({"model_change_gain": -1.0}, "model_change_gain"), ({"rate_decay": 1.0}, "rate_decay"),
+    ({"rate_change_gain": -1.0}, "rate_change_gain"), ({"outlier_limit": 0}, "outlier_limit"),
     ({"outlier_gate": -2.0}, "outlier_gate"),
 ])
 def test_bad_settings_are_refused_with_the_name(kwargs, match):

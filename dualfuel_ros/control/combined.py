@@ -19,17 +19,28 @@ Like Eqn 23, the engine is written as linear in the SOI with an additive model e
 
     y(k)   = u(k) + h(k) + d(k) + w(k)           true CA50, w: cycle-to-cycle variability
     y_m(k) = y(k) + v(k)                          measured CA50, v: sensor noise
-    d(k+1) = d(k) + xi(k),  xi ~ N(0, q(k))       the model error drifts (random walk)
+    d(k+1) = d(k) + s(k) + xi(k),  xi ~ N(0, q(k))      the model error drifts ...
+    s(k+1) = phi s(k) + zeta(k),  zeta ~ N(0, q_s(k))    ... with a rate that dies away
 
-w and v are white and cannot be told apart from one measurement: r = var(w) + var(v).
+w and v are white and cannot be told apart from one measurement: r = var(w) + var(v). The
+rate s (CAD per cycle, 0 <= phi < 1: ``rate_decay``) is a local-linear-trend state whose trend
+decays: after a change of the operating point ends, the engine's EGR still settles through the
+air path's transport delay and manifold lag, and the EGR estimate with it (on our engine the
+model error then moves by up to 0.15 CAD per cycle, each cycle's move about half the last). A
+filter of d alone, fed by the previous cycle's CA50, trails such a drift by a cycle; the rate
+state predicts it.
 
-Filter (scalar Kalman, one step per cycle)
-------------------------------------------
-time update       P-(k) = P(k-1) + q(k),           d^-(k) = d^(k-1)
+Filter (two-state Kalman on x = (d, s), one step per cycle)
+------------------------------------------------------------
+With F = [[1, 1], [0, phi]], H = [1, 0] and P the 2 x 2 error covariance:
+
+time update       x^-(k) = F x^(k-1),   P-(k) = F P(k-1) F' + diag(q(k), q_s(k))
 command           u(k) = y_d(k) - h(k) - d^-(k)    (= Eqn 71 aimed at y_d - d^)
 measurement       nu(k) = y_m(k) - (u_a(k) + h(k) + d^-(k))   innovation, u_a = applied SOI
-                  K(k) = P-(k) / (P-(k) + r)
-                  d^(k) = d^-(k) + K(k) nu(k),      P(k) = (1 - K(k)) P-(k)
+                  K(k) = P-(k) H' / (P-_dd(k) + r)  (gain of d: K_d, of s: K_s)
+                  x^(k) = x^-(k) + K(k) nu(k),      P(k) = P-(k) - K(k) H P-(k)
+
+P-_dd is the prior variance of d; "the gain" below is K_d.
 
 With the applied SOI in the innovation, a clamped, lost or foreign (shadow mode) command cannot
 wind the estimate up. A cycle without a valid CA50 gets no measurement update (P keeps growing
@@ -39,15 +50,21 @@ higher, as it should be after a gap.
 Process noise. Between operating points the model error changes, by an amount that grows with
 how far the model's own prediction moved. So
 
-    q(k) = q0 + (rho (h(k) - h(k-1)))^2,
+    q(k) = q0 + (rho (h(k) - h(k-1)))^2,     q_s(k) = (rho_s (h(k) - h(k-1)))^2,
 
-q0 the steady drift and rho the relative model error, with h(k) - h(k-1) the change of h from
-the measured operating point alone (both at the same V_SOI: the filter's own SOI moves do not
-count, so sensor noise does not raise the gain through them). At a constant operating point
-q = q0; during a step or ramp of speed, fuelling, EGR, boost or temperature P grows and the gain
-rises for a few cycles, then falls back. A reference step does not move h.
+q0 the steady drift, rho the relative model error and rho_s (``rate_change_gain``) its share
+that turns into a drift rate, with h(k) - h(k-1) the change of h from the measured operating
+point alone, including the EGR estimate's (both at the same V_SOI: the filter's own SOI moves
+do not count, so sensor noise does not raise the gain through them). At a constant operating
+point q = q0 and q_s = 0; during a step or ramp of speed, fuelling, EGR, boost or temperature,
+and while the EGR estimate still moves after it, P grows and the gains rise, then fall back. A
+reference step does not move h.
 
-Steady state (Riccati). With q constant, P- obeys P- = P-(r / (P- + r)) + q, i.e.
+Steady state (Riccati). At a constant operating point q_s = 0, so P_ss shrinks by phi^2 and
+the covariance P_ds by phi per cycle, K_s and the rate s^ die away geometrically, and the
+filter becomes the scalar one with x = d: P-(k) = P(k-1) + q0, K = P- / (P- + r),
+P = (1 - K) P-. With rho_s = 0 it is that scalar filter throughout. With q constant, P- obeys
+P- = P-(r / (P- + r)) + q, i.e.
 P-^2 - q P- - q r = 0, so
 
     P-_inf = (q + sqrt(q^2 + 4 q r)) / 2,   K_inf = P-_inf / (P-_inf + r),   P_inf = K_inf r,
@@ -72,7 +89,23 @@ change of the model error that the measured operating point does not show (an un
 disturbance) is followed with the slow K_inf. The paper's adaptive law (Eqns 39-41) is the
 special case K = 1 without feedforward: all of the measured error is taken each cycle.
 
-The first fired cycle after motoring is not used (:attr:`CombinedController.WARMUP_CYCLES`),
+The rate state (phi = 0.5, rho_s = 3) answers the issue's settling target on case 6's second
+condition (speed, phi_NG and EGR ramps). Measured in the graph's loop without DDS
+(``orchestration/loop.py``, the graph bit for bit) with two warm-up cycles: the scalar filter
+(rho_s = 0) settles 6 cycles after the ramp (target 5), noise-test SD 0.119 CAD, variability
+ratios 1.042 (variability 0.02) and 1.016 (0.1), and misses the 5 cycles on starts at EGR 0.4-0.5
+(11-12 cycles: the EGR estimate keeps converging); with the rate state case 6 settles in 4,
+noise SD 0.141, ratios 1.043 and 1.018, and the starts at EGR 0.4-0.5 in 4-5. A slower decay
+(phi = 0.8) makes the rate outlast the change: 10-11 cycles after case 3's phi_NG ramp and a
+phi_di step, noise SD 0.193. phi = 0.5 is about the air path's settling per cycle at 1200-1500
+rpm (exp(-0.08 s / 0.15 s) = 0.59). The rate costs noise only while the measured operating
+point moves (q_s = 0 otherwise), so the steady state and its theory above are those of the
+scalar filter. The one target the rate state does not reach is in an unseen case
+(``config/cases/unseen/egr_step_down.yaml``, EGR 0.5 -> 0.2): 0.527 CAD overshoot (target 0.5)
+in the cycle the step reaches the cylinder, answered by the feedforward alone; the filter sees
+that cycle's CA50 a cycle later, whatever its gains.
+
+The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
 and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,
 sqrt(P- + r), is not used either unless ``outlier_limit`` of them come in a row (then the
 filter restarts from P = initial_sd^2): a single wild measurement moves nothing.
@@ -154,6 +187,9 @@ class FilterSettings:
     ``noise_sd`` sqrt(r), CAD: the white part of the measured CA50 (sensor noise and
     variability). ``drift_sd`` sqrt(q0), CAD per cycle: the model error's steady drift.
     ``model_change_gain`` rho: model error change per CAD of change in the model's prediction.
+    ``rate_decay`` phi: the drift rate's decay per cycle (0 <= phi < 1).
+    ``rate_change_gain`` rho_s: drift-rate change per CAD of change in the model's prediction
+    (0: no rate state, the scalar filter).
     ``initial_sd`` sqrt(P(0)), CAD: the model error before the first measurement.
     ``outlier_gate``: innovations beyond this many standard deviations sqrt(P- + r) are not
     used (0 = every innovation is used); ``outlier_limit`` consecutive ones are taken as a real
@@ -163,6 +199,8 @@ class FilterSettings:
     noise_sd: float = 0.5
     drift_sd: float = 0.02
     model_change_gain: float = 8.0
+    rate_decay: float = 0.5
+    rate_change_gain: float = 3.0
     initial_sd: float = 1.0
     outlier_gate: float = 4.0
     outlier_limit: int = 2
@@ -171,6 +209,8 @@ class FilterSettings:
         check_range("noise_sd", self.noise_sd, 0.0, 100.0, lo_open=True, unit="CAD")
         check_range("drift_sd", self.drift_sd, 0.0, 100.0, lo_open=True, unit="CAD")
         check_range("model_change_gain", self.model_change_gain, 0.0, 100.0)
+        check_range("rate_decay", self.rate_decay, 0.0, 1.0, hi_open=True)
+        check_range("rate_change_gain", self.rate_change_gain, 0.0, 100.0)
         check_range("initial_sd", self.initial_sd, 0.0, 100.0, unit="CAD")
         check_range("outlier_gate", self.outlier_gate, 0.0, 100.0)
         if isinstance(self.outlier_limit, bool) or int(self.outlier_limit) != self.outlier_limit \
@@ -193,26 +233,40 @@ class FilterSettings:
 
 
 class ModelErrorFilter:
-    """The scalar Kalman filter on the model-error offset d (time and measurement updates)."""
+    """The Kalman filter on the model error d and its decaying rate s (time, measurement updates).
+
+    ``offset`` is d^, ``rate`` s^ (CAD per cycle); ``variance`` is P_dd, ``covariance`` P_ds and
+    ``rate_variance`` P_ss; ``gain`` the last K_d.
+    """
 
     def __init__(self, settings: FilterSettings | None = None, offset0: float = 0.0):
         self.settings = settings or FilterSettings()
         self.offset = float(check_range("offset0", offset0, -50.0, 50.0, unit="CAD"))
+        self.rate = 0.0
         self.variance = self.settings.initial_sd ** 2
+        self.covariance = 0.0
+        self.rate_variance = 0.0
         self.gain = math.nan
         self.outliers = 0  # consecutive innovations outside the gate
 
     def predict(self, model_change: float = 0.0) -> float:
-        """Time update over one cycle; return the process noise q(k) used.
+        """Time update over one cycle; return the process noise q(k) of d used.
 
         ``model_change``: CAD the model's prediction moved with the measured operating point.
         """
-        q = self.settings.q + (self.settings.model_change_gain * model_change) ** 2
-        self.variance += q
+        s = self.settings
+        phi = s.rate_decay
+        q = s.q + (s.model_change_gain * model_change) ** 2
+        self.offset += self.rate
+        self.rate *= phi
+        p_dd, p_ds, p_ss = self.variance, self.covariance, self.rate_variance
+        self.variance = p_dd + 2.0 * p_ds + p_ss + q
+        self.covariance = phi * (p_ds + p_ss)
+        self.rate_variance = phi * phi * p_ss + (s.rate_change_gain * model_change) ** 2
         return q
 
     def update(self, innovation: float) -> float:
-        """Measurement update with the innovation y_m - y_predicted, CAD; return the gain.
+        """Measurement update with the innovation y_m - y_predicted, CAD; return the gain K_d.
 
         The gain is 0 for an innovation rejected by the outlier gate.
         """
@@ -225,8 +279,13 @@ class ModelErrorFilter:
                 return 0.0
             self.variance = max(self.variance, s.initial_sd ** 2)
         self.outliers = 0
-        self.gain = self.variance / (self.variance + s.r)
+        total = self.variance + s.r
+        self.gain = self.variance / total
+        rate_gain = self.covariance / total
         self.offset += self.gain * innovation
+        self.rate += rate_gain * innovation
+        self.rate_variance -= rate_gain * self.covariance
+        self.covariance *= 1.0 - self.gain
         self.variance *= 1.0 - self.gain
         return self.gain
 
@@ -238,10 +297,13 @@ class CombinedController:
     :meth:`command` with this cycle's reference and measured operating point.
     """
 
-    WARMUP_CYCLES = 1
+    WARMUP_CYCLES = 2
     """Fired cycles after motoring whose CA50 the filter does not use: the first fired cycle
     burns a charge whose residual gas is the motored cycle's air (on our engine its CA50 lies
-    4-6 CAD from the steady model error), which says nothing about the model error to come."""
+    4-6 CAD from the steady model error), and in the second the EGR loop (transport delay
+    0.1 s, manifold lag 0.15 s) still carries motored air, so the EGR estimate (Eqn 69) is off
+    by up to 0.3 at EGR 0.4-0.5 and its CA50 by 1-2 CAD. Neither says anything about the model
+    error to come: with one cycle skipped, a start at EGR 0.5 overshoots by 0.58 CAD."""
 
     def __init__(self, coeffs: ModelCoefficients, settings: FilterSettings | None = None,
                  actuator: SoiActuator | None = None, soi_initial: float = -5.0,

@@ -38,6 +38,11 @@ class CombinedNode(SoiControllerNode):
             model_change_gain=float_param(self, "model_change_gain", d.model_change_gain,
                                           "model-error change per CAD the model's prediction "
                                           "moves (rho)", 0.0, 100.0),
+            rate_decay=float_param(self, "rate_decay", d.rate_decay, "decay per cycle of the "
+                                   "model error's drift rate (phi)", 0.0, 0.99),
+            rate_change_gain=float_param(self, "rate_change_gain", d.rate_change_gain,
+                                         "drift-rate change per CAD the model's prediction "
+                                         "moves (rho_s; 0 = scalar filter)", 0.0, 100.0),
             initial_sd=float_param(self, "initial_sd", d.initial_sd, "model error before the "
                                    "first measurement, sqrt(P0)", 0.0, 10.0, "CAD"),
             outlier_gate=float_param(self, "outlier_gate", d.outlier_gate, "innovations beyond "

@@ -1,7 +1,7 @@
 """The combined controller's part of ``dualfuel report``.
 
-Its targets, the calibrations, the noise and variability tests with the three controllers, and
-the design's trade-off.
+Its targets, the calibrations, the unseen cases (``config/cases/unseen/``), the noise and
+variability tests with the three controllers, and the design's trade-off.
 
 The graph runs come from :func:`dualfuel_ros.orchestration.report.run`; the feedforward with
 each calibration and the trade-off sweep use the graph's loop without ROS
@@ -11,9 +11,11 @@ each calibration and the trade-off sweep use the graph's loop without ROS
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 
+from dualfuel_ros.cases import load_case
 from dualfuel_ros.control.combined import FilterSettings, steady_state
 from dualfuel_ros.model import calibration as cal
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, load_coefficients
@@ -50,22 +52,121 @@ LATE = 1.0
 """s: the noise and variability statistics start here (after the start-up transient)."""
 
 
-def condition_check(name: str, i: int, cond: dict, case, traces: dict) -> str:
-    """Return the expected-outcome line for the combined controller's condition ``i``."""
+def condition_targets(i: int, cond: dict, case, traces: dict) -> dict:
+    """Check the combined controller's condition ``i`` against its case targets.
+
+    Returns ``ramp`` (cycles of the ramp that begins it), ``after`` (settling cycles after the
+    ramp ends, None: not settled) and the verdicts ``band`` (steady-state error within
+    +-:data:`BAND`), ``settling`` (within :data:`SETTLING` cycles after the ramp), ``overshoot``
+    (at most :data:`OVERSHOOT`) and ``met`` (all three).
+    """
     sse = cond["steady_state_error"]
-    ok_band = -BAND <= sse["min"] and sse["max"] <= BAND
     settle = cond.get("settling_cycles")
     rc = ramp_cycles(case, traces, i)
     after = None if settle is None else max(settle - rc, 0)
-    ok_settle = after is not None and after <= SETTLING
-    ok_over = cond["overshoot"] <= OVERSHOOT
+    out = {"ramp": rc, "after": after,
+           "band": sse is not None and -BAND <= sse["min"] and sse["max"] <= BAND,
+           "settling": after is not None and after <= SETTLING,
+           "overshoot": cond.get("overshoot") is not None and cond["overshoot"] <= OVERSHOOT}
+    out["met"] = out["band"] and out["settling"] and out["overshoot"]
+    return out
+
+
+def condition_check(name: str, i: int, cond: dict, case, traces: dict) -> str:
+    """Return the expected-outcome line for the combined controller's condition ``i``."""
+    sse = cond["steady_state_error"]
+    settle = cond.get("settling_cycles")
+    v = condition_targets(i, cond, case, traces)
+    after, rc = v["after"], v["ramp"]
     ramp = f" ({after} after the {rc}-cycle ramp)" if rc and settle is not None else ""
     return (f"- {name} condition {i + 1} combined: steady-state error {sse['min']:+.3f} .. "
-            f"{sse['max']:+.3f} CAD {'inside' if ok_band else 'OUTSIDE'} +-{BAND}; settled in "
+            f"{sse['max']:+.3f} CAD {'inside' if v['band'] else 'OUTSIDE'} +-{BAND}; settled in "
             f"{settle if settle is not None else 'no'} cycles{ramp} "
-            f"({'within' if ok_settle else 'NOT within'} {SETTLING}); overshoot "
-            f"{cond['overshoot']:.3f} CAD ({'within' if ok_over else 'ABOVE'} {OVERSHOOT})"
-            + (" - met" if ok_band and ok_settle and ok_over else " - NOT met"))
+            f"({'within' if v['settling'] else 'NOT within'} {SETTLING}); overshoot "
+            f"{cond['overshoot']:.3f} CAD ({'within' if v['overshoot'] else 'ABOVE'} {OVERSHOOT})"
+            + (" - met" if v["met"] else " - NOT met"))
+
+
+UNSEEN_FOLDER = "unseen"
+"""config/cases/ folder of the unseen cases: Table A's kind of change (steps and ramps of boost,
+manifold temperature, diesel fuelling, reference, speed down, EGR down), not in Table A."""
+
+
+def unseen_cases() -> list:
+    """Return the unseen cases (:data:`UNSEEN_FOLDER`), sorted by file name."""
+    return [load_case(path)
+            for path in sorted(Path(config_path("cases", UNSEEN_FOLDER)).glob("*.yaml"))]
+
+
+MEASURED_POINT = ("speed", "phi_ng", "phi_di", "egr_estimate", "p_ivc", "t_ivc")
+"""Traces of the measured operating point the combined controller's feedforward reads."""
+
+
+def unseen_runs(cases=None) -> list[dict]:
+    """Run each case (default: the unseen ones) with the combined controller alone, without DDS.
+
+    Returns one dict per condition: ``case`` (name), ``condition`` (1-based), its metrics
+    (:func:`~dualfuel_ros.orchestration.metrics.run_metrics`), the verdicts of
+    :func:`condition_targets`, ``peak_cycle`` (cycle of the condition with the largest
+    |CA50 error|, 0 = its first) and ``moved_cycle`` (the cycle in which the measured operating
+    point moved most, each signal scaled by its range over the run; None for the start).
+    """
+    rows = []
+    for case in cases if cases is not None else unseen_cases():
+        alone = dataclasses.replace(case, controllers=("combined",), shadow=False)
+        tr = run_loop(alone, "combined").traces
+        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
+                        np.isfinite(tr["ca50"]), case)
+        e = tr["ca50"] - tr["ca50_ref"]
+        point = np.array([tr[k] for k in MEASURED_POINT])
+        span = np.ptp(point, axis=1)
+        move = np.r_[0.0, np.sum(np.abs(np.diff(point, axis=1))
+                                 / np.where(span > 0, span, 1.0)[:, None], axis=0)]
+        bounds = [int(np.argmax(np.isfinite(e)))] + [
+            int(np.searchsorted(tr["time"], at + 1e-9)) for at in case.change_times()] + [e.size]
+        for i, cond in enumerate(m["conditions"]):
+            a, b = bounds[i], bounds[i + 1]
+            rows.append({"case": case.name, "description": case.description, "condition": i + 1,
+                         "metrics": cond, "peak_cycle": int(np.nanargmax(np.abs(e[a:b]))),
+                         "moved_cycle": int(np.argmax(move[a:b])) if i else None,
+                         **condition_targets(i, cond, case, tr)})
+    return rows
+
+
+def _unseen_lines(rows: list) -> list[str]:
+    lines = [
+        "", "### Unseen cases of the same kind", "",
+        f"`config/cases/{UNSEEN_FOLDER}/`: steps and ramps of boost, manifold temperature, diesel "
+        "fuelling, reference, a speed down-ramp and an EGR down-step at Table A-like points, no "
+        "noise or variability; the combined controller alone, in the graph's loop without ROS "
+        "(`orchestration/loop.py`, bit for bit the graph). Targets as for cases 1-6. Peak: the "
+        "cycle of the condition with the largest error (0 = its first); moved: the cycle in "
+        "which the measured operating point moved most.", "",
+        "| case | condition | steady-state error (CAD) | settling after the ramp (cycles) "
+        "| overshoot (CAD) | peak / moved (cycle) | verdict |", "|---|---|---|---|---|---|---|"]
+    misses = []
+    for r in rows:
+        sse = r["metrics"]["steady_state_error"]
+        band = "n/a" if sse is None else f"{sse['min']:+.3f} .. {sse['max']:+.3f}"
+        after = "not settled" if r["after"] is None else str(r["after"])
+        moved = "-" if r["moved_cycle"] is None else str(r["moved_cycle"])
+        lines.append(f"| {r['case']} | {r['condition']} | {band} | {after} | "
+                     f"{r['metrics']['overshoot']:.3f} | {r['peak_cycle']} / {moved} | "
+                     + ("met" if r["met"] else "NOT met") + " |")
+        if not r["met"]:
+            what = [k for k in ("band", "settling", "overshoot") if not r[k]]
+            text = f"{r['case']} condition {r['condition']} misses {', '.join(what)}"
+            if what == ["overshoot"] and r["peak_cycle"] == r["moved_cycle"]:
+                text += (f" ({r['metrics']['overshoot']:.3f} CAD, target {OVERSHOOT}) in the "
+                         "cycle in which the measured operating point moved most, which the "
+                         "feedforward answers alone (that cycle's CA50 reaches the filter in "
+                         "the next one): the operating calibration's model error changes by "
+                         "that much across the change")
+            misses.append(text)
+    met = sum(r["met"] for r in rows)
+    lines += ["", f"Combined: {met} of {len(rows)} conditions meet all three targets"
+              + (". Misses: " + "; ".join(misses) + "." if misses else ".")]
+    return lines
 
 
 def calibration_comparison(cases: dict, quick: bool, points: int = 300) -> dict:
@@ -95,9 +196,14 @@ def calibration_comparison(cases: dict, quick: bool, points: int = 300) -> dict:
     return {"steady": steady, "boxes": boxes, "names": list(sets), "cases": list(cases)}
 
 
-def render(traces: dict, results: dict, calibrations: dict, trade: list, quick: bool) -> str:
-    """Return the report's section on the combined controller (Markdown)."""
+def render(traces: dict, results: dict, calibrations: dict, trade: list, quick: bool,
+           unseen: list | None = None) -> str:
+    """Return the report's section on the combined controller (Markdown).
+
+    ``unseen``: the rows of :func:`unseen_runs` (default: run them now).
+    """
     lines = _design_lines() + _calibration_lines(calibrations)
+    lines += _unseen_lines(unseen_runs() if unseen is None else unseen)
     lines += _noise_lines(traces) + _variability_lines(results, traces)
     lines += _tradeoff_lines(trade, quick) + [""]
     return "\n".join(lines) + "\n"
@@ -117,7 +223,11 @@ def _design_lines() -> list[str]:
         f"CAD per cycle, so the steady-state gain of the Riccati equation is K = {gain:.4f} "
         f"(prior variance {prior:.5f} CAD^2); while the measured operating point moves the "
         f"model's prediction h, q grows by (rho dh)^2 with rho = {d.model_change_gain:g}, so "
-        "the gain rises to about 1 during a change and falls back after it. It uses the "
+        "the gain rises to about 1 during a change and falls back after it, and a second "
+        f"state, the model error's drift rate (decay {d.rate_decay:g} per cycle, process noise "
+        f"(rho_s dh)^2 with rho_s = {d.rate_change_gain:g}), predicts the drift while the EGR "
+        "still settles after a change; at a constant operating point the rate dies away and "
+        "the filter is the scalar one. It uses the "
         "signals of the paper's controllers only (IVC state, EGR estimate, speed, equivalence "
         "ratios, reference, measured CA50, applied SOI) and the same input guard; when the CA50 "
         "feedback is lost the feedforward part stays in charge with the last offset. Its "

@@ -208,9 +208,11 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
     plots.tradeoff_figure(trade, FilterSettings().drift_sd, figures / "tradeoff_combined.png",
                           "case 6, condition 2, after the ramp", combined_report.NOISE_SD,
                           combined_report.SETTLING)
+    say("unseen cases with the combined controller (no ROS)")
+    unseen = combined_report.unseen_runs()
     paper = load_paper_results()
     text = render(results, traces, cal, paper, coeffs, quick, time.perf_counter() - t0)
-    text += combined_report.render(traces, results, calibrations, trade, quick)
+    text += combined_report.render(traces, results, calibrations, trade, quick, unseen)
     section = analyzer_report.render(analyzer_results, analyzer_traces, figures, sensitivity)
     text += "\n".join(section) + "\n"
     path = out / "REPORT.md"

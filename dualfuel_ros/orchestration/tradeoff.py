@@ -31,7 +31,8 @@ def sweep(noise_case: Case, step_case: Case, drift_sds, model_change_gains=None,
     """Run the noise test and a step case with the combined law for each setting.
 
     The settings are every q0 = drift_sd^2 with every rho of ``model_change_gains`` (default:
-    the design's and 0). The controller's coefficients are the cases' calibration for it.
+    the design's and 0); rho = 0 is the plain steady-state Kalman filter (no rate state either:
+    rate_change_gain 0). The controller's coefficients are the cases' calibration for it.
 
     Returns one dict per setting: ``drift_sd``, ``model_change_gain``, ``gain`` (K_inf),
     ``error_sd`` and ``error_mean`` (true CA50 error of the noise test from 1 s on),
@@ -45,7 +46,8 @@ def sweep(noise_case: Case, step_case: Case, drift_sds, model_change_gains=None,
     sensor_sd = noise_case.plant.get("sensors", {}).get("ca50", {}).get("noise", 0.0)
     out, todo = [], [(rho, drift) for rho in rhos for drift in drift_sds]
     for j, (rho, drift) in enumerate(todo):
-        settings = FilterSettings(drift_sd=float(drift), model_change_gain=float(rho))
+        settings = FilterSettings(drift_sd=float(drift), model_change_gain=float(rho),
+                                  rate_change_gain=default.rate_change_gain if rho else 0.0)
         tr = combined_run(noise_case, settings)
         ok = np.isfinite(tr["ca50"]) & (tr["time"] >= 1.0)
         e = (tr["ca50"] - tr["ca50_ref"])[ok]

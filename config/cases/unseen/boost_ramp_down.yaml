@@ -1,0 +1,19 @@
+# Unseen case (not in Table A, same kind): boost ramp 2.5 -> 1.6 bar gauge over 0.5 s at 4 s
+name: boost_ramp_down
+description: "Unseen: boost ramp 2.5 -> 1.6 bar gauge over 0.5 s at 4 s"
+duration: 8.0   # s
+seed: 0
+controllers: [combined]
+shadow: false
+initial:
+  speed: 1200   # rpm
+  p_im_gauge: 2.5   # bar gauge
+  t_im: 300   # K
+  phi_di: 0.4
+  phi_ng: 0.4
+  egr: 0.25   # mass fraction
+  ca50_ref: 8   # CAD aTDC
+changes:
+  - at: 4.0
+    ramp: 0.5   # s
+    set: {p_im_gauge: 1.6}
