@@ -229,6 +229,24 @@ def test_lost_feedback_holds_the_offset_and_raises_the_next_gain():
     assert law.filter.gain > steady_state(FilterSettings().q, FilterSettings().r)[1]
 
 
+def test_lost_feedback_during_a_drift_drops_the_rate_and_holds_the_offset():
+    law = CombinedController(C, FilterSettings(outlier_gate=0.0), SoiActuator(-60.0, 60.0, 0.0))
+    y = 8.0
+    for k in range(12):  # the EGR estimate settles and the engine's CA50 drifts with it
+        point = dict(POINT, egr=0.25 + 0.1 * (1.0 - 0.5 ** k))
+        u, _ = law.command(8.0, **point)
+        law.observe(y, u)
+        y += 0.1 * 0.5 ** k
+    assert law.filter.rate != 0.0
+    assert not law.observe(math.nan, None)  # nothing pending: no effect
+    u, _ = law.command(8.0, **point)
+    offset = law.offset
+    for _ in range(5):
+        assert not law.observe(math.nan, u)
+        u, _ = law.command(8.0, **point)
+        assert law.offset == offset and law.filter.rate == 0.0
+
+
 def test_the_filter_learns_the_engine_from_the_applied_soi_not_its_own_command():
     """Shadow mode or a clamped/lost command: another SOI reached the injector; the estimate
     still converges to the true model error."""

@@ -43,8 +43,9 @@ measurement       nu(k) = y_m(k) - (u_a(k) + h(k) + d^-(k))   innovation, u_a = 
 P-_dd is the prior variance of d; "the gain" below is K_d.
 
 With the applied SOI in the innovation, a clamped, lost or foreign (shadow mode) command cannot
-wind the estimate up. A cycle without a valid CA50 gets no measurement update (P keeps growing
-by q), so the feedforward part, with the last offset, stays in charge and the gain on return is
+wind the estimate up. A cycle without a valid CA50 gets no measurement update (P_dd keeps
+growing by q) and drops the drift rate (:meth:`ModelErrorFilter.hold`), so the feedforward
+part, with the last offset held, stays in charge and the gain on return is
 higher, as it should be after a gap.
 
 Process noise. Between operating points the model error changes, by an amount that grows with
@@ -265,6 +266,17 @@ class ModelErrorFilter:
         self.rate_variance = phi * phi * p_ss + (s.rate_change_gain * model_change) ** 2
         return q
 
+    def hold(self) -> None:
+        """Note a cycle without a measurement: drop the drift rate, so the offset is held.
+
+        The rate is a prediction over the next few cycles that only the measurements keep
+        valid; without them the offset d^ is held as it is (the feedforward with the last
+        offset is in charge) and P_dd keeps growing by q.
+        """
+        self.rate = 0.0
+        self.covariance = 0.0
+        self.rate_variance = 0.0
+
     def update(self, innovation: float) -> float:
         """Measurement update with the innovation y_m - y_predicted, CAD; return the gain K_d.
 
@@ -373,6 +385,7 @@ class CombinedController:
             u = float(u_applied)
             self.soi_prev = u
         if not math.isfinite(y):
+            self.filter.hold()
             return False
         if self._warmup > 0:
             self._warmup -= 1
