@@ -25,8 +25,8 @@ class UserError(Exception):
 
 
 def _cmd_calibrate(args) -> int:
-    from dualfuel_ros.orchestration import calibrate
-    from dualfuel_ros.orchestration.progress import Progress
+    from dualfuel_ros.ros.progress import Progress
+    from dualfuel_ros.studies import calibration as calibrate
     progress = Progress("calibrate")
     summary = calibrate.run(args.out, data_csv=args.data, n_points=args.points, seed=args.seed,
                             holdout=args.holdout, params_out=args.params_out, method=args.method,
@@ -41,14 +41,14 @@ def _cmd_calibrate(args) -> int:
 
 def _cmd_run(args) -> int:
     from dualfuel_ros.cases import CaseError, load_case
-    from dualfuel_ros.orchestration.graph import RunError
-    from dualfuel_ros.orchestration.progress import Progress
-    from dualfuel_ros.orchestration.run import run_case, summary_lines
+    from dualfuel_ros.ros.graph import RunError
+    from dualfuel_ros.ros.progress import Progress
+    from dualfuel_ros.ros.run import run_case, summary_lines
     progress = Progress("run")
     out = args.out or f"out/{Path(args.case).stem}"
     live = contextlib.nullcontext()
     if args.live is not None:
-        from dualfuel_ros.orchestration.live import LiveProcess
+        from dualfuel_ros.ros.live import LiveProcess
         live = LiveProcess(args.live, args.live_host, args.namespace,
                            Path(out) / "logs" / "live.log")
     try:
@@ -72,8 +72,8 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_a2l(args) -> int:
-    from dualfuel_ros import a2l
-    from dualfuel_ros.xcp import parse_address
+    from dualfuel_ros.mcd import a2l
+    from dualfuel_ros.mcd.xcp import parse_address
     cylinders = args.cylinders
     if args.case:
         from dualfuel_ros.cases import CaseError, load_case
@@ -95,7 +95,7 @@ def _cmd_a2l(args) -> int:
 
 
 def _cmd_export(args) -> int:
-    from dualfuel_ros.orchestration.mdf import ExportError, export_csv, export_mdf4
+    from dualfuel_ros.ros.mdf import ExportError, export_csv, export_mdf4
     if not args.mdf4 and not args.csv:
         raise UserError("name an output: --mdf4 OUT.mf4 and/or --csv OUT.csv")
     try:
@@ -110,8 +110,8 @@ def _cmd_export(args) -> int:
 
 
 def _cmd_report(args) -> int:
-    from dualfuel_ros.orchestration import report
-    from dualfuel_ros.orchestration.progress import Progress
+    from dualfuel_ros.ros.progress import Progress
+    from dualfuel_ros.studies import report
     progress = Progress("report")
     path = report.run(args.out, quick=args.quick, progress=progress)
     print(f"wrote {path} and its figures in {progress.elapsed():.0f} s")
@@ -119,8 +119,8 @@ def _cmd_report(args) -> int:
 
 
 def _cmd_bench(args) -> int:
-    from dualfuel_ros.orchestration import benchmark
-    from dualfuel_ros.orchestration.progress import Progress
+    from dualfuel_ros.bench import benchmark
+    from dualfuel_ros.ros.progress import Progress
     progress = Progress("bench")
     if args.only == "live":
         results = benchmark.run_live(args.out, args.realtime_cycles or (250 if args.quick
@@ -137,9 +137,9 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_sweep(args) -> int:
-    from dualfuel_ros.orchestration.progress import Progress
-    from dualfuel_ros.orchestration.sweep import run_sweep
-    from dualfuel_ros.sweeps import SweepError, load_sweep
+    from dualfuel_ros.ros.progress import Progress
+    from dualfuel_ros.sweep.files import SweepError, load_sweep
+    from dualfuel_ros.sweep.run import run_sweep
     progress = Progress("sweep")
     try:
         sweep = load_sweep(args.sweep)
@@ -163,18 +163,18 @@ def _cmd_sweep(args) -> int:
 
 
 def _cmd_echo(args) -> int:
-    from dualfuel_ros.orchestration.echo import echo
+    from dualfuel_ros.ros.echo import echo
     return echo(args.topic, count=1 if args.once else args.n, wait=args.wait,
                 namespace=args.namespace)
 
 
 def _cmd_live(args) -> int:
-    from dualfuel_ros.orchestration.live import serve
+    from dualfuel_ros.ros.live import serve
     return serve(args.namespace, port=args.port, host=args.host, duration=args.duration)
 
 
 def _cmd_record(args) -> int:
-    from dualfuel_ros.orchestration.record import record
+    from dualfuel_ros.ros.record import record
     if not args.all and not args.topics:
         raise UserError("name the topics to record, or --all")
     return record(args.output, None if args.all else args.topics, duration=args.duration,
@@ -217,7 +217,7 @@ def _namespace(text: str) -> str:
 
 def calibrate_boxes():
     """Names of the calibrations ``dualfuel calibrate --box`` can regenerate."""
-    from dualfuel_ros.orchestration.calibrate import CALIBRATIONS
+    from dualfuel_ros.studies.calibration import CALIBRATIONS
     return CALIBRATIONS
 
 

@@ -1,4 +1,4 @@
-"""Helpers for the loop tier: whole cases through the loop without DDS (orchestration/loop.py).
+"""Helpers for the loop tier: whole cases through the loop without DDS (sim/loop.py).
 
 The loop is bit for bit the lockstep graph (test_loop.py's equivalence test, graph tier), so a
 behaviour of a case (settling, shadow mode, fault responses, balancing) is checked here on its
@@ -10,8 +10,8 @@ import dataclasses
 
 from dualfuel_ros.cases import Case, load_case
 from dualfuel_ros.control.steps import ControllerStep
-from dualfuel_ros.orchestration.loop import run_loop
-from dualfuel_ros.orchestration.run import _metrics, _nonfinite
+from dualfuel_ros.sim.loop import run_loop
+from dualfuel_ros.ros.run import _metrics, _nonfinite
 from dualfuel_ros.resources import config_path
 
 

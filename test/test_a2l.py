@@ -4,7 +4,7 @@ import re
 
 import pytest
 
-from dualfuel_ros import a2l
+from dualfuel_ros.mcd import a2l
 from dualfuel_ros.control.characteristics import CHARACTERISTICS
 
 pytestmark = pytest.mark.unit
@@ -117,7 +117,7 @@ def test_every_float64_topic_of_the_graph_is_a_measurement(monkeypatch):
 def test_get_id_4_uploads_the_a2l_itself(tmp_path):
     import struct
 
-    from dualfuel_ros.xcp import CMD, XcpSlave
+    from dualfuel_ros.mcd.xcp import CMD, XcpSlave
     path = a2l.write_a2l(tmp_path / "ecu.a2l")
     slave = XcpSlave(a2l.ecu_map(1), "ecu", str(path))
     slave.handle(bytes([CMD["CONNECT"], 0]))

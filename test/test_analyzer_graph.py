@@ -9,8 +9,8 @@ import pytest
 from dualfuel_ros.cases import load_case
 from dualfuel_ros.engine.pressure_sensor import grid_from_label
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.run import run_case, traces_from_bag
 from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.graph

@@ -12,7 +12,7 @@ import pytest
 
 from dualfuel_ros.cases import CaseError, load_case, parse_case
 from dualfuel_ros.engine.multicylinder import draw_deviations
-from dualfuel_ros.orchestration import analyzer_report as ar
+from dualfuel_ros.studies import analyzer as ar
 from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.loop
@@ -78,7 +78,7 @@ def test_one_cylinder_at_another_wall_heat(scale, controller):
 def test_the_bounds_can_fail_without_the_estimates():
     """Without the compression-curve estimates (nominal CR, TDC offset 0) the same engine misses
     the error bounds: the estimates are what meets them."""
-    from dualfuel_ros.orchestration.loop import run_loop
+    from dualfuel_ros.sim.loop import run_loop
     six = load_case(config_path("cases", "six_cylinder", "analyzer_balancing.yaml"))
     six = dataclasses.replace(six, cylinder_variation={"compression_ratio": 0.3, "seed": 0},
                               duration=2.0, changes=())
@@ -113,7 +113,7 @@ def test_wall_heat_scale_changes_the_plants_motored_pressure():
 
 
 def test_sweeps_take_wall_heat_scale(tmp_path):
-    from dualfuel_ros.sweeps import SweepError, parse_sweep, scenario_case, scenarios
+    from dualfuel_ros.sweep.files import SweepError, parse_sweep, scenario_case, scenarios
     doc = {"name": "w", "cases": ["case1"], "controllers": ["adaptive"], "duration": 1.0,
            "scenarios": 2, "variants": [{"name": "v", "plant": {
                "wall_heat_scale": {"uniform": [0.7, 1.3]}}}]}

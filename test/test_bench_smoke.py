@@ -14,8 +14,9 @@ import pytest
 
 from dualfuel_ros.cli import main
 from dualfuel_ros.engine import kernel
-from dualfuel_ros.model import calibration as cal
-from dualfuel_ros.orchestration import benchmark, calibrate
+from dualfuel_ros.model import fitting as cal
+from dualfuel_ros.bench import benchmark
+from dualfuel_ros.studies import calibration as calibrate
 
 pytestmark = pytest.mark.graph
 

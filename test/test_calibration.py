@@ -6,9 +6,9 @@ import json
 import numpy as np
 import pytest
 
-from dualfuel_ros.orchestration import calibrate
+from dualfuel_ros.studies import calibration as calibrate
 from dualfuel_ros.cli import main
-from dualfuel_ros.model import calibration as cal
+from dualfuel_ros.model import fitting as cal
 from dualfuel_ros.model.coefficients import PAPER_TABLE3, ModelCoefficients, load_coefficients
 
 pytestmark = pytest.mark.unit

@@ -9,7 +9,7 @@ import pytest
 
 from dualfuel_ros.cases import load_case
 from dualfuel_ros.control import characteristics as C
-from dualfuel_ros.orchestration.loop import run_loop
+from dualfuel_ros.sim.loop import run_loop
 
 from graph_helpers import wait_for, write_case
 
@@ -100,7 +100,7 @@ def test_bench_node_applies_an_event_from_the_next_clock_and_refuses_bad_ones(tm
     from dualfuel_ros.nodes import topics as T
     from dualfuel_ros.nodes.common import CALIBRATION_QOS, CYCLE_PUB_QOS
     from dualfuel_ros.nodes.test_bench import EngineTestBenchNode
-    from dualfuel_ros.orchestration.ros_context import shared_context
+    from dualfuel_ros.ros.context import shared_context
 
     path = write_case(tmp_path / "b.yaml", duration=3.0, change_at=2.9)
     ctx = shared_context()
@@ -157,9 +157,9 @@ def test_a_run_applies_and_records_a_write_made_before_it_started(tmp_path):
 
     from dualfuel_ros.nodes import topics as T
     from dualfuel_ros.nodes.common import CALIBRATION_QOS
-    from dualfuel_ros.orchestration.graph import run_graph
-    from dualfuel_ros.orchestration.recording import read_bag
-    from dualfuel_ros.orchestration.ros_context import shared_context
+    from dualfuel_ros.ros.graph import run_graph
+    from dualfuel_ros.ros.bag import read_bag
+    from dualfuel_ros.ros.context import shared_context
 
     case = load_case(write_case(tmp_path / "r.yaml", duration=1.0, change_at=0.9,
                                 change={"ca50_ref": 8.0}, controllers=("feedforward",),

@@ -10,7 +10,7 @@ import pytest
 import yaml
 
 from dualfuel_ros.cases import load_case, parse_case
-from dualfuel_ros.orchestration.metrics import run_metrics
+from dualfuel_ros.sim.metrics import run_metrics
 from dualfuel_ros.resources import config_path
 
 from graph_helpers import write_case

@@ -17,7 +17,7 @@ REPORT.md lists them as misses with their numbers.
 import pytest
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.orchestration import combined_report as cr
+from dualfuel_ros.studies import combined as cr
 from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.loop

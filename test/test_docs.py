@@ -11,7 +11,8 @@ import yaml
 from dualfuel_ros import cases
 from dualfuel_ros.engine.sensors import FAULT_TYPES
 from dualfuel_ros.nodes import topics
-from dualfuel_ros.orchestration import docs, metrics
+from tools import docs
+from dualfuel_ros.sim import metrics
 
 pytestmark = pytest.mark.unit
 
@@ -35,7 +36,7 @@ def table_rows(text):
 
 
 def test_generated_sections_are_current():
-    assert docs.stale() == [], "run: python -m dualfuel_ros.orchestration.docs"
+    assert docs.stale() == [], "run: python -m tools.docs"
 
 
 def test_generated_tables_list_every_executable_and_parameter():

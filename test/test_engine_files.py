@@ -196,7 +196,7 @@ def test_compression_ratio_of_the_engine_file_sets_the_motored_peak_pressure(tmp
 
 @pytest.mark.loop
 def test_a_sweep_replaces_its_base_cases_engine(tmp_path):
-    from dualfuel_ros.sweeps import SweepError, parse_sweep, scenario_case, scenarios
+    from dualfuel_ros.sweep.files import SweepError, parse_sweep, scenario_case, scenarios
     _engine_file(tmp_path, name="cr15.yaml", compression_ratio=15.0)
     doc = {"name": "s", "cases": ["case1"], "controllers": ["feedforward"], "duration": 0.3,
            "engine": "cr15.yaml"}
@@ -224,7 +224,7 @@ def test_the_loader_and_the_controller_steps_import_no_plant_physics():
 def test_the_ecu_side_gets_the_engine_files_nominal_geometry(tmp_path):
     from dualfuel_ros.control.steps import AdaptiveStep, CombinedStep, FeedforwardStep
     from dualfuel_ros.model.coefficients import load_coefficients
-    from dualfuel_ros.orchestration.graph import node_parameters
+    from dualfuel_ros.ros.graph import node_parameters
     cr15 = _engine_file(tmp_path, name="cr15.yaml", compression_ratio=15.0)
     case = load_case(_case(tmp_path, engine=str(cr15)))
     for node in ("adaptive_controller", "feedforward_controller", "combined_controller",
@@ -248,7 +248,7 @@ def test_the_ecu_side_gets_the_engine_files_nominal_geometry(tmp_path):
 
 @pytest.mark.unit
 def test_the_calibration_data_come_from_the_engine_file(tmp_path):
-    from dualfuel_ros.orchestration.calibrate import generate_dataset
+    from dualfuel_ros.studies.calibration import generate_dataset
     from dualfuel_ros.engine.limits import LIMIT_RANGES
     cr15 = _engine_file(tmp_path, name="cr15.yaml", compression_ratio=15.0)
     inputs = ["speed_rpm", "p_ivc_bar", "t_ivc_k", "phi_di", "phi_ng", "egr", "soi_cad"]

@@ -9,8 +9,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from std_msgs.msg import Float64
 
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.ros_context import shared_context
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.context import shared_context
 from dualfuel_ros.nodes import topics as T
 
 from graph_helpers import BIN, start, stop, wait_for

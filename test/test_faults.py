@@ -11,8 +11,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.resources import config_path
 

@@ -12,10 +12,10 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.orchestration.graph import expected_topics, graph_nodes, run_graph
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.ros_context import shared_context
-from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+from dualfuel_ros.ros.graph import expected_topics, graph_nodes, run_graph
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.context import shared_context
+from dualfuel_ros.ros.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.plant import PlantNode
 

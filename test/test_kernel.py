@@ -20,7 +20,7 @@ from scipy.stats import qmc
 from dualfuel_ros.engine import cycle, kernel
 from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.plant import Demand, Engine, EngineConfig
-from dualfuel_ros.orchestration.calibrate import TABLE2_RANGES
+from dualfuel_ros.studies.calibration import TABLE2_RANGES
 
 pytestmark = [pytest.mark.unit,
               pytest.mark.skipif(kernel.kernel_name() != "numba",

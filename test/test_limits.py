@@ -13,9 +13,9 @@ from dualfuel_ros.control.limit_supervisor import LimitSupervisor
 from dualfuel_ros.engine import limits
 from dualfuel_ros.engine.cycle import crank_grid
 from dualfuel_ros.engine.plant import Demand, Engine, EngineConfig
-from dualfuel_ros.model import calibration as cal
-from dualfuel_ros.orchestration import calibrate
-from dualfuel_ros.orchestration.loop import run_loop
+from dualfuel_ros.model import fitting as cal
+from dualfuel_ros.studies import calibration as calibrate
+from dualfuel_ros.sim.loop import run_loop
 from dualfuel_ros.resources import config_path
 
 

@@ -18,8 +18,8 @@ from graph_helpers import start, stop, write_case
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration import live
-from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.ros import live
+from dualfuel_ros.ros.bag import read_bag
 
 pytestmark = pytest.mark.graph
 
@@ -239,9 +239,9 @@ def test_live_client_during_realtime_run(tmp_path):
 def test_layout_file_is_current_and_reads_graph_channels():
     """config/foxglove/dualfuel.json is what foxglove_layout generates; its panels read channels
     the server advertises for a default-namespace graph."""
-    from dualfuel_ros.orchestration import foxglove_layout
+    from dualfuel_ros.ros import foxglove_layout
     assert foxglove_layout.LAYOUT_FILE.read_text() == foxglove_layout.layout_text(), \
-        "run: python -m dualfuel_ros.orchestration.foxglove_layout"
+        "run: python -m dualfuel_ros.ros.foxglove_layout"
     doc = json.loads(foxglove_layout.LAYOUT_FILE.read_text())
     graph = {T.resolve(t) for t in T.graph_types(1)}
     plots = {T.resolve(t) + live.PLOT_SUFFIX for t in live.PRESSURE_TOPICS}

@@ -1,4 +1,4 @@
-"""The loop without DDS (orchestration/loop.py) against `dualfuel run`: bit-identical traces.
+"""The loop without DDS (sim/loop.py) against `dualfuel run`: bit-identical traces.
 
 Scenarios are sampled from a Monte Carlo sweep (random operating points, transitions, sensor
 errors, variability, plant seeds) plus the sensor-dropout fault case, which exercises the
@@ -14,9 +14,9 @@ import yaml
 from dualfuel_ros.cases import CONTROLLERS, load_case, materialise
 from dualfuel_ros.control import registry
 from dualfuel_ros.control.steps import ControllerStep
-from dualfuel_ros.orchestration.loop import ANALYZER_TRACES, order_steps, run_loop
+from dualfuel_ros.sim.loop import ANALYZER_TRACES, order_steps, run_loop
 from dualfuel_ros.resources import config_path
-from dualfuel_ros.sweeps import parse_sweep, scenario_case, scenarios
+from dualfuel_ros.sweep.files import parse_sweep, scenario_case, scenarios
 
 SAMPLED = {
     "name": "sampled", "cases": ["case1"], "controllers": "all", "duration": 3.0, "seed": 7,
@@ -57,13 +57,13 @@ def sampled_cases(tmp_path):
 def _run_graph(case, out):
     """``dualfuel run`` of the case file as written (run_case in this process: the command's
     own path from a file, for another process, is test_qos_namespaces' two-namespace test)."""
-    from dualfuel_ros.orchestration.run import run_case
+    from dualfuel_ros.ros.run import run_case
     run_case(materialise(case, out).path, out)
 
 
 @pytest.mark.graph
 def test_loop_and_dualfuel_run_give_identical_traces(tmp_path):
-    from dualfuel_ros.orchestration.run import traces_from_bag
+    from dualfuel_ros.ros.run import traces_from_bag
     cases = sampled_cases(tmp_path)
     sampled = cases[:2]   # the Monte Carlo draws really differ
     assert len({(c.initial["speed"], c.seed) for c in sampled}) == len(sampled)
@@ -113,7 +113,7 @@ def test_every_case_controller_has_a_registered_step():
 @pytest.mark.unit
 def test_controllers_run_in_the_order_their_inputs_allow():
     from dualfuel_ros.model.coefficients import load_coefficients
-    from dualfuel_ros.orchestration.loop import make_steps
+    from dualfuel_ros.sim.loop import make_steps
     coeffs = load_coefficients(config_path("params", "model_calibrated.yaml"))
     steps = make_steps(["adaptive", "feedforward"], coeffs)
     assert [n for n, _ in order_steps(steps)] == ["feedforward", "adaptive"]

@@ -9,8 +9,8 @@ import subprocess
 import pytest
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.orchestration.graph import graph_nodes
-from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.ros.graph import graph_nodes
+from dualfuel_ros.ros.bag import read_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.resources import config_path
 

@@ -32,9 +32,9 @@ from dualfuel_ros.model.coefficients import (CALIBRATION_FILES, DEFAULT_CALIBRAT
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CYCLE_PUB_QOS
 from dualfuel_ros.control import registry
-from dualfuel_ros.orchestration.graph import NODES, create_node, spawn_node
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.run import traces_from_bag
+from dualfuel_ros.ros.graph import NODES, create_node, spawn_node
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.run import traces_from_bag
 from dualfuel_ros.resources import config_path
 
 from graph_helpers import start, stop, wait_for, write_case
@@ -426,15 +426,16 @@ LAYERING_SCRIPT = """
 import importlib, sys
 for module in sys.argv[1:]:
     importlib.import_module(module)
-    bad = sorted(m for m in sys.modules if m.startswith('dualfuel_ros.orchestration'))
+    bad = sorted(m for m in sys.modules if m.startswith(('dualfuel_ros.ros.', 'dualfuel_ros.sim.', 'dualfuel_ros.studies.', 'dualfuel_ros.sweep.', 'dualfuel_ros.bench.', 'dualfuel_ros.mcd.', 'tools.')))
     assert not bad, (module, bad)
 """
 
 
 @pytest.mark.unit
-def test_node_modules_do_not_import_the_orchestration():
+def test_node_modules_do_not_import_the_upper_layers():
     """One fresh interpreter imports the node modules one after another and checks after each
-    that no orchestration module is loaded yet: the first one that pulls one in is named."""
+    that no module of an upper layer (ros, sim, studies, sweep, bench, mcd, tools) is loaded yet:
+    the first one that pulls one in is named."""
     assert len(NODE_MODULES) >= 8
     res = subprocess.run([sys.executable, "-c", LAYERING_SCRIPT, *NODE_MODULES],
                          capture_output=True, text=True, timeout=120)
@@ -449,6 +450,6 @@ def test_case_parsing_needs_no_ros():
             f"case = load_case({str(config_path('cases', 'case1.yaml'))!r})\n"
             "assert case.duration > 0 and case.controllers, case\n"
             "assert not [m for m, v in sys.modules.items() if v is not None\n"
-            "            and m.startswith(('rclpy', 'dualfuel_ros.orchestration'))]\n")
+            "            and m.startswith(('rclpy', 'dualfuel_ros.ros.', 'dualfuel_ros.sim.', 'dualfuel_ros.studies.', 'dualfuel_ros.sweep.', 'dualfuel_ros.bench.', 'dualfuel_ros.mcd.', 'tools.'))]\n")
     res = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stderr

@@ -18,7 +18,7 @@ from dualfuel_ros.control.combined import (
 from dualfuel_ros.control.input_guard import InputGuard
 from dualfuel_ros.control.steps import CombinedStep, FeedforwardStep
 from dualfuel_ros.engine.sensors import DEFAULT_SENSORS, SensorSpec
-from dualfuel_ros.orchestration.loop import SignalError, case_coefficients, run_loop
+from dualfuel_ros.sim.loop import SignalError, case_coefficients, run_loop
 from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.loop

@@ -14,7 +14,7 @@ from dualfuel_ros.control import builtin, registry
 from dualfuel_ros.control.registry import Controller, Parameter, RegistryError, Trace
 from dualfuel_ros.control.steps import ControllerStep
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration.loop import run_loop
+from dualfuel_ros.sim.loop import run_loop
 from dualfuel_ros.resources import config_path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -130,9 +130,9 @@ def test_a_registered_law_runs_in_the_loop_with_its_traces(law):
 @pytest.mark.graph
 def test_the_graph_runs_it_in_the_generic_node(law, tmp_path):
     from dualfuel_ros.cases import materialise
-    from dualfuel_ros.orchestration.graph import expected_topics, graph_nodes, node_parameters
-    from dualfuel_ros.orchestration.run import traces_from_bag
-    from dualfuel_ros.orchestration.graph import run_graph
+    from dualfuel_ros.ros.graph import expected_topics, graph_nodes, node_parameters
+    from dualfuel_ros.ros.run import traces_from_bag
+    from dualfuel_ros.ros.graph import run_graph
     case = load_case(config_path("cases", "case1.yaml"))
     case = materialise(dataclasses.replace(case, duration=1.0, changes=(),
                                            controllers=("offset_law", "feedforward"),
@@ -153,11 +153,11 @@ def test_the_graph_runs_it_in_the_generic_node(law, tmp_path):
 
 @pytest.mark.loop
 def test_the_report_judges_an_open_loop_law_on_its_mean(law):
-    from dualfuel_ros.orchestration.report import _ours
+    from dualfuel_ros.studies.report import _ours
     cond = {"steady_state_error": {"min": -0.2, "max": 0.4, "mean": 0.1}}
     assert _ours(cond, "offset_law", "steady_state_error") == 0.1
     assert _ours(cond, "adaptive", "steady_state_error") == [-0.2, 0.4]
-    from dualfuel_ros.orchestration.report import OUTCOME_CHECKS, _no_target
+    from dualfuel_ros.studies.report import OUTCOME_CHECKS, _no_target
     assert "offset_law" not in OUTCOME_CHECKS
     line, = _no_target("case1", 0, "offset_law", cond, None, None, None, [])
     assert line.startswith("- case1 condition 1 offset_law:") and "no target" in line

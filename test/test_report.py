@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from dualfuel_ros.orchestration import report
+from dualfuel_ros.studies import report
 from dualfuel_ros.cli import main
 
 CASE_ROW = re.compile(r"^\| (\d) \| (adaptive|feedforward|combined) \| (.+) \|$")

@@ -8,9 +8,9 @@ import yaml
 
 from dualfuel_ros.cases import load_case
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration.graph import graph_nodes, run_graph
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.run import run_case, traces_from_bag
+from dualfuel_ros.ros.graph import graph_nodes, run_graph
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.run import run_case, traces_from_bag
 
 from graph_helpers import write_case
 from loop_helpers import run_case_loop

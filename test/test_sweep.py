@@ -15,8 +15,8 @@ import pytest
 import yaml
 
 from dualfuel_ros.cases import CONTROLLERS
-from dualfuel_ros.orchestration.sweep import run_scenario
-from dualfuel_ros.sweeps import SweepError, load_sweep, parse_sweep, scenarios
+from dualfuel_ros.sweep.run import run_scenario
+from dualfuel_ros.sweep.files import SweepError, load_sweep, parse_sweep, scenarios
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -285,7 +285,7 @@ def test_variant_scenarios_override_the_sweep_count(tmp_path):
 @pytest.mark.unit
 def test_drive_cycle_case_is_the_generators_output_and_long_enough():
     from dualfuel_ros.cases import load_case
-    from dualfuel_ros.orchestration import drive_cycle
+    from dualfuel_ros.sim import drive_cycle
     from dualfuel_ros.resources import config_path
     path = config_path("cases", "drive_cycle.yaml")
     assert path.read_text() == drive_cycle.text()

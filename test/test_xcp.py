@@ -7,8 +7,8 @@ import time
 
 import pytest
 
-from dualfuel_ros import a2l
-from dualfuel_ros.xcp import CMD, ERRORS, ID_BASE, XcpSlave, XcpTcpServer, parse_address
+from dualfuel_ros.mcd import a2l
+from dualfuel_ros.mcd.xcp import CMD, ERRORS, ID_BASE, XcpSlave, XcpTcpServer, parse_address
 
 ECU = a2l.ecu_map(1)
 OFFSET = ECU.characteristic("CA50_ref_offset").address
@@ -362,7 +362,7 @@ def test_udp_serves_one_master_and_tcp_waits_for_it(server):
 
 @pytest.mark.unit
 def test_a_busy_port_is_one_clear_error(server, tmp_path):
-    from dualfuel_ros.orchestration.run import start_xcp
+    from dualfuel_ros.ros.run import start_xcp
     with pytest.raises(ValueError, match=rf"--xcp 127.0.0.1:{server.port}: cannot listen") as e:
         start_xcp(f"127.0.0.1:{server.port}", 1, tmp_path / "ecu.a2l")
     assert "\n" not in str(e.value) and not (tmp_path / "ecu.a2l").exists()
@@ -379,7 +379,7 @@ def test_node_assembles_each_cycle_from_the_kth_messages(cylinders):
 
     from dualfuel_ros.nodes import topics as T
     from dualfuel_ros.nodes.xcp_slave import CYCLE_END, XcpSlaveNode
-    from dualfuel_ros.orchestration.ros_context import shared_context
+    from dualfuel_ros.ros.context import shared_context
     ecu = a2l.ecu_map(cylinders)
     srv = XcpTcpServer(XcpSlave(ecu), "127.0.0.1", 0, udp=False)
     events = []

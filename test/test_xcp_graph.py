@@ -11,9 +11,9 @@ import numpy as np
 import pytest
 
 from dualfuel_ros.cases import load_case
-from dualfuel_ros.orchestration.graph import run_graph
-from dualfuel_ros.orchestration.recording import read_bag
-from dualfuel_ros.orchestration.run import start_xcp, traces_from_bag
+from dualfuel_ros.ros.graph import run_graph
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.run import start_xcp, traces_from_bag
 
 from graph_helpers import write_case
 

@@ -1,8 +1,8 @@
 # Heavy-duty transient drive cycle: 600 s in the four segments of the US EPA heavy-duty
 # FTP transient engine cycle (NYNF, LANF, LAFY, NYNF; 40 CFR 86 Appendix I (f)), each
 # compressed to 150 s, normalised speed/load mapped to this engine (see
-# dualfuel_ros/orchestration/drive_cycle.py). Generated, do not edit:
-#   python -m dualfuel_ros.orchestration.drive_cycle > config/cases/drive_cycle.yaml
+# dualfuel_ros/sim/drive_cycle.py). Generated, do not edit:
+#   python -m dualfuel_ros.sim.drive_cycle > config/cases/drive_cycle.yaml
 # Run: dualfuel run config/cases/drive_cycle.yaml
 name: drive_cycle
 description: 'Heavy-duty transient drive cycle, 600 s: the four segments of the US FTP heavy-duty transient

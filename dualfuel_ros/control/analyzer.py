@@ -2,7 +2,7 @@
 
 :class:`AnalyzerStep` is what the ``combustion_analyzer`` node does with a cycle's inputs (the
 measured trace with its grid label, MAP, charge-temperature estimate, speed, equivalence
-ratios), and what the loop without DDS (``orchestration/loop.py``) calls for each cylinder, so
+ratios), and what the loop without DDS (``sim/loop.py``) calls for each cylinder, so
 the two give the same analysed CA50 bit for bit.
 
 Per-cylinder estimation from the compression curve (Klein and Eriksson 2005; Tunestål 2009):

@@ -8,7 +8,7 @@ calibration event on the topic ``ecu/calibration`` (std_msgs/String holding the 
 characteristic's owner checks it with :func:`validate` (:func:`parse_event`), keeps it pending
 and applies it from its next cycle (:class:`CalibrationState`).
 
-No ROS here: the loop without DDS (``orchestration.loop.run_loop``) applies the same events.
+No ROS here: the loop without DDS (``sim.loop.run_loop``) applies the same events.
 Other parameters of the nodes are not characteristics: they stay read-only.
 
 Adding a characteristic: one :class:`Characteristic` in :data:`CHARACTERISTICS`, with the node

@@ -90,21 +90,8 @@ change of the model error that the measured operating point does not show (an un
 disturbance) is followed with the slow K_inf. The paper's adaptive law (Eqns 39-41) is the
 special case K = 1 without feedforward: all of the measured error is taken each cycle.
 
-The rate state (phi = 0.5, rho_s = 3) answers the issue's settling target on case 6's second
-condition (speed, phi_NG and EGR ramps). Measured in the graph's loop without DDS
-(``orchestration/loop.py``, the graph bit for bit) with two warm-up cycles: the scalar filter
-(rho_s = 0) settles 6 cycles after the ramp (target 5), noise-test SD 0.119 CAD, variability
-ratios 1.042 (variability 0.02) and 1.016 (0.1), and misses the 5 cycles on starts at EGR 0.4-0.5
-(11-12 cycles: the EGR estimate keeps converging); with the rate state case 6 settles in 4,
-noise SD 0.141, ratios 1.043 and 1.018, and the starts at EGR 0.4-0.5 in 4-5. A slower decay
-(phi = 0.8) makes the rate outlast the change: 10-11 cycles after case 3's phi_NG ramp and a
-phi_di step, noise SD 0.193. phi = 0.5 is about the air path's settling per cycle at 1200-1500
-rpm (exp(-0.08 s / 0.15 s) = 0.59). The rate costs noise only while the measured operating
-point moves (q_s = 0 otherwise), so the steady state and its theory above are those of the
-scalar filter. The one target the rate state does not reach is in an unseen case
-(``config/cases/unseen/egr_step_down.yaml``, EGR 0.5 -> 0.2): 0.527 CAD overshoot (target 0.5)
-in the cycle the step reaches the cylinder, answered by the feedforward alone; the filter sees
-that cycle's CA50 a cycle later, whatever its gains.
+The rate state's defaults (phi = 0.5, rho_s = 3) and the measurements behind them are in
+docs/controllers.md, "How the combined law's defaults were chosen".
 
 The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
 and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,

@@ -1,6 +1,6 @@
 """One engine cycle of each ECU function, without ROS: what a node does with a cycle's inputs.
 
-The nodes (``dualfuel_ros.nodes``) and the loop without DDS (``orchestration/loop.py``) call the
+The nodes (``dualfuel_ros.nodes``) and the loop without DDS (``sim/loop.py``) call the
 same classes, so a run through the graph and a run of the loop compute the same SOIs.
 
 Signals are named, not given as topics: ``ca50_ref``, ``speed``, ``phi_ng``, ``phi_di``,

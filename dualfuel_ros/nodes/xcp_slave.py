@@ -1,7 +1,8 @@
 """xcp_slave: the graph's side of the XCP slave (``dualfuel run CASE --xcp [HOST:]PORT``).
 
 A node of the orchestrating process (in one process and with ``--processes``): it subscribes to
-every topic the A2L's MEASUREMENTs name (:mod:`dualfuel_ros.a2l`), assembles each engine cycle from
+every topic the A2L's MEASUREMENTs name (:mod:`dualfuel_ros.mcd.a2l`), assembles each engine cycle
+from
 the k-th message of every topic, puts it into the slave's memory image when it is complete (the
 plant's end-of-cycle outputs :data:`CYCLE_END` are in) and fires the XCP event channels (channel 0
 per cycle; with N cylinders channel i per firing of cylinder i) with the cycle's simulated time as
@@ -9,7 +10,7 @@ the DAQ timestamp, so a DAQ sample holds one cycle's values. It turns a master's
 characteristic into a calibration event on ``ecu/calibration`` (source ``xcp``), which the
 characteristic's owner applies from its next cycle. Calibration events of other tools are mirrored
 into the slave's memory, so a master reads back what is in force. The protocol itself is
-:mod:`dualfuel_ros.xcp` (no ROS).
+:mod:`dualfuel_ros.mcd.xcp` (no ROS).
 """
 
 from __future__ import annotations
@@ -31,9 +32,9 @@ cylinder) is in, its firing of cycle k is complete."""
 
 
 class XcpSlaveNode(Node):
-    """Connect an :class:`~dualfuel_ros.xcp.XcpTcpServer` to the graph (module docstring).
+    """Connect an :class:`~dualfuel_ros.mcd.xcp.XcpTcpServer` to the graph (module docstring).
 
-    ``server``: the running :class:`~dualfuel_ros.xcp.XcpTcpServer` (it outlives the node).
+    ``server``: the running :class:`~dualfuel_ros.mcd.xcp.XcpTcpServer` (it outlives the node).
     """
 
     def __init__(self, server, **kwargs):

@@ -25,9 +25,9 @@ from dualfuel_ros.cases import CONTROLLERS, load_case, materialise
 from dualfuel_ros.control import registry
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.model.coefficients import load_coefficients
-from dualfuel_ros.orchestration.loop import run_loop
+from dualfuel_ros.sim.loop import run_loop
 from dualfuel_ros.resources import config_path
-from dualfuel_ros.sweeps import parse_sweep
+from dualfuel_ros.sweep.files import parse_sweep
 
 os.environ.setdefault("ROS_DOMAIN_ID", str(1 + os.getpid() % 100))
 BIN = Path(sys.executable).parent
@@ -140,8 +140,8 @@ def graph_runs(tmp_path_factory):
 
 
 def test_dualfuel_run_in_one_process_and_in_processes(graph_runs):
-    from dualfuel_ros.orchestration.recording import read_bag
-    from dualfuel_ros.orchestration.run import traces_from_bag
+    from dualfuel_ros.ros.bag import read_bag
+    from dualfuel_ros.ros.run import traces_from_bag
     case, tmp = graph_runs
     traces = {}
     for how in ("one", "processes"):

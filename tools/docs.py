@@ -10,8 +10,8 @@ description. The ``dualfuel`` subcommands and their options come from
 make the documents stale). A document keeps its hand-written text; only the parts
 between ``<!-- BEGIN GENERATED: key -->`` and ``<!-- END GENERATED: key -->`` are rewritten::
 
-    python -m dualfuel_ros.orchestration.docs            # rewrite the generated sections
-    python -m dualfuel_ros.orchestration.docs --check    # exit status 1 if one is out of date
+    python -m tools.docs            # rewrite the generated sections
+    python -m tools.docs --check    # exit status 1 if one is out of date
 
 ``test/test_docs.py`` runs the check, so the documents cannot drift from the code.
 """
@@ -27,7 +27,7 @@ import sys
 from importlib.metadata import distribution
 from pathlib import Path
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
+DOCS = Path(__file__).resolve().parents[1] / "docs"
 """The folder of the documents whose generated sections this module writes."""
 
 SECTION = re.compile(r"(<!-- BEGIN GENERATED: (?P<key>[\w-]+) -->\n)(?P<body>.*?)"
@@ -276,7 +276,7 @@ def stale(folder: Path = DOCS) -> list[str]:
 
 def main(argv=None) -> int:
     """Rewrite the generated sections of ``docs/`` (or, with ``--check``, list stale ones)."""
-    ap = argparse.ArgumentParser(prog="python -m dualfuel_ros.orchestration.docs",
+    ap = argparse.ArgumentParser(prog="python -m tools.docs",
                                  description=__doc__.splitlines()[0])
     ap.add_argument("--check", action="store_true",
                     help="exit status 1 if a document is out of date")
@@ -286,7 +286,7 @@ def main(argv=None) -> int:
         names = stale(args.docs)
         for name in names:
             print(f"{args.docs / name} is out of date: run "
-                  "python -m dualfuel_ros.orchestration.docs", file=sys.stderr)
+                  "python -m tools.docs", file=sys.stderr)
         return 1 if names else 0
     for name in GENERATORS:
         path = args.docs / name

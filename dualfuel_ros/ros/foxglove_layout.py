@@ -14,8 +14,8 @@ default namespace served by ``dualfuel live`` or ``dualfuel run --live``:
 
 Regenerate it after a topic or controller changes::
 
-    python -m dualfuel_ros.orchestration.foxglove_layout          # rewrite the file
-    python -m dualfuel_ros.orchestration.foxglove_layout --check  # status 1 if out of date
+    python -m dualfuel_ros.ros.foxglove_layout          # rewrite the file
+    python -m dualfuel_ros.ros.foxglove_layout --check  # status 1 if out of date
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from pathlib import Path
 
 from dualfuel_ros.control import registry
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration.live import PLOT_SUFFIX
+from dualfuel_ros.ros.live import PLOT_SUFFIX
 
 LAYOUT_FILE = Path(__file__).resolve().parents[2] / "config" / "foxglove" / "dualfuel.json"
 
@@ -134,7 +134,7 @@ def main(argv=None) -> int:
         current = LAYOUT_FILE.read_text() if LAYOUT_FILE.exists() else ""
         if current != text:
             print(f"{LAYOUT_FILE} is out of date: run python -m "
-                  "dualfuel_ros.orchestration.foxglove_layout", file=sys.stderr)
+                  "dualfuel_ros.ros.foxglove_layout", file=sys.stderr)
             return 1
         return 0
     LAYOUT_FILE.parent.mkdir(parents=True, exist_ok=True)

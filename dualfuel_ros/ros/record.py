@@ -17,8 +17,8 @@ from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from dualfuel_ros import interrupts
-from dualfuel_ros.orchestration.graph import in_process_args
-from dualfuel_ros.orchestration.recording import BagRecorder
+from dualfuel_ros.ros.bag import BagRecorder
+from dualfuel_ros.ros.graph import in_process_args
 
 
 def default_bag_name() -> str:

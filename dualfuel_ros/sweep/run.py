@@ -1,7 +1,7 @@
 """``dualfuel sweep SWEEP.yaml``: every scenario of a sweep file in closed loop, on Dask.
 
 Each scenario (a base case with its drawn perturbations) runs every controller of the sweep in
-the loop without DDS (``orchestration/loop.py``, the graph's code bit for bit) on a Dask
+the loop without DDS (``sim/loop.py``, the graph's code bit for bit) on a Dask
 distributed cluster: an embedded ``LocalCluster`` (``--workers N``, default one worker process
 per core) or an existing scheduler (``--scheduler tcp://host:8786``); both go through
 :func:`run_sweep` and the same task function, :func:`run_scenario`.
@@ -13,7 +13,7 @@ Results in ``DIR``:
   scenario that has its part (after Ctrl-C, a killed worker or a killed sweep), so no finished
   row is lost or recomputed;
 - ``results.parquet``, ``results.csv``: one row per scenario x controller x operating condition
-  (inputs, perturbations, metrics of ``orchestration/metrics.py``);
+  (inputs, perturbations, metrics of ``sim/metrics.py``);
 - ``summary.md``: percentiles of each metric per controller and variant;
 - ``figures/``: distributions per variant and controller, errors against each perturbation;
 - ``sweep.json``: the sweep's fingerprint, counts and timing.
@@ -32,14 +32,9 @@ import numpy as np
 
 from dualfuel_ros.cases import SIGNALS
 from dualfuel_ros.model.coefficients import PARAMETER_NAMES, ModelCoefficients
-from dualfuel_ros.orchestration.loop import (
-    SignalError,
-    case_coefficients,
-    run_controllers,
-    run_loop,
-)
-from dualfuel_ros.orchestration.metrics import run_metrics
-from dualfuel_ros.sweeps import Scenario, Sweep, SweepError, scenario_case, scenarios
+from dualfuel_ros.sim.loop import SignalError, case_coefficients, run_controllers, run_loop
+from dualfuel_ros.sim.metrics import run_metrics
+from dualfuel_ros.sweep.files import Scenario, Sweep, SweepError, scenario_case, scenarios
 
 METRICS = ("steady_state_error", "abs_steady_state_error", "settling_cycles", "overshoot",
            "error_sd", "max_abs_error")
@@ -167,7 +162,7 @@ def dask_client(workers: int | None = None, scheduler: str | None = None):
     n = workers or os.cpu_count() or 1
     cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                            dashboard_address=None, silence_logs=logging.ERROR,
-                           preload=["dualfuel_ros.orchestration.dask_worker_setup"])
+                           preload=["dualfuel_ros.sweep.dask_worker_setup"])
     client = Client(cluster)
     try:
         yield client
@@ -289,7 +284,7 @@ def write_results(rows: list[dict], out: Path, sweep: Sweep) -> dict:
     pacsv.write_csv(table, out / "results.csv")
     summary = out / "summary.md"
     summary.write_text(summary_markdown(rows, sweep))
-    from dualfuel_ros.orchestration import sweep_plots
+    from dualfuel_ros.sweep import figures as sweep_plots
     figures = sweep_plots.figures(rows, sweep, out / "figures")
     return {"parquet": str(out / "results.parquet"), "csv": str(out / "results.csv"),
             "summary": str(summary), "figures": [str(f) for f in figures]}

@@ -155,7 +155,7 @@ ANALYZER_TRACES = tuple(f"analysed_{n}" for n in ANALYSED) + ESTIMATES
 
 
 def trace_keys() -> tuple:
-    """Per-cycle traces of a loop run: the keys of ``orchestration.run.traces_from_bag``.
+    """Per-cycle traces of a loop run: the keys of ``ros.run.traces_from_bag``.
 
     With :data:`ANALYZER_TRACES` too when the case's CA50 comes from the analyzer.
     """
@@ -166,7 +166,7 @@ def trace_keys() -> tuple:
 class LoopRun:
     """Per-cycle arrays of one run (index k = cycle k) and the count of controller warnings.
 
-    ``traces`` is laid out as ``orchestration.run.traces_from_bag`` lays out a bag: every key
+    ``traces`` is laid out as ``ros.run.traces_from_bag`` lays out a bag: every key
     at the top level for one cylinder; with N > 1 the per-cylinder ones in
     ``traces["cylinders"][c]`` (c = 1 ... N) and ``traces["ca50_spread"]``.
     """

@@ -4,7 +4,7 @@ The map is generated, never hand-written: every per-cycle Float64 topic of the g
 (:mod:`dualfuel_ros.nodes.topics`, the controllers' outputs among them) is a MEASUREMENT
 (FLOAT64_IEEE, 8 bytes, Intel byte order) at a fixed ECU_ADDRESS, and every characteristic of
 :data:`dualfuel_ros.control.characteristics.CHARACTERISTICS` a CHARACTERISTIC (VALUE,
-FLOAT64_IEEE) with its limits. The XCP slave (:mod:`dualfuel_ros.xcp`) serves the same map, so
+FLOAT64_IEEE) with its limits. The XCP slave (:mod:`dualfuel_ros.mcd.xcp`) serves the same map, so
 an XCP master reading the A2L finds each value where the slave keeps it.
 
 Addresses (byte granularity, address extension 0):

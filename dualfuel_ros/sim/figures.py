@@ -186,7 +186,7 @@ def cylinder_figure(case, traces: dict, path) -> Path:
 def analysis_figure(example: dict, path) -> Path:
     """Draw one analysed cycle: the traces on top, heat release and burned fraction below.
 
-    ``example`` is :func:`dualfuel_ros.orchestration.analyzer_report.example_cycle`'s result.
+    ``example`` is :func:`dualfuel_ros.studies.analyzer.example_cycle`'s result.
     """
     r = example["analysis"]
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(8.0, 6.5), dpi=120, sharex=True)

@@ -16,10 +16,10 @@ import numpy as np
 from dualfuel_ros.cases import Case, load_case, materialise
 from dualfuel_ros.control import registry
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration import plots
-from dualfuel_ros.orchestration.graph import run_graph
-from dualfuel_ros.orchestration.metrics import cylinder_metrics, run_metrics
-from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.ros.graph import run_graph
+from dualfuel_ros.sim import figures as plots
+from dualfuel_ros.sim.metrics import cylinder_metrics, run_metrics
 
 PLANT_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
                 "soi": T.SOI_CMD, "soi_applied": T.SOI_APPLIED,
@@ -99,7 +99,7 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
     With ``xcp`` (``[HOST:]PORT``; port 0 picks a free one) an XCP-on-TCP slave serves the ECU
     for the whole run (every controller's graph in turn), described by ``out_dir/ecu.a2l``,
     written before the first cycle; ``results["xcp"]`` says where. With ``mdf4`` each bag is
-    also exported to ``out_dir/bag/<controller>.mf4`` (:mod:`dualfuel_ros.orchestration.mdf`).
+    also exported to ``out_dir/bag/<controller>.mf4`` (:mod:`dualfuel_ros.ros.mdf`).
     """
     case = case if isinstance(case, Case) else load_case(case)
     out_dir = Path(out_dir)
@@ -117,13 +117,13 @@ def run_case(case: Case | str | Path, out_dir, processes=False, realtime=False, 
 def start_xcp(address: str, cylinders: int, a2l_path: Path, progress=None):
     """Start an XCP-on-TCP slave at ``address`` (``[HOST:]PORT``); write its A2L to ``a2l_path``.
 
-    Returns the running :class:`~dualfuel_ros.xcp.XcpTcpServer`. ValueError (one line) if the
+    Returns the running :class:`~dualfuel_ros.mcd.xcp.XcpTcpServer`. ValueError (one line) if the
     address is invalid or cannot be bound.
     """
     import sys
 
-    from dualfuel_ros import a2l
-    from dualfuel_ros.xcp import XcpSlave, XcpTcpServer, parse_address
+    from dualfuel_ros.mcd import a2l
+    from dualfuel_ros.mcd.xcp import XcpSlave, XcpTcpServer, parse_address
     host, port = parse_address(address)
     ecu = a2l.ecu_map(cylinders)
     slave = XcpSlave(ecu, a2l_name=Path(a2l_path).stem, a2l_path=str(Path(a2l_path).resolve()))
@@ -168,7 +168,7 @@ def _run_case(case, out_dir, processes, realtime, executor, progress, namespace,
                         namespace=namespace, xcp=server)
         mem_end = memory_mb()
         if mdf4:
-            from dualfuel_ros.orchestration.mdf import export_mdf4
+            from dualfuel_ros.ros.mdf import export_mdf4
             export_mdf4(bag, bag.with_suffix(".mf4"), namespace=namespace,
                         cylinders=case.cylinders)
         tr = traces_from_bag(bag, namespace, case.cylinders)

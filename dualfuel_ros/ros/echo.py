@@ -14,7 +14,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.nodes.topics import resolve
-from dualfuel_ros.orchestration.recording import message_class
+from dualfuel_ros.ros.bag import message_class
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.BEST_AVAILABLE,

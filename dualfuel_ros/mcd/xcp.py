@@ -1,7 +1,7 @@
 """An XCP slave (ASAM MCD-1 XCP 1.4, XCP on Ethernet: TCP and UDP) serving the ECU's memory map.
 
 No ROS here. :class:`XcpSlave` is the protocol: it answers command packets from the memory
-image of :class:`dualfuel_ros.a2l.EcuMap` (measurements the graph updates with
+image of :class:`dualfuel_ros.mcd.a2l.EcuMap` (measurements the graph updates with
 :meth:`XcpSlave.set_measurement`, characteristics a master may write), and turns an event
 (:meth:`XcpSlave.event`: one per engine cycle, one per firing with several cylinders) into the
 DAQ packets of the DAQ lists the master configured. :class:`XcpTcpServer` carries it on TCP and
@@ -10,7 +10,7 @@ XCP on Ethernet 1.4), one master at a time: while one is connected another TCP c
 accepted and closed at once, and another UDP master's datagrams are ignored.
 
 Supported: CONNECT (Intel byte order, byte address granularity, MAX_CTO
-:data:`~dualfuel_ros.a2l.MAX_CTO`), DISCONNECT, GET_STATUS, SYNCH, GET_COMM_MODE_INFO (master
+:data:`~dualfuel_ros.mcd.a2l.MAX_CTO`), DISCONNECT, GET_STATUS, SYNCH, GET_COMM_MODE_INFO (master
 block mode), GET_ID (type 0 ASCII text, 1 the A2L name, 2 the A2L path, 4 the A2L file itself;
 the text is uploaded from the MTA), SET_MTA, UPLOAD, SHORT_UPLOAD, DOWNLOAD, DOWNLOAD_NEXT;
 dynamic DAQ: GET_DAQ_PROCESSOR_INFO, GET_DAQ_RESOLUTION_INFO, GET_DAQ_EVENT_INFO, FREE_DAQ,
@@ -38,8 +38,8 @@ from collections import deque
 from dataclasses import dataclass, field
 from typing import Callable
 
-from dualfuel_ros import a2l
 from dualfuel_ros.control.characteristics import validate
+from dualfuel_ros.mcd import a2l
 
 ERRORS = {
     "ERR_CMD_SYNCH": 0x00, "ERR_CMD_BUSY": 0x10, "ERR_DAQ_ACTIVE": 0x11,
@@ -102,7 +102,7 @@ class XcpSlave:
 
     Parameters
     ----------
-    ecu : dualfuel_ros.a2l.EcuMap
+    ecu : dualfuel_ros.mcd.a2l.EcuMap
         The memory map (measurements, characteristics, event channels).
     a2l_name : str
         The A2L's name without path and extension (GET_ID type 1).

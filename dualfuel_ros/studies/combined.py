@@ -3,9 +3,9 @@
 Its targets, the calibrations, the unseen cases (``config/cases/unseen/``), the noise and
 variability tests with the three controllers, and the design's trade-off.
 
-The graph runs come from :func:`dualfuel_ros.orchestration.report.run`; the feedforward with
+The graph runs come from :func:`dualfuel_ros.studies.report.run`; the feedforward with
 each calibration and the trade-off sweep use the graph's loop without ROS
-(``orchestration/loop.py``, :mod:`dualfuel_ros.orchestration.tradeoff`), a few thousand cycles.
+(``sim/loop.py``, :mod:`dualfuel_ros.studies.tradeoff`), a few thousand cycles.
 """
 
 from __future__ import annotations
@@ -17,12 +17,12 @@ import numpy as np
 
 from dualfuel_ros.cases import case_document, load_case, parse_case
 from dualfuel_ros.control.combined import FilterSettings, steady_state
-from dualfuel_ros.model import calibration as cal
+from dualfuel_ros.model import fitting as cal
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, load_coefficients
-from dualfuel_ros.orchestration import calibrate
-from dualfuel_ros.orchestration.loop import run_loop
-from dualfuel_ros.orchestration.metrics import ramp_cycles, run_metrics
 from dualfuel_ros.resources import config_path
+from dualfuel_ros.sim.loop import run_loop
+from dualfuel_ros.sim.metrics import ramp_cycles, run_metrics
+from dualfuel_ros.studies import calibration as calibrate
 
 VARIABILITY_CASES = ("variability_low", "variability")
 """Case files of the variability test (config/cases/)."""
@@ -106,7 +106,7 @@ def unseen_runs(cases=None) -> list[dict]:
     """Run each case (default: the unseen ones) with the combined controller alone, without DDS.
 
     Returns one dict per condition: ``case`` (name), ``condition`` (1-based), its metrics
-    (:func:`~dualfuel_ros.orchestration.metrics.run_metrics`), the verdicts of
+    (:func:`~dualfuel_ros.sim.metrics.run_metrics`), the verdicts of
     :func:`condition_targets`, ``peak_cycle`` (cycle of the condition with the largest
     |CA50 error|, 0 = its first) and ``moved_cycle`` (the cycle in which the measured operating
     point moved most, each signal scaled by its range over the run; None for the start).
@@ -139,7 +139,7 @@ def _unseen_lines(rows: list) -> list[str]:
         f"`config/cases/{UNSEEN_FOLDER}/`: steps and ramps of boost, manifold temperature, diesel "
         "fuelling, reference, a speed down-ramp and an EGR down-step at Table A-like points, no "
         "noise or variability; the combined controller alone, in the graph's loop without ROS "
-        "(`orchestration/loop.py`, bit for bit the graph). Targets as for cases 1-6. Peak: the "
+        "(`sim/loop.py`, bit for bit the graph). Targets as for cases 1-6. Peak: the "
         "cycle of the condition with the largest error (0 = its first); moved: the cycle in "
         "which the measured operating point moved most.", "",
         "| case | condition | steady-state error (CAD) | settling after the ramp (cycles) "
@@ -437,7 +437,7 @@ def realistic_runs(quick: bool = False) -> dict:
     (case, traces) of :data:`REALISTIC_TRANSIENT` with default sensors; ``map``: "with" /
     "without" -> (case, traces) of :data:`MAP_CASE` with the map and with ``map_rate`` 0.
     """
-    from dualfuel_ros.orchestration.report import shortened
+    from dualfuel_ros.studies.report import shortened
     out = {"noise": {}, "transient": {}, "map": {}}
     noise = load_case(config_path("cases", f"{REALISTIC_CASE}.yaml"))
     transient = _with_default_sensors(load_case(config_path("cases",
@@ -484,7 +484,7 @@ def _realistic_lines(runs: dict) -> list[str]:
         f"{d.input_gate:g} SDs of the smoothed value averaged with gain {d.input_gain:g}, one "
         "outside taken at once), and only the part of an input's move beyond that band counts as "
         "operating-point motion in the filter's process noise, so input noise no longer raises "
-        "its gain. In the graph's loop without ROS (`orchestration/loop.py`).", "",
+        "its gain. In the graph's loop without ROS (`sim/loop.py`).", "",
         f"### Noise test with realistic sensors (`config/cases/{REALISTIC_CASE}.yaml`)", "",
         "CA50 noise 0.5 CAD and every input at its default sensor, Case 1's first condition, "
         f"each controller driving; true CA50 error from {LATE:g} s on. Targets for the combined "
@@ -569,7 +569,7 @@ def _map_lines(runs: dict) -> list[str]:
 
 
 def _table4_lines(rows: list) -> list[str]:
-    from dualfuel_ros.orchestration.sweep import PERCENTILES
+    from dualfuel_ros.sweep.run import PERCENTILES
     lines = ["", "## Table 4 in closed loop", "",
              "`dualfuel sweep config/sweeps/table4_closed_loop.yaml` (results in "
              f"`{TABLE4_FOLDER}/`; the Table A cases pin exact sensors, the errors are "

@@ -1,7 +1,7 @@
 """Export a run's bag to MDF4 (ASAM MDF 4.1, written by asammdf) or CSV: ``dualfuel export``.
 
 Every per-cycle Float64 topic of the bag becomes a channel named as the topic (``/engine/ca50``)
-with its unit and a comment (meaning, A2L name: :func:`dualfuel_ros.a2l.signals`); the channels
+with its unit and a comment (meaning, A2L name: :func:`dualfuel_ros.mcd.a2l.signals`); the channels
 of the topics with the same message stamps share a channel group whose master is the simulated
 time in s (the bag's stamps: the /clock time of each message's cycle). The calibration events
 (``/ecu/calibration``) become a channel group of their own (one channel per characteristic, a
@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dualfuel_ros import a2l
 from dualfuel_ros.control.characteristics import CHARACTERISTICS
+from dualfuel_ros.mcd import a2l
 from dualfuel_ros.nodes import topics as T
 
 TRACE_TOPICS = (T.CYLINDER_PRESSURE, T.CYLINDER_PRESSURE_MEASURED)
@@ -84,7 +84,7 @@ def find_bag(bag) -> Path:
 
 
 def _read(bag):
-    from dualfuel_ros.orchestration.recording import read_bag
+    from dualfuel_ros.ros.bag import read_bag
     path = find_bag(bag)
     try:
         from rosbags.rosbag2 import Reader

@@ -44,10 +44,10 @@ from dualfuel_ros.cases import Case
 from dualfuel_ros.control import registry
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration.loop import run_controllers
-from dualfuel_ros.orchestration.recording import BagRecorder
-from dualfuel_ros.orchestration.ros_context import shared_context
 from dualfuel_ros.plant_settings import PlantSettings
+from dualfuel_ros.ros.bag import BagRecorder
+from dualfuel_ros.ros.context import shared_context
+from dualfuel_ros.sim.loop import run_controllers
 
 NODES = {
     "plant": ("dualfuel_ros.nodes.plant", "PlantNode"),
@@ -407,7 +407,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
         ``False``: no recorder, for measuring the graph alone.
     namespace : str
         The graph runs (and is recorded) under ``/<namespace>``.
-    xcp : dualfuel_ros.xcp.XcpTcpServer, optional
+    xcp : dualfuel_ros.mcd.xcp.XcpTcpServer, optional
         An XCP slave to connect to the graph: its node (``nodes.xcp_slave``) runs in this
         process, whatever ``processes`` says, created before the graph's nodes.
 

@@ -7,7 +7,7 @@ from the bag with the same pure functions as the node. Without ROS, over Table 2
 range: what each sensor error alone, and each alternative method, does to the analysed CA50.
 In the loop without DDS (bit for bit the graph): the analysed CA50's bias and RMS and the
 adaptive and combined loops' true CA50 under each model mismatch between plant and analyzer
-(:func:`mismatch_rows`; ``python -m dualfuel_ros.orchestration.analyzer_report`` prints them).
+(:func:`mismatch_rows`; ``python -m dualfuel_ros.studies.analyzer`` prints them).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.cycle import closed_cycle
 from dualfuel_ros.engine.pressure_sensor import PressureSensor, PressureSensorSpec
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.orchestration import plots
-from dualfuel_ros.orchestration.recording import read_bag
+from dualfuel_ros.ros.bag import read_bag
+from dualfuel_ros.sim import figures as plots
 
 CASES = ("case1", "case4", "noise")
 """The analyzer cases of the report, config/cases/analyzer/<name>.yaml."""
@@ -151,8 +151,8 @@ defaults)."""
 
 
 def _loop_row(case, controller: str) -> dict:
-    from dualfuel_ros.orchestration.loop import run_loop
-    from dualfuel_ros.orchestration.metrics import run_metrics
+    from dualfuel_ros.sim.loop import run_loop
+    from dualfuel_ros.sim.metrics import run_metrics
     tr = run_loop(case, controller).traces
     rows = []
     for c, cyl in ((tr["cylinders"].items()) if case.cylinders > 1 else [(1, tr)]):
@@ -315,11 +315,11 @@ MISMATCH_TEXT = (
     "compression ratio 16.7 / 17.3 +0.27 / -0.21 CAD. The analyzer with its own thermodynamics "
     "and per-cylinder compression-curve estimates, in the loop without DDS (bit for bit the "
     "graph), Case 1 with the default sensor chain (`python -m "
-    "dualfuel_ros.orchestration.analyzer_report` prints this table):")
+    "dualfuel_ros.studies.analyzer` prints this table):")
 
 
 def main() -> int:
-    """Print the model-mismatch table: ``python -m dualfuel_ros.orchestration.analyzer_report``."""
+    """Print the model-mismatch table: ``python -m dualfuel_ros.studies.analyzer``."""
     print("\n".join(mismatch_lines(mismatch_rows())))
     return 0
 

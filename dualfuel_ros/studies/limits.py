@@ -85,7 +85,7 @@ def supervisor_runs() -> tuple:
     to the feasible reference over its last second, and the IMEP held against that at the
     feasible reference.
     """
-    from dualfuel_ros.orchestration.loop import run_loop
+    from dualfuel_ros.sim.loop import run_loop
 
     case = load_case(config_path("cases", *HOLD_CASE))
     t_change = case.change_times()[0]
@@ -139,7 +139,7 @@ def render(rows: list[dict], hold: tuple, figure_name: str = "limits_vs_ca50.png
              f"The Table 1 engine's limits (`dualfuel_ros/engine/limits.py`): peak pressure "
              f"{lim['p_max']:g} bar, pressure-rise rate {lim['dp_max']:g} bar/CAD, ringing "
              f"intensity {lim['ringing_intensity']:g} MW/m² (Eng 2002). Table A's points on the "
-             "warm plant at fixed SOIs (`orchestration/limits_report.py`), interpolated to CA50; "
+             "warm plant at fixed SOIs (`studies/limits.py`), interpolated to CA50; "
              "efficiency at fixed fuelling is proportional to the gross IMEP, so the last column "
              "is the efficiency lost by retarding CA50 from 8 to 12 CAD aTDC.", "",
              f"![limits](figures/{figure_name})", "",

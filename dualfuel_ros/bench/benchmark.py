@@ -28,9 +28,9 @@ from dualfuel_ros.engine import kernel
 from dualfuel_ros.engine.geometry import cycle_period
 from dualfuel_ros.engine.kernel import closed_cycle
 from dualfuel_ros.engine.plant import Demand, Engine
-from dualfuel_ros.orchestration.graph import run_graph
-from dualfuel_ros.orchestration.loop import run_loop
 from dualfuel_ros.resources import config_path
+from dualfuel_ros.ros.graph import run_graph
+from dualfuel_ros.sim.loop import run_loop
 
 TARGETS = {
     "plant_single": 10000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
@@ -249,7 +249,7 @@ def analyzer_us_per_cycle(cycles: int) -> float:
 
 
 def loop_without_ros(case, cycles: int) -> float:
-    """Measure the graph's work without DDS (orchestration/loop.py), cycles per second.
+    """Measure the graph's work without DDS (sim/loop.py), cycles per second.
 
     Schedule, plant, EGR estimator, the feedforward controller driving and the adaptive one in
     shadow mode, for ``cycles`` cycles.
@@ -271,8 +271,8 @@ def sweep_scaling(scenario_count: int, duration: float = 10.0, worker_counts=(1,
     """
     from distributed import wait
 
-    from dualfuel_ros.orchestration.sweep import dask_client, run_scenario
-    from dualfuel_ros.sweeps import parse_sweep, scenarios
+    from dualfuel_ros.sweep.files import parse_sweep, scenarios
+    from dualfuel_ros.sweep.run import dask_client, run_scenario
     path = config_path("sweeps", "monte_carlo.yaml")
     doc = {**yaml.safe_load(path.read_text()), "scenarios": scenario_count, "duration": duration}
     todo = list(scenarios(parse_sweep(doc, str(path))))
@@ -372,7 +372,7 @@ def realtime_with_live(seconds: float) -> dict:
     ``dualfuel run --live`` starts it) and a :class:`WatchingClient` subscribed to every
     channel. Returns both runs' figures and the ratios with/without of p50 and p99.
     """
-    from dualfuel_ros.orchestration.live import LiveProcess
+    from dualfuel_ros.ros.live import LiveProcess
     case = bench_case(seconds, speed=1500.0)
     out = {"without": graph(case, realtime=True)}
     with tempfile.TemporaryDirectory() as tmp:
@@ -461,7 +461,7 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
         Fewer cycles and no main-job run (about a minute instead of ~15).
     realtime_cycles : int, optional
         Cycles of the real-time measurement at 1500 rpm; default 10000, 250 with ``quick``.
-    progress : dualfuel_ros.orchestration.progress.Progress, optional
+    progress : dualfuel_ros.ros.progress.Progress, optional
         Receives one line per measurement.
 
     Returns
@@ -512,9 +512,9 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     results["realtime_live"] = realtime_with_live(n_live * CYCLE_MS_1500 / 1000.0)
     results.update(six_cylinders(quick, say))
     say("calibration: data set and fits for 1054 points")
-    from dualfuel_ros.model import calibration as cal
+    from dualfuel_ros.model import fitting as cal
     from dualfuel_ros.model.coefficients import PAPER_TABLE3
-    from dualfuel_ros.orchestration import calibrate
+    from dualfuel_ros.studies import calibration as calibrate
     t0 = time.perf_counter()
     data = calibrate.generate_dataset(1054, 0)
     results["calibration_data_s"] = time.perf_counter() - t0

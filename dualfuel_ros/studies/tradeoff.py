@@ -2,7 +2,7 @@
 
 The figure sweeps the filter's steady gain (through its drift setting q0, at fixed r) and, for
 each setting, runs the noise test and a case's operating-point change with the combined
-controller driving, in the loop without DDS (``orchestration/loop.py``, the graph's code bit for
+controller driving, in the loop without DDS (``sim/loop.py``, the graph's code bit for
 bit; the filter settings are what the node's parameters are in the graph). A few hundred cycles
 per setting.
 """
@@ -16,8 +16,8 @@ import numpy as np
 
 from dualfuel_ros.cases import Case
 from dualfuel_ros.control.combined import FilterSettings, closed_loop_error_variance
-from dualfuel_ros.orchestration.loop import run_loop
-from dualfuel_ros.orchestration.metrics import ramp_cycles, run_metrics
+from dualfuel_ros.sim.loop import run_loop
+from dualfuel_ros.sim.metrics import ramp_cycles, run_metrics
 
 
 def combined_run(case: Case, settings: FilterSettings) -> dict[str, np.ndarray]:

@@ -54,8 +54,8 @@ from dualfuel_ros.control import characteristics as chars
 from dualfuel_ros.engine.pressure_sensor import grid_from_label
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CALIBRATION_QOS, Health
-from dualfuel_ros.orchestration.echo import to_plain
-from dualfuel_ros.orchestration.recording import TYPESTORE, message_class
+from dualfuel_ros.ros.bag import TYPESTORE, message_class
+from dualfuel_ros.ros.echo import to_plain
 
 DEFAULT_PORT = 8765
 DEFAULT_HOST = "127.0.0.1"

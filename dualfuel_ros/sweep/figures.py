@@ -8,7 +8,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from dualfuel_ros.orchestration.plots import _save, plt
+from dualfuel_ros.sim.figures import _save, plt
 
 DISTRIBUTION_METRICS = (("abs_steady_state_error", "|steady-state error|, CAD"),
                         ("error_sd", "CA50 error SD, CAD"), ("overshoot", "overshoot, CAD"),

@@ -20,7 +20,7 @@ from scipy.stats import qmc
 
 from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.engine.plant import steady_state
-from dualfuel_ros.model import calibration as cal
+from dualfuel_ros.model import fitting as cal
 from dualfuel_ros.model.coefficients import (
     CALIBRATION_FILES,
     COEFFICIENT_NAMES,
@@ -227,7 +227,7 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     ValueError
         For an unknown ``box``, ``method`` or ``objective``, or too few points to fit.
     """
-    from dualfuel_ros.orchestration import plots
+    from dualfuel_ros.sim import figures as plots
 
     if box not in CALIBRATIONS:
         raise ValueError(f"box={box!r} must be one of {', '.join(CALIBRATIONS)}")

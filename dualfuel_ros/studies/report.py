@@ -26,17 +26,25 @@ from dualfuel_ros.model.coefficients import (
     CALIBRATION_FILES,
     load_coefficients,
 )
-from dualfuel_ros.orchestration import (
-    analyzer_report,
-    calibrate,
-    combined_report,
-    limits_report,
-    plots,
+from dualfuel_ros.resources import config_path
+from dualfuel_ros.ros.run import run_case, traces_from_bag
+from dualfuel_ros.sim import figures as plots
+from dualfuel_ros.sim.metrics import ramp_cycles
+from dualfuel_ros.studies import (
+    analyzer as analyzer_report,
+)
+from dualfuel_ros.studies import (
+    calibration as calibrate,
+)
+from dualfuel_ros.studies import (
+    combined as combined_report,
+)
+from dualfuel_ros.studies import (
+    limits as limits_report,
+)
+from dualfuel_ros.studies import (
     tradeoff,
 )
-from dualfuel_ros.orchestration.metrics import ramp_cycles
-from dualfuel_ros.orchestration.run import run_case, traces_from_bag
-from dualfuel_ros.resources import config_path
 
 CASES = ("case1", "case2", "case3", "case4", "case5", "case6")
 FIG7 = dict(zip(CASES, "abcdef"))

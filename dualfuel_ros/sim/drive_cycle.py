@@ -16,7 +16,7 @@ bar, t_im = 305 + 25 L K, diesel pilot phi_di = 0.15 + 0.2 L, natural gas phi_ng
 (the gas share grows with load), EGR 0.35 - 0.25 L, and the reference CA50 8 + 2 L CAD aTDC
 (later phasing at high load).
 
-    python -m dualfuel_ros.orchestration.drive_cycle > config/cases/drive_cycle.yaml
+    python -m dualfuel_ros.sim.drive_cycle > config/cases/drive_cycle.yaml
 """
 
 from __future__ import annotations
@@ -80,8 +80,8 @@ def document() -> dict:
 HEADER = """# Heavy-duty transient drive cycle: 600 s in the four segments of the US EPA heavy-duty
 # FTP transient engine cycle (NYNF, LANF, LAFY, NYNF; 40 CFR 86 Appendix I (f)), each
 # compressed to 150 s, normalised speed/load mapped to this engine (see
-# dualfuel_ros/orchestration/drive_cycle.py). Generated, do not edit:
-#   python -m dualfuel_ros.orchestration.drive_cycle > config/cases/drive_cycle.yaml
+# dualfuel_ros/sim/drive_cycle.py). Generated, do not edit:
+#   python -m dualfuel_ros.sim.drive_cycle > config/cases/drive_cycle.yaml
 # Run: dualfuel run config/cases/drive_cycle.yaml
 """
 

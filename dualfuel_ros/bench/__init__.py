@@ -1,0 +1,1 @@
+"""``dualfuel bench``: how fast the plant and the node network run."""

@@ -1,0 +1,1 @@
+"""Measurement and calibration access for ECU tools: the XCP slave, the A2L."""

@@ -1,1 +1,0 @@
-"""Orchestration: calibration, case files, running the node graph, recording, metrics, figures."""

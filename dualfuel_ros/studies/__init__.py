@@ -1,0 +1,1 @@
+"""The report: each section computed from runs, then rendered."""

@@ -1,0 +1,1 @@
+"""Sweep files and many closed-loop scenarios on Dask."""
