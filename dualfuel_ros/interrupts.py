@@ -78,3 +78,15 @@ def spin_once(executor, timeout_sec: float) -> None:
     """``executor.spin_once`` with a signal raised only after the callback it ran has finished."""
     with deferred():
         executor.spin_once(timeout_sec=timeout_sec)
+
+
+def spin_until(executor, future, timeout_sec: float) -> None:
+    """Spin ``executor`` until ``future`` is done or ``timeout_sec`` s have passed.
+
+    ``executor.spin_until_future_complete``: every callback that becomes ready in that time
+    runs inside the executor's own loop (rclpy's EventsExecutor: in C++), with no return to the
+    caller per message; a signal is raised only after it returns, as with :func:`spin_once`. A
+    ``future`` that is never completed spins for the whole ``timeout_sec``.
+    """
+    with deferred():
+        executor.spin_until_future_complete(future, timeout_sec=timeout_sec)

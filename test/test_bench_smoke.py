@@ -9,6 +9,7 @@ fewer cycles, repeats and points.
 import contextlib
 import io
 import json
+import math
 
 import pytest
 
@@ -101,12 +102,25 @@ def test_tiny_bench_run_prints_its_table(bench):
     assert "six cylinders, real time 2400 rpm" in text and "1 / 2 workers" in text
 
 
-@pytest.mark.xfail(strict=True, reason="issue 24: the bench does not measure rclpy_hop_us and "
-                   "graph_inprocess_events.us_per_message yet (remove this mark when it does)")
 def test_tiny_bench_run_writes_the_keys_issue_24_adds(bench):
-    results, _ = bench
+    results, text = bench
     missing = [k for k in ISSUE_24_NEW_KEYS if not _has(results, k)]
     assert not missing, missing
+    # measured, not placeholders: a hop takes time, and the graph's figure is what its rate and
+    # the loop's say (no time is asserted)
+    hop = results["rclpy_hop_us"]
+    assert math.isfinite(hop) and hop > 0
+    ev = results["graph_inprocess_events"]
+    assert ev["messages_per_cycle"] == benchmark.messages_per_cycle(benchmark.bench_case(1.0))
+    assert ev["us_per_message"] == pytest.approx(
+        (1 / ev["cycles_per_s"] - 1 / results["loop_without_ros"]) * 1e6
+        / ev["messages_per_cycle"])
+    assert "a bare rclpy hop" in text and "per message beyond the loop" in text
+
+
+def test_rclpy_hop_measures_a_chain_of_messages():
+    # a chain of 20 hops has to run to its end for a finite figure (60-s timeout otherwise inf)
+    assert math.isfinite(benchmark.rclpy_hop_us(20, repeats=1))
 
 
 def _has(results, dotted):

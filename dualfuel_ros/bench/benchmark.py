@@ -32,15 +32,17 @@ from dualfuel_ros.resources import config_path
 from dualfuel_ros.ros.graph import run_graph
 from dualfuel_ros.sim.loop import run_loop
 
+FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
+CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
 TARGETS = {
     "plant_single": 10000.0, "graph_inprocess": 1000.0, "graph_processes": 300.0,
-    "realtime_p99_ms": 1.0, "realtime_late": 0, "main_job_s": 120.0,
+    # issue 24: p99 SOI delay at 1500 rpm <= 25 % of the six-cylinder firing interval
+    "realtime_p99_ms": 0.25 * FIRING_INTERVAL_MS, "realtime_late": 0, "main_job_s": 120.0,
     "analyzer_us_per_cycle": 150.0,
     "sweep_speedup": 1.7, "sweep_1000_s": 300.0,
     "six_cylinder_lockstep_x_realtime": 25.0,
+    "graph_message_over_hop": 2.0,  # issue 24: the graph's us per message <= 2x a bare hop
 }
-FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
-CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
 
 
 def _rate(n, seconds):
@@ -302,6 +304,80 @@ def graph(case, **kwargs) -> dict:
             **{k: float(v) for k, v in st.items() if k.startswith("soi_delay_")}}
 
 
+def rclpy_hop_us(messages: int = 2000, repeats: int = 3) -> float:
+    """Measure one bare rclpy hop, us: a std_msgs/Float64 publish -> its callback, one process.
+
+    One node publishes, its own subscription's callback (on rclpy's EventsExecutor, spun in C++
+    by ``spin_until_future_complete``) publishes the next message: ``messages`` hops in a chain,
+    with the graph's per-cycle QoS (reliable, transient-local, depth 1000) and a message object
+    per hop, as a node without this package's shortcuts does. Best (lowest) of ``repeats``
+    chains: the reference the graph's cost per message is compared with in the same run.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from rclpy.node import Node
+    from rclpy.task import Future
+    from std_msgs.msg import Float64
+
+    from dualfuel_ros.nodes.common import CYCLE_PUB_QOS, CYCLE_SUB_QOS
+    ctx = Context()
+    rclpy.init(context=ctx)
+    node = Node("dualfuel_bench_hop", context=ctx)
+    topic = f"/dualfuel_bench_hop_{os.getpid()}"
+    pub = node.create_publisher(Float64, topic, CYCLE_PUB_QOS)
+    state = {"n": 0, "done": Future()}
+
+    def on_message(msg):
+        state["n"] += 1
+        if state["n"] >= messages:
+            state["done"].set_result(True)
+            return
+        pub.publish(Float64(data=msg.data + 1.0))
+
+    node.create_subscription(Float64, topic, on_message, CYCLE_SUB_QOS)
+    exe = EventsExecutor(context=ctx)
+    exe.add_node(node)
+    best = math.inf
+    try:
+        for _ in range(repeats):
+            state.update(n=0, done=Future())
+            t0 = time.perf_counter()
+            pub.publish(Float64(data=0.0))
+            exe.spin_until_future_complete(state["done"], timeout_sec=60.0)
+            if state["n"] >= messages:
+                best = min(best, (time.perf_counter() - t0) / messages * 1e6)
+    finally:
+        exe.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+    return best
+
+
+def messages_per_cycle(case) -> int:
+    """Count the per-cycle messages of ``case``'s graph with the feedforward driving.
+
+    The topics a complete bag holds (``ros.graph.expected_topics``): one message per topic per
+    cycle.
+    """
+    from dualfuel_ros.ros.graph import expected_topics, graph_nodes
+    return len(expected_topics(graph_nodes(case, "feedforward"), "feedforward", case.cylinders,
+                               case.limits is not None))
+
+
+def per_message_us(g: dict, loop_cycles_per_s: float, messages: int) -> float:
+    """Return the graph's cost per message, us: its time per cycle beyond the loop without ROS.
+
+    (1/graph - 1/loop) / messages per cycle, from rates measured in the same run.
+    """
+    return (1.0 / g["cycles_per_s"] - 1.0 / loop_cycles_per_s) * 1e6 / messages
+
+
+def best_graph(measure, repeats: int = 2) -> dict:
+    """Return the fastest of ``repeats`` graph runs ``measure()`` (by cycles per second)."""
+    return max((measure() for _ in range(repeats)), key=lambda g: g["cycles_per_s"])
+
+
 class WatchingClient:
     """A Foxglove WebSocket client in its own thread that subscribes to every channel and reads.
 
@@ -495,13 +571,22 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     results["loop_without_ros"] = best_of(lambda: loop_without_ros(case, loop_cycles))
     say("sweep throughput on 1 and 2 local Dask workers (loop without DDS)")
     results["sweep_scaling"] = sweep_scaling(16 if quick else 60, 4.0 if quick else 10.0)
+    say("a bare rclpy hop: Float64 publish -> callback, EventsExecutor, one process (best of 3)")
+    results["rclpy_hop_us"] = rclpy_hop_us(500 if quick else 2000)
     for kind in ("events", "single"):
-        say(f"closed loop through the ROS graph, lockstep, one process, {kind} executor")
-        results[f"graph_inprocess_{kind}"] = graph(case, executor=kind)
+        say(f"closed loop through the ROS graph, lockstep, one process, {kind} executor"
+            + (" (best of 2)" if kind == "events" else ""))
+        results[f"graph_inprocess_{kind}"] = best_graph(lambda: graph(case, executor=kind),
+                                                        2 if kind == "events" else 1)
     say("closed loop through the ROS graph, lockstep, --processes (nodes on the EventsExecutor)")
     results["graph_processes"] = graph(case, processes=True)
     say("closed loop through the ROS graph, lockstep, --processes, nodes on rclpy.spin")
     results["graph_processes_single"] = graph_with_node_executor(case, "single")
+    n_msg = messages_per_cycle(case)
+    for key in ("graph_inprocess_events", "graph_inprocess_single", "graph_processes",
+                "graph_processes_single"):
+        results[key].update(messages_per_cycle=n_msg, us_per_message=per_message_us(
+            results[key], results["loop_without_ros"], n_msg))
     n_rt = realtime_cycles or (250 if quick else 10000)
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
     results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0),
@@ -609,16 +694,25 @@ def table(r: dict) -> str:
         rows.append((f"{label}, cycles/s (ratio to no ROS)",
                      f"{g['cycles_per_s']:.0f} ({g['cycles_per_s'] / base:.2f})",
                      f">= {TARGETS[target]:.0f}", verdict(g["cycles_per_s"], TARGETS[target])))
+    if "rclpy_hop_us" in r:
+        ev = r["graph_inprocess_events"]
+        hop = r["rclpy_hop_us"]
+        per = ev.get("us_per_message", float("nan"))
+        rows.append((f"graph in one process, EventsExecutor: us per message beyond the loop "
+                     f"without ROS ({ev.get('messages_per_cycle', '?')} a cycle) / a bare rclpy "
+                     f"hop, us (ratio)", f"{per:.0f} / {hop:.0f} ({per / hop:.2f}x)",
+                     f"<= {TARGETS['graph_message_over_hop']:g}x",
+                     verdict(per / hop, TARGETS["graph_message_over_hop"], higher=False)))
     rt = r["realtime_1500"]
     p99 = rt.get("soi_delay_p99_ms", float("nan"))
     rows.append((f"real time, 1500 rpm, {rt['cycles']} cycles: SOI delay p50 / p99 / max, ms",
                  f"{rt.get('soi_delay_p50_ms', float('nan')):.3f} / {p99:.3f} / "
                  f"{rt.get('soi_delay_max_ms', float('nan')):.3f}",
-                 f"p99 < {TARGETS['realtime_p99_ms']:g} (cycle {CYCLE_MS_1500:.0f}, "
-                 f"firing {FIRING_INTERVAL_MS:.1f})",
+                 f"p99 <= {TARGETS['realtime_p99_ms']:.2f} (25 % of the "
+                 f"{FIRING_INTERVAL_MS:.1f}-ms firing interval; cycle {CYCLE_MS_1500:.0f})",
                  verdict(p99, TARGETS["realtime_p99_ms"], higher=False)))
     rows.append(("real time: late SOIs", f"{rt['late_soi']} of {rt['cycles']}", "0",
-                 "met" if rt["late_soi"] == 0 else "missed"))
+                 _late_verdict(rt, CYCLE_MS_1500)))
     if "realtime_live" in r:
         rows += live_rows(r["realtime_live"])
     if "six_cylinder_lockstep" in r:
@@ -637,8 +731,7 @@ def table(r: dict) -> str:
                          "late SOIs; SOI delay p99 / max, ms", f"{rt6['late_soi']}; "
                          f"{rt6.get('soi_delay_p99_ms', float('nan')):.3f} / "
                          f"{rt6.get('soi_delay_max_ms', float('nan')):.3f}",
-                         f"0 (firing {firing:.1f} ms)",
-                         "met" if rt6["late_soi"] == 0 else "missed"))
+                         f"0 (firing {firing:.1f} ms)", _late_verdict(rt6, firing)))
     rows.append(("calibration: 1054-point data set, s", f"{r['calibration_data_s']:.1f}", "-",
                  "-"))
     rows.append(("calibration: gradient descent / Levenberg-Marquardt fit, s",
@@ -654,6 +747,15 @@ def table(r: dict) -> str:
     lines.insert(1, "-+-".join("-" * w for w in widths))
     return "\n".join(lines + ["", "Why (from this run's numbers):"]
                      + [f"- {w}" for w in reasons(r)])
+
+
+def _late_verdict(rt: dict, window_ms: float) -> str:
+    """"met", or "missed" with its measured cause: the delays against the SOI's window."""
+    if rt["late_soi"] == 0:
+        return "met"
+    return (f"missed: {rt['late_soi']} SOIs came after their {window_ms:.1f}-ms window (max "
+            f"delay {rt.get('soi_delay_max_ms', float('nan')):.1f} ms of the on-time ones, p99 "
+            f"{rt.get('soi_delay_p99_ms', float('nan')):.2f} ms)")
 
 
 def live_rows(lv: dict) -> list[tuple]:
@@ -689,10 +791,11 @@ def live_table(r: dict) -> str:
                               "these figures)"])
 
 
-MESSAGES_PER_CYCLE = 32
-"""Messages of one lockstep cycle in the benchmark graph: /clock, 7 from the test bench, 10 IVC
-inputs, 6 results and the true and measured pressure traces from the plant, the EGR estimate,
-3 + 1 from the adaptive controller (shadow), 1 + 1 from the feedforward controller (driving)."""
+MESSAGES_PER_CYCLE = 34
+"""Messages of one lockstep cycle in the benchmark graph (:func:`messages_per_cycle`): /clock, 7
+from the test bench, 10 IVC inputs, 9 results and the true and measured pressure traces from the
+plant, the EGR estimate, 3 from the adaptive controller (shadow), 1 + 1 from the feedforward
+controller (driving). Used for a results file that does not say (``messages_per_cycle``)."""
 
 
 def _plant_reason(r: dict) -> str:
@@ -735,11 +838,20 @@ def reasons(r: dict) -> list[str]:
                        ("graph_processes", "--processes"),
                        ("graph_processes_single", "--processes with rclpy.spin in the nodes")):
         g_ms = 1e3 / r[key]["cycles_per_s"]
-        per_msg = (g_ms - loop_ms) * 1e3 / MESSAGES_PER_CYCLE
+        n_msg = r[key].get("messages_per_cycle", MESSAGES_PER_CYCLE)
+        per_msg = (g_ms - loop_ms) * 1e3 / n_msg
         out.append(f"{label}: {g_ms:.2f} ms per cycle, {g_ms - loop_ms:.2f} ms more than "
-                   f"without ROS, about {per_msg:.0f} us for each of the {MESSAGES_PER_CYCLE} "
+                   f"without ROS, about {per_msg:.0f} us for each of the {n_msg} "
                    f"messages a cycle needs (serialise, publish, wake the executor, deserialise, "
                    f"Python callback)")
+        if key == "graph_inprocess_events" and "rclpy_hop_us" in r:
+            hop = r["rclpy_hop_us"]
+            out.append(f"a bare rclpy hop (Float64 publish -> callback, EventsExecutor, one "
+                       f"process) takes {hop:.0f} us here: the graph's {per_msg:.0f} us per "
+                       f"message is {per_msg / hop:.2f}x that; what a cycle adds beyond the "
+                       f"hops themselves is the nodes' Python (assembling each cycle's inputs "
+                       f"from its topics, the per-cycle diagnostics) and the executor's "
+                       f"wake-ups, one per message delivered to each subscriber")
     six = r.get("six_cylinder_lockstep")
     if six:
         six_ms = 1e3 / six["cycles_per_s"]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import gc
 import os
+import struct
 import sys
 from typing import Callable
 
@@ -135,6 +137,84 @@ class CycleSubscription:
         for sub in (self.durable, self.volatile):
             if sub is not None:
                 self.node.destroy_subscription(sub)
+
+
+CDR_LE = b"\x00\x01\x00\x00"
+"""The encapsulation header of a little-endian CDR message (what Fast DDS and Cyclone write)."""
+
+_F64_LE = struct.Struct("<4sd")
+_F64_BE = struct.Struct(">d")
+_F64_LE_VALUE = struct.Struct("<d")
+
+
+def float_bytes(value: float) -> bytes:
+    """Return the serialised std_msgs/Float64 carrying ``value`` (CDR, little-endian).
+
+    What ``publisher.publish`` sends for ``Float64(data=value)``, without building and
+    converting a message object: a per-cycle publisher publishes these bytes.
+
+    >>> float_bytes(1.5).hex()
+    '00010000000000000000f83f'
+    """
+    return _F64_LE.pack(CDR_LE, value)
+
+
+def float_value(raw: bytes) -> float:
+    """Return the ``data`` of a serialised std_msgs/Float64 (a raw subscription's message).
+
+    Either byte order of CDR (the encapsulation header's second byte: 1 little-, 0 big-endian).
+
+    >>> float_value(float_bytes(-4.25))
+    -4.25
+    """
+    return (_F64_LE_VALUE if raw[1] & 1 else _F64_BE).unpack_from(raw, 4)[0]
+
+
+class CycleGc:
+    """Garbage collection kept off the SOI path: frozen after start-up, collected between cycles.
+
+    Python's cyclic collector otherwise runs whenever allocations cross its thresholds, in
+    whatever callback is running, and a full collection walks every object the process holds
+    (rclpy, numpy, numba: several hundred thousand). :meth:`take` (after the nodes of a
+    process are built) collects once, moves everything that exists to the permanent generation
+    (``gc.freeze``) and stops automatic collection; the process's *owner* node then calls
+    :meth:`between_cycles` where its cycle leaves time (the plant: when a SOI command has been
+    booked), which collects the youngest generation, the middle one every
+    :attr:`MIDDLE_EVERY` calls and everything unfrozen every :attr:`FULL_EVERY`.
+    :meth:`release` restores automatic collection. One owner per process: in one process the
+    plant collects for every node; a node executable whose class sets ``CYCLE_GC = True`` (it
+    calls :meth:`between_cycles` every cycle) collects for itself.
+    """
+
+    MIDDLE_EVERY = 10
+    FULL_EVERY = 100
+    owner = None
+    calls = 0
+
+    @classmethod
+    def take(cls, owner) -> None:
+        """Freeze what exists, stop automatic collection; ``owner`` collects from now on."""
+        gc.collect()
+        gc.freeze()
+        gc.disable()
+        cls.owner, cls.calls = owner, 0
+
+    @classmethod
+    def release(cls, owner) -> None:
+        """Give collection back to Python (when ``owner`` still holds it)."""
+        if cls.owner is owner:
+            cls.owner = None
+            gc.unfreeze()
+            gc.enable()
+
+    @classmethod
+    def between_cycles(cls, node) -> None:
+        """Collect, if ``node`` owns the process's collection (see the class docstring)."""
+        if cls.owner is not node:
+            return
+        cls.calls += 1
+        gc.collect(2 if cls.calls % cls.FULL_EVERY == 0 else
+                   1 if cls.calls % cls.MIDDLE_EVERY == 0 else 0)
 
 
 DIAGNOSTICS_PERIOD = 1.0
@@ -430,13 +510,16 @@ def spin(node: Node, kind: str | None = None) -> None:
     if kind != "events":
         raise ValueError(f"DUALFUEL_NODE_EXECUTOR={kind!r} must be events or single")
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
     executor = EventsExecutor(context=node.context)
+    never = Future()
     try:
         executor.add_node(node)
-        # spin_once in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
-        # context shuts down (Ctrl-C), and a signal is handled between callbacks as rclpy.spin does
+        # 0.1-s spins in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
+        # context shuts down (Ctrl-C), and a signal is handled between callbacks as rclpy.spin
+        # does; inside a spin every callback runs in the executor's own (C++) loop
         while node.context.ok():
-            interrupts.spin_once(executor, 0.1)
+            interrupts.spin_until(executor, never, 0.1)
     finally:
         executor.shutdown()
 
@@ -475,6 +558,8 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     try:
         if not interrupts.requested():
             node = factory()
+            if getattr(node, "CYCLE_GC", False):  # it collects between its cycles
+                CycleGc.take(node)
             spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -487,6 +572,7 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
         return 2
     finally:
         if node is not None:
+            CycleGc.release(node)
             node.destroy_node()
         rclpy.try_shutdown()
     return 0

@@ -17,12 +17,15 @@ from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
+    CycleGc,
     CycleSubscription,
     Health,
     bool_param,
     declare_limits,
     declare_model_coefficients,
+    float_bytes,
     float_param,
+    float_value,
     int_param,
     str_param,
 )
@@ -61,6 +64,9 @@ class SoiControllerNode(Node):
 
     CONTROLLER = ""
     """Registry name of the controller this node runs (dedicated nodes)."""
+
+    CYCLE_GC = True
+    """Alone in a process, the node collects garbage after publishing a cycle (``CycleGc``)."""
 
     def __init__(self, name: str, **kwargs):
         super().__init__(name, **kwargs)
@@ -108,8 +114,12 @@ class SoiControllerNode(Node):
                              for n in names}
         self.cycles = CycleAssembler(list(self.input_topics.values()),
                                      {self.input_topics[n]: lag for n, lag in lags.items()})
-        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
+        # inputs and outputs as serialised std_msgs/Float64 (raw subscriptions, float_bytes):
+        # the same bytes on the wire, no message object per value
+        self.subs = [CycleSubscription(self, Float64, t,
+                                       lambda m, t=t: self._on(t, float_value(m)), raw=True)
                      for t in self.input_topics.values()]
+        self._names = tuple(self.input_topics.items())
         self.health = Health(self)
         self.health.set("ok", f"waiting for {', '.join(s.topic_name for s in self.subs)}",
                         mode="driving injector" if self.drive else "shadow")
@@ -127,13 +137,14 @@ class SoiControllerNode(Node):
 
     def _on(self, topic, value):
         for k, values in self.cycles.add(topic, value):
-            named = {name: values[t] for name, t in self.input_topics.items()}
-            soi, level, message = self.step.step(k, named)
+            soi, level, message = self.step.step(k, {name: values[t] for name, t in self._names})
+            command = float_bytes(soi)
+            if self.pub_cmd is not None:  # the injector's command first: it is on the SOI path
+                self.pub_cmd.publish(command)
+            self.pub_soi.publish(command)
             for trace, pub in self.pub_traces:
-                pub.publish(Float64(data=trace.value(self.step)))
+                pub.publish(float_bytes(trace.value(self.step)))
             if self.pub_limit is not None:
-                self.pub_limit.publish(Float64(data=self.step.limit_supervisor.limit))
-            self.pub_soi.publish(Float64(data=soi))
-            if self.pub_cmd is not None:
-                self.pub_cmd.publish(Float64(data=soi))
+                self.pub_limit.publish(float_bytes(self.step.limit_supervisor.limit))
             self.health.set(level, message, cycle=k, soi=f"{soi:.1f}")
+            CycleGc.between_cycles(self)

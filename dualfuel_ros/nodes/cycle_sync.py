@@ -32,8 +32,15 @@ class CycleAssembler:
         return tuple(self.lags)
 
     def add(self, topic: str, value) -> list[tuple[int, dict]]:
-        """Queue a value; return the cycles completed by it as (index, {topic: value})."""
-        self._queues[topic].append(value)
+        """Queue a value; return the cycles completed by it as (index, {topic: value}).
+
+        Only a value that fills an empty queue can complete a cycle: into a queue that already
+        holds values it is queued at once.
+        """
+        queue = self._queues[topic]
+        queue.append(value)
+        if len(queue) > 1:
+            return []
         done = []
         while True:
             k = self.next_cycle

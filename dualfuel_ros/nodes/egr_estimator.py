@@ -15,9 +15,12 @@ from dualfuel_ros.control.steps import EgrStep
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
+    CycleGc,
     CycleSubscription,
     Health,
+    float_bytes,
     float_param,
+    float_value,
     run_node,
 )
 from dualfuel_ros.nodes.cycle_sync import CycleAssembler
@@ -26,7 +29,14 @@ INPUTS = (topics.O2_AMBIENT, topics.O2_INTAKE, topics.O2_EXHAUST)
 
 
 class EgrEstimatorNode(Node):
-    """The EGR estimator node (see the module docstring)."""
+    """The EGR estimator node (see the module docstring).
+
+    Its inputs and estimate are serialised std_msgs/Float64 (raw subscriptions,
+    :func:`float_bytes`); alone in a process it collects garbage after each estimate
+    (:class:`CycleGc`).
+    """
+
+    CYCLE_GC = True
 
     def __init__(self, **kwargs):
         super().__init__("egr_estimator", **kwargs)
@@ -37,7 +47,8 @@ class EgrEstimatorNode(Node):
                                 0.01, 0.95))
         self.pub = self.create_publisher(Float64, topics.EGR_ESTIMATE, CYCLE_PUB_QOS)
         self.cycles = CycleAssembler(INPUTS)
-        self.subs = [CycleSubscription(self, Float64, t, lambda m, t=t: self._on(t, m.data))
+        self.subs = [CycleSubscription(self, Float64, t,
+                                       lambda m, t=t: self._on(t, float_value(m)), raw=True)
                      for t in INPUTS]
         self.health = Health(self)
         self.health.set("ok", "waiting for O2 sensors")
@@ -45,8 +56,9 @@ class EgrEstimatorNode(Node):
     def _on(self, topic, value):
         for k, v in self.cycles.add(topic, value):
             egr, level, message = self.step.step(k, *(v[t] for t in INPUTS))
-            self.pub.publish(Float64(data=egr))
+            self.pub.publish(float_bytes(egr))
             self.health.set(level, message, cycle=k, egr=f"{egr:.4f}")
+            CycleGc.between_cycles(self)
 
 
 def main(args=None):

@@ -41,10 +41,13 @@ from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     COMMAND_SUB_QOS,
     CYCLE_PUB_QOS,
+    CycleGc,
     CycleSubscription,
     Health,
     declare_limits,
+    float_bytes,
     float_param,
+    float_value,
     int_param,
     run_node,
     steady_clock,
@@ -63,8 +66,13 @@ class PlantNode(Node):
     """The virtual engine node, in lockstep with the SOI commands or paced by the wall clock.
 
     Its parameters (operating point, sensors, faults, cylinders, timing) are declared with ranges
-    and descriptions in ``__init__``; keyword arguments go to :class:`rclpy.node.Node`.
+    and descriptions in ``__init__``; keyword arguments go to :class:`rclpy.node.Node`. Its
+    scalar signals go out and come in as serialised std_msgs/Float64 (:func:`float_bytes`, raw
+    subscriptions): the same bytes on the wire, without a message object per value. It collects
+    garbage when a SOI command has been booked (:class:`CycleGc`), off the IVC-to-SOI path.
     """
+
+    CYCLE_GC = True
 
     def __init__(self, **kwargs):
         super().__init__("plant", **kwargs)
@@ -128,17 +136,23 @@ class PlantNode(Node):
             label=(f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) "
                    f"CAD aTDC; bar"),
             size=theta.size, stride=theta.size)
+        self._pressure_msg = {c: Float64MultiArray() for c in range(1, n + 1)}
+        self._measured_msg = {c: Float64MultiArray() for c in range(1, n + 1)}
+        for c in range(1, n + 1):   # preallocated: only the data change from cycle to cycle
+            self._pressure_msg[c].layout.dim = [self._pressure_dim]
+            self._measured_msg[c].layout.dim = [self._measured_dim[c]]
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
         self.sub_soi = {c: self.create_subscription(
-            Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, m), COMMAND_SUB_QOS)
-            for c in range(1, n + 1)}
+            Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, float_value(m)),
+            COMMAND_SUB_QOS, raw=True) for c in range(1, n + 1)}
         self.slot = 0                      # real time: the firing (0..N-1) of the next tick
         self.clock_cycle = -1              # the engine cycle whose /clock went out last
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
         self.sub_demand = [CycleSubscription(self, Float64, t,
-                                             lambda m, t=t: self._on_demand(t, m.data))
+                                             lambda m, t=t: self._on_demand(t, float_value(m)),
+                                             raw=True)
                            for t in topics.DEMAND.values()]
         self.health = Health(self)
         self.bench = False
@@ -230,7 +244,7 @@ class PlantNode(Node):
                              (topics.PHI_DI, w.phi_di),
                              (topics.O2_AMBIENT, w.o2_ambient), (topics.O2_INTAKE, w.o2_intake),
                              (topics.O2_EXHAUST, w.o2_exhaust), (topics.EGR, w.egr)):
-            self.pub[topic].publish(Float64(data=float(value)))
+            self.pub[topic].publish(float_bytes(value))
         self.state, self.since = "need_soi", time.monotonic()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
             self._publish_ivc(c)
@@ -240,18 +254,26 @@ class PlantNode(Node):
         pub = self.pub_cyl[c]
         for topic, value in ((topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc),
                              (topics.X_R, i.x_r)):
-            pub[topic].publish(Float64(data=float(value)))
+            pub[topic].publish(float_bytes(value))
         self.book.ivc_published(c, time.perf_counter())
 
-    def _on_soi(self, c: int, msg: Float64) -> None:
-        """Book cylinder ``c``'s command (:class:`SoiBook`: the k-th is for its k-th injection)."""
-        kind, problem = self.book.command(c, msg.data, time.perf_counter())
+    def _on_soi(self, c: int, value: float) -> None:
+        """Book cylinder ``c``'s command (:class:`SoiBook`: the k-th is for its k-th injection).
+
+        Then collect garbage (:class:`CycleGc`), where the cycle leaves time: in real time after
+        each booked command (its delay is measured, its injection not due yet), in lockstep once
+        the cycle's commands are all in.
+        """
+        kind, problem = self.book.command(c, value, time.perf_counter())
+        if self.mode != "lockstep":
+            CycleGc.between_cycles(self)
         if kind == REJECTED:
             self.health.set("warn", f"{self._name(c)}{problem}", bad_soi=self.commands.bad_soi)
         if kind == LATE:  # counted when its injection closed without it
             return
         if self.mode == "lockstep" and self.state == "need_soi" and \
                 all(self.book.has_command(c) for c in self.engine.order):
+            CycleGc.between_cycles(self)
             self._finish_all()
 
     def _name(self, c: int) -> str:
@@ -280,13 +302,12 @@ class PlantNode(Node):
                              (topics.SOI_APPLIED, out.soi),
                              *((t, getattr(out, n)) for n, t in topics.LIMIT_TOPICS.items())):
             if topic in pub:
-                pub[topic].publish(Float64(data=float(value)))
-        for publisher, dim, trace in ((self.pub_pressure[c], self._pressure_dim, out.pressure),
-                                      (self.pub_measured[c], self._measured_dim[c],
+                pub[topic].publish(float_bytes(value))
+        for publisher, arr, trace in ((self.pub_pressure[c], self._pressure_msg[c], out.pressure),
+                                      (self.pub_measured[c], self._measured_msg[c],
                                        out.pressure_measured)):
-            arr = Float64MultiArray()
-            arr.layout.dim = [dim]
-            # an array.array is taken as it is; a list is checked element by element (~0.2 ms)
+            # the cylinder's message, its layout set once; an array.array is taken as it is (a
+            # list is checked element by element, ~0.2 ms)
             arr.data = array.array("d", np.ascontiguousarray(trace, dtype=float).tobytes())
             publisher.publish(arr)
         name = self._name(c)

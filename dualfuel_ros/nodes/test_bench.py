@@ -26,8 +26,10 @@ from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
     CalibrationInput,
+    CycleGc,
     CycleSubscription,
     Health,
+    float_bytes,
     run_node,
     str_param,
 )
@@ -64,7 +66,13 @@ def resolve_case(path: str) -> Path:
 
 
 class EngineTestBenchNode(Node):
-    """The engine test bench node (see the module docstring)."""
+    """The engine test bench node (see the module docstring).
+
+    Its reference and demands go out as serialised std_msgs/Float64 (:func:`float_bytes`); alone
+    in a process it collects garbage after each cycle's demands (:class:`CycleGc`).
+    """
+
+    CYCLE_GC = True
 
     def __init__(self, **kwargs):
         super().__init__("test_bench", **kwargs)
@@ -89,11 +97,12 @@ class EngineTestBenchNode(Node):
             self.health.values.update({f"calibration.{k}": repr(v)
                                        for k, v in self.calibration.state.values.items()})
         offset = self.calibration.state["CA50_ref_offset"]
-        self.pub_ref.publish(Float64(data=self.case.value("ca50_ref", t) + offset))
+        self.pub_ref.publish(float_bytes(self.case.value("ca50_ref", t) + offset))
         for key, value in self.case.demand_at(t).items():
-            self.pub[key].publish(Float64(data=value))
+            self.pub[key].publish(float_bytes(value))
         self.cycle += 1
         self.health.values.update(cycle=str(self.cycle), time=f"{t:.3f}")
+        CycleGc.between_cycles(self)
 
 
 def main(args=None):

@@ -38,12 +38,14 @@ from rclpy.context import Context
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.task import Future
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.cases import Case
 from dualfuel_ros.control import registry
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.nodes import topics as T
+from dualfuel_ros.nodes.common import CycleGc
 from dualfuel_ros.plant_settings import PlantSettings
 from dualfuel_ros.ros.bag import BagRecorder
 from dualfuel_ros.ros.context import shared_context
@@ -254,6 +256,8 @@ class Monitor(Node):
         self.status: dict[str, dict] = {}
         self.heard: dict[str, float] = {}
         self.running_since: float | None = None
+        self.done = Future()
+        """Completed when the plant reports "finished" (the executor may spin until then)."""
         self.create_subscription(DiagnosticArray, T.DIAGNOSTICS, self._on, 100)
 
     def _on(self, msg):
@@ -264,6 +268,8 @@ class Monitor(Node):
                                    "message": s.message, **{kv.key: kv.value for kv in s.values}}
         if self.running_since is None and self.plant.get("state") in ("running", "finished"):
             self.running_since = now
+        if self.finished() and not self.done.done():
+            self.done.set_result(True)
 
     def silent(self, names, timeout: float, started: float,
                startup: float = STARTUP_TIMEOUT) -> list[str]:
@@ -455,11 +461,16 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
                 node = create_node(base_name(name), ctx, params, node_ns, remaps)
                 nodes.append(node)
                 exe.add_node(node)
+        plant = next((n for n in nodes if n.get_name() == "plant"), None)
+        if plant is not None:   # in one process the plant collects garbage for every node
+            CycleGc.take(plant)
         last, spawned = 0.0, time.monotonic()
         last_fired = load_engine(case.engine).order_for(case.cylinders)[-1]
         ca50_topic = T.resolve(T.in_cylinder(T.CA50, last_fired, case.cylinders), namespace)
         while not monitor.finished():
-            interrupts.spin_once(exe, 0.05)
+            # the executor's own loop runs every callback of these 50 ms (no Python layer of
+            # ours per message), then the children, progress and timeout are checked
+            interrupts.spin_until(exe, monitor.done, 0.05)
             _check_children(children, monitor, spawned)
             elapsed = time.perf_counter() - t0
             if progress and elapsed - last >= 0.5:
@@ -481,6 +492,8 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
         return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0,
                         dict(monitor.plant))
     finally:
+        for node in nodes:
+            CycleGc.release(node)
         _stop_children(children)
         if exe is not None:
             exe.shutdown()
@@ -524,7 +537,7 @@ def _drain(exe, recorder: BagRecorder, cycles: int, topics: set[str], wait: floa
             counts = ", ".join(f"{t} {recorder.counts.get(t, 0)}" for t in short)
             raise RunError(f"the recorder did not receive all {cycles} cycles within {wait:g} s: "
                            f"{counts}")
-        interrupts.spin_once(exe, 0.02)
+        interrupts.spin_until(exe, Future(), 0.02)
         if check is not None:
             check()
 
