@@ -503,6 +503,9 @@ def six_cylinders(quick: bool, say) -> dict:
     out = {}
     say("six cylinders, lockstep, one process")
     out["six_cylinder_lockstep"] = graph(bench_case(2.0 if quick else 40.0, cylinders=6))
+    say("six cylinders, the same loop without ROS (best of 3)")
+    out["six_cylinder_loop_without_ros"] = best_of(
+        lambda: loop_without_ros(bench_case(1.0, cylinders=6), 20 if quick else 100))
     for speed, seconds in SIX_CYLINDER_REALTIME_S.items():
         seconds = 1.0 if quick else seconds
         say(f"six cylinders, real time at {speed:.0f} rpm, {seconds:.0f} s")
@@ -723,7 +726,8 @@ def table(r: dict) -> str:
                      "cylinder; times real time at 1500 rpm)",
                      f"{six['cycles_per_s']:.0f} ({six['cycles_per_s'] / one:.2f}; {x_rt:.1f}x)",
                      f">= {TARGETS['six_cylinder_lockstep_x_realtime']:.0f}x real time",
-                     verdict(x_rt, TARGETS["six_cylinder_lockstep_x_realtime"])))
+                     verdict(x_rt, TARGETS["six_cylinder_lockstep_x_realtime"])
+                     + _six_cause(r, x_rt)))
         for speed in SIX_CYLINDER_REALTIME_S:
             rt6 = r[f"six_cylinder_realtime_{speed:.0f}"]
             firing = 120.0 / speed / 6 * 1e3
@@ -747,6 +751,18 @@ def table(r: dict) -> str:
     lines.insert(1, "-+-".join("-" * w for w in widths))
     return "\n".join(lines + ["", "Why (from this run's numbers):"]
                      + [f"- {w}" for w in reasons(r)])
+
+
+def _six_cause(r: dict, x_rt: float) -> str:
+    """Return the measured cause of a missed six-cylinder lockstep target (loop, then graph)."""
+    loop6 = r.get("six_cylinder_loop_without_ros")
+    if x_rt >= TARGETS["six_cylinder_lockstep_x_realtime"] or not loop6:
+        return ""
+    six_ms = 1e3 / r["six_cylinder_lockstep"]["cycles_per_s"]
+    return (f" (the same six cylinders without ROS take {1e3 / loop6:.1f} ms per engine cycle, "
+            f"{loop6 * CYCLE_MS_1500 / 1e3:.1f}x real time; the graph adds "
+            f"{six_ms - 1e3 / loop6:.1f} ms; the target allows "
+            f"{CYCLE_MS_1500 / TARGETS['six_cylinder_lockstep_x_realtime']:.1f} ms)")
 
 
 def _late_verdict(rt: dict, window_ms: float) -> str:

@@ -39,6 +39,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.task import Future
+from rclpy.time_source import TimeSource
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.cases import Case
@@ -436,6 +437,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
     try:
         ns_args = in_process_args(namespace)
         monitor = Monitor(context=ctx, **ns_args)
+        clock_source = TimeSource(node=monitor)
         exe = make_executor(executor, ctx)
         exe.add_node(monitor)
         if record:
@@ -458,9 +460,14 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
                 log = open(logs / f"{controller}_{name.replace('/', '_')}.log", "w")
                 children[name] = (spawn_node(base_name(name), log, params, node_ns, remaps), log)
             else:
-                node = create_node(base_name(name), ctx, params, node_ns, remaps)
+                # one /clock subscription for every node of this process (the monitor's
+                # TimeSource), not one delivery of each /clock message per node
+                node = create_node(base_name(name), ctx, {**params, "use_sim_time": False},
+                                   node_ns, remaps)
+                clock_source.attach_clock(node.get_clock())
                 nodes.append(node)
                 exe.add_node(node)
+        clock_source.ros_time_is_active = bool(nodes)  # their clocks follow /clock from now on
         plant = next((n for n in nodes if n.get_name() == "plant"), None)
         if plant is not None:   # in one process the plant collects garbage for every node
             CycleGc.take(plant)
