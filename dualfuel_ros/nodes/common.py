@@ -8,6 +8,7 @@ import struct
 import sys
 from typing import Callable
 
+import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -168,6 +169,58 @@ def float_value(raw: bytes) -> float:
     -4.25
     """
     return (_F64_LE_VALUE if raw[1] & 1 else _F64_BE).unpack_from(raw, 4)[0]
+
+
+_U32 = struct.Struct("<I")
+_CLOCK_LE = struct.Struct("<4siI")
+
+
+def clock_bytes(sec: int, nanosec: int) -> bytes:
+    """Return the serialised rosgraph_msgs/Clock of ``sec`` s + ``nanosec`` ns (CDR, LE).
+
+    >>> clock_bytes(5, 7).hex()
+    '000100000500000007000000'
+    """
+    return _CLOCK_LE.pack(CDR_LE, sec, nanosec)
+
+
+def clock_value(raw: bytes) -> tuple[int, int]:
+    """Return (sec, nanosec) of a serialised rosgraph_msgs/Clock, either byte order of CDR.
+
+    >>> clock_value(clock_bytes(5, 7))
+    (5, 7)
+    """
+    return struct.unpack_from("<iI" if raw[1] & 1 else ">iI", raw, 4)
+
+
+class ArrayBytes:
+    """Serialise std_msgs/Float64MultiArray messages of one fixed layout (one dimension).
+
+    The layout's bytes are built once; a message is then those bytes, the length and the
+    values' own little-endian bytes (CDR: alignment counted from the end of the 4-byte
+    encapsulation header, strings with their NUL, the doubles on 8 bytes), which a subscriber
+    deserialises into the message ``Float64MultiArray(layout=..., data=values)``.
+
+    >>> from rclpy.serialization import deserialize_message
+    >>> from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+    >>> raw = ArrayBytes(MultiArrayDimension(label="bar", size=2, stride=2)).serialise([1., 2.])
+    >>> msg = deserialize_message(raw, Float64MultiArray)
+    >>> msg.layout.dim[0].label, msg.layout.dim[0].size, list(msg.data)
+    ('bar', 2, [1.0, 2.0])
+    """
+
+    def __init__(self, dim, data_offset: int = 0):
+        label = dim.label.encode() + b"\x00"
+        body = bytearray(_U32.pack(1) + _U32.pack(len(label)) + label)
+        body += bytes(-len(body) % 4)
+        body += struct.pack("<III", dim.size, dim.stride, data_offset)
+        self._head = CDR_LE + bytes(body)
+        self._pad = bytes(-(len(body) + 4) % 8)   # after the data's length field
+
+    def serialise(self, values) -> bytes:
+        """Return the serialised message carrying ``values`` (any float sequence or array)."""
+        data = np.ascontiguousarray(values, dtype="<f8")
+        return b"".join((self._head, _U32.pack(data.size), self._pad, data.tobytes()))
 
 
 class CycleGc:

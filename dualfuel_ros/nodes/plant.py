@@ -23,7 +23,6 @@ Run it alone with::
 
 from __future__ import annotations
 
-import array
 import math
 import time
 
@@ -41,9 +40,11 @@ from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     COMMAND_SUB_QOS,
     CYCLE_PUB_QOS,
+    ArrayBytes,
     CycleGc,
     CycleSubscription,
     Health,
+    clock_bytes,
     declare_limits,
     float_bytes,
     float_param,
@@ -136,11 +137,9 @@ class PlantNode(Node):
             label=(f"crank_angle: linspace({theta[0]:g}, {theta[-1]:g}, {theta.size}) "
                    f"CAD aTDC; bar"),
             size=theta.size, stride=theta.size)
-        self._pressure_msg = {c: Float64MultiArray() for c in range(1, n + 1)}
-        self._measured_msg = {c: Float64MultiArray() for c in range(1, n + 1)}
-        for c in range(1, n + 1):   # preallocated: only the data change from cycle to cycle
-            self._pressure_msg[c].layout.dim = [self._pressure_dim]
-            self._measured_msg[c].layout.dim = [self._measured_dim[c]]
+        # the traces' layouts serialised once: a cycle adds only its values (ArrayBytes)
+        self._pressure_bytes = ArrayBytes(self._pressure_dim)
+        self._measured_bytes = {c: ArrayBytes(self._measured_dim[c]) for c in range(1, n + 1)}
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, CYCLE_PUB_QOS)
         self.sub_soi = {c: self.create_subscription(
             Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, float_value(m)),
@@ -207,9 +206,7 @@ class PlantNode(Node):
     # -- the cycle ------------------------------------------------------------------------------
     def _send_clock(self, cycle: int, t: float) -> None:
         """Publish /clock: engine cycle ``cycle`` starts at ``t`` (s)."""
-        msg = Clock()
-        msg.clock.sec, msg.clock.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
-        self.pub_clock.publish(msg)
+        self.pub_clock.publish(clock_bytes(*divmod(int(round(t * 1e9)), 1_000_000_000)))
         self.clock_cycle = cycle
 
     def _publish_clock(self) -> None:
@@ -303,13 +300,8 @@ class PlantNode(Node):
                              *((t, getattr(out, n)) for n, t in topics.LIMIT_TOPICS.items())):
             if topic in pub:
                 pub[topic].publish(float_bytes(value))
-        for publisher, arr, trace in ((self.pub_pressure[c], self._pressure_msg[c], out.pressure),
-                                      (self.pub_measured[c], self._measured_msg[c],
-                                       out.pressure_measured)):
-            # the cylinder's message, its layout set once; an array.array is taken as it is (a
-            # list is checked element by element, ~0.2 ms)
-            arr.data = array.array("d", np.ascontiguousarray(trace, dtype=float).tobytes())
-            publisher.publish(arr)
+        self.pub_pressure[c].publish(self._pressure_bytes.serialise(out.pressure))
+        self.pub_measured[c].publish(self._measured_bytes[c].serialise(out.pressure_measured))
         name = self._name(c)
         level, over = self.limit_watch.check(
             {n: getattr(out, n) for n in topics.LIMIT_TOPICS}, math.isfinite(out.ca50))

@@ -29,6 +29,7 @@ from dualfuel_ros.nodes.common import (
     CycleGc,
     CycleSubscription,
     Health,
+    clock_value,
     float_bytes,
     run_node,
     str_param,
@@ -82,7 +83,7 @@ class EngineTestBenchNode(Node):
         self.pub_ref = self.create_publisher(Float64, topics.CA50_REF, CYCLE_PUB_QOS)
         self.pub = {k: self.create_publisher(Float64, t, CYCLE_PUB_QOS)
                     for k, t in topics.DEMAND.items()}
-        self.sub = CycleSubscription(self, Clock, topics.CLOCK, self._on_clock)
+        self.sub = CycleSubscription(self, Clock, topics.CLOCK, self._on_clock, raw=True)
         self.cycle = 0
         self.calibration = CalibrationInput(
             self, [n for n, c in CHARACTERISTICS.items() if c.owner == "test_bench"],
@@ -91,8 +92,8 @@ class EngineTestBenchNode(Node):
         self.health.set("ok", f"playing {self.case.name}: {self.case.description}",
                         case=self.case.name)
 
-    def _on_clock(self, msg: Clock):
-        t = clock_seconds(msg.clock.sec, msg.clock.nanosec)
+    def _on_clock(self, raw: bytes):
+        t = clock_seconds(*clock_value(raw))
         if self.calibration.apply(self.cycle, t):
             self.health.values.update({f"calibration.{k}": repr(v)
                                        for k, v in self.calibration.state.values.items()})
