@@ -45,20 +45,16 @@ def test_every_cylinder_analysed_within_bounds_with_a_compression_ratio_spread(c
         where = (r["controller"], r["cylinder"])
         assert r["refused"] == 0, where
         assert abs(r["mean"]) <= MEAN and r["rms"] <= RMS, (where, r["mean"], r["rms"])
-    # each cylinder's own compression ratio is estimated (within 0.2; they spread by 0.6)
+    # each cylinder's own compression ratio is estimated (within 0.1, unbiased to 0.05; they
+    # spread by 0.6; without the gamma offset 0.12-0.18 high, test_the_gamma_offset_...)
     dev = draw_deviations(6, {"compression_ratio": 0.3}, 0)
     true = np.array([17.0 + d.compression_ratio for d in dev])
     est = np.array([r["compression_ratio"] for r in rows])
-    assert np.ptp(true) > 0.5 and np.all(np.abs(est - true) < 0.2), (est, true)
+    assert np.ptp(true) > 0.5 and np.all(np.abs(est - true) < 0.1), (est, true)
+    assert abs(np.mean(est - true)) < 0.05, (est, true)
     assert all(abs(r["tdc_offset"] - 0.3) < 0.08 for r in rows)  # the sensor's TDC error
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "loop band +-0.2 missed since the intake-physics merge (issue-20 mean/RMS still met): "
-    "true-CA50 loop_min -0.215 (adaptive cyl 6), -0.229/-0.255/-0.214 (combined cyl 1/3/5); "
-    "analysed-true mean +0.048..+0.084, RMS <= 0.097 on every cylinder (was +0.007..+0.045); "
-    "CR estimates 0.12..0.18 above the truth (was within 0.15); cause of the CR bias not yet "
-    "verified (suspect: analyzer gamma(T) quadratic vs the plant's gamma at T_IVC ~385 K)"))
 @pytest.mark.parametrize("controller", ["adaptive", "combined"])
 def test_loops_hold_true_ca50_with_a_compression_ratio_spread(controller):
     for r in _spread_rows(controller):
@@ -88,6 +84,27 @@ def test_the_bounds_can_fail_without_the_estimates():
         fired = np.isfinite(cyl["ca50"])
         means.append(np.nanmean((cyl["analysed_ca50"] - cyl["ca50"])[fired]))
     assert max(abs(m) for m in means) > MEAN, means
+
+
+def test_the_gamma_offset_removes_the_compression_ratio_bias():
+    """The motored closure with the gamma offset fixed at 0 (the correlation alone) puts the
+    compression ratio 0.1-0.2 high on every cylinder: the plant's gamma is 0.004-0.008 above the
+    analysis' over 500-1000 K; fitting the offset (Klein and Eriksson 2005) removes the bias."""
+    from dualfuel_ros.sim.loop import run_loop
+    six = load_case(config_path("cases", "six_cylinder", "analyzer_balancing.yaml"))
+    six = dataclasses.replace(six, cylinder_variation={"compression_ratio": 0.3, "seed": 0},
+                              duration=0.3, changes=())
+    dev = draw_deviations(6, {"compression_ratio": 0.3}, 0)
+    true = np.array([17.0 + d.compression_ratio for d in dev])
+    bias = {}
+    for on in (False, True):
+        tr = run_loop(six, "adaptive", analyzer_options={"estimate_gamma": on}).traces
+        est = np.array([c["compression_ratio_estimate"][-1] for c in tr["cylinders"].values()])
+        offsets = np.array([c["gamma_offset"][-1] for c in tr["cylinders"].values()])
+        bias[on] = est - true
+        assert np.all(offsets == 0.0) if not on else np.all((offsets > 0.002) & (offsets < 0.02))
+    assert np.all(bias[False] > 0.1), bias
+    assert np.all(np.abs(bias[True]) < 0.1) and abs(np.mean(bias[True])) < 0.05, bias
 
 
 def test_wall_heat_scale_is_a_validated_case_key(tmp_path):

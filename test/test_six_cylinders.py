@@ -191,10 +191,6 @@ def test_every_cylinders_analysed_ca50_is_unbiased(analysed):
 
 
 @pytest.mark.graph
-@pytest.mark.xfail(strict=True, reason=(
-    "since issue 21's intake physics the analysed CA50 is biased about +0.07 CAD (compression-"
-    "ratio estimates 0.12-0.18 high), so the loop holds cylinder 6's true CA50 at -0.222 CAD "
-    "(min of its steady-state error), outside +-0.2; see test_analyzer_targets"))
 def test_every_cylinders_loop_holds_the_true_ca50(analysed):
     """The adaptive loop closed on each cylinder's analysed CA50 holds its true CA50 within 0.2."""
     _, m, tr, _ = analysed

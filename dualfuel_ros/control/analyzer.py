@@ -8,8 +8,9 @@ the two give the same analysed CA50 bit for bit.
 Per-cylinder estimation from the compression curve (Klein and Eriksson 2005; Tunestål 2009):
 
 - from the **motored** cycles (no fuel), kept in a buffer of the last :data:`MOTORED_MEMORY`:
-  the encoder's TDC offset (thermodynamic loss angle), the compression ratio (clearance volume)
-  and the heat-loss multiplier, all three by one least-squares closure of the first law
+  the encoder's TDC offset (thermodynamic loss angle), the compression ratio (clearance volume),
+  the heat-loss multiplier and an offset on gamma, all four by one least-squares closure of the
+  first law
   (:func:`~dualfuel_ros.control.combustion_analysis.fit_motored`), re-fitted at every motored
   cycle; the first estimate is made when :attr:`AnalyzerStep.tdc_cycles` motored cycles came, or
   at the first fired cycle if fewer came;
@@ -54,11 +55,15 @@ per-cycle fit on the end of combustion is noisy)."""
 TDC_LIMIT = 2.0
 """|TDC offset| above this, CAD, is refused as implausible."""
 
+GAMMA_OFFSET_LIMIT = 0.03
+"""|gamma offset| above this is refused as implausible (the correlation's own error is under
+0.01 over 300-2500 K; EGR and fuel vapour in the charge move it by a few thousandths)."""
+
 CR_LIMITS = (0.85, 1.15)
 """Plausible compression ratio, relative to the nominal one."""
 
 ESTIMATES = ("compression_ratio_estimate", "tdc_offset_estimate", "heat_loss_scale",
-             "polytropic_index", "peg_offset")
+             "gamma_offset", "polytropic_index", "peg_offset")
 """Per-cycle estimates of :class:`AnalyzerCycle` (topics engine/combustion/<name>)."""
 
 
@@ -95,18 +100,23 @@ class AnalyzerStep:
     tdc_offset : float
         Encoder zero minus true TDC used until (or instead of) the estimate, CAD.
     estimate_tdc : bool
-        Estimate TDC offset, compression ratio and heat-loss multiplier from motored cycles.
+        Estimate TDC offset, compression ratio, heat-loss multiplier and gamma offset from
+        motored cycles.
     tdc_cycles : int
         Motored cycles of the first estimate.
     full_scale : float
         Transducer full scale, bar.
     geometry : EngineGeometry
         Nominal geometry (the engine file's).
+    estimate_gamma : bool
+        Fit the gamma offset with the other three (False: it stays 0, the correlation alone,
+        and the compression ratio takes the correlation's error).
     """
 
     def __init__(self, method: str = "gross", peg: str = "polytropic", tdc_offset: float = 0.0,
                  estimate_tdc: bool = True, tdc_cycles: int = 2,
-                 full_scale: float = ca.FULL_SCALE, geometry: EngineGeometry = TABLE1):
+                 full_scale: float = ca.FULL_SCALE, geometry: EngineGeometry = TABLE1,
+                 estimate_gamma: bool = True):
         if method not in ca.METHODS:
             raise ValueError(f"method={method!r} must be one of {', '.join(ca.METHODS)}")
         if peg not in ca.PEG_METHODS:
@@ -115,6 +125,8 @@ class AnalyzerStep:
         self.tdc_offset = float(tdc_offset)
         self.compression_ratio = float(geometry.compression_ratio)
         self.heat_scale = 0.55
+        self.gamma_offset = 0.0
+        self.estimate_gamma = bool(estimate_gamma)
         self.polytropic_index = ca.PEG_EXPONENT
         self.combustion_loss = math.nan
         self.estimate_tdc = bool(estimate_tdc)
@@ -137,10 +149,10 @@ class AnalyzerStep:
 
     def _rebuild(self) -> None:
         self.grid = ca.AnalysisGrid(self.angles, self.tdc_offset, self.geometry,
-                                    self.compression_ratio)
+                                    self.compression_ratio, self.gamma_offset)
 
     def _estimate(self, events: list) -> None:
-        """Fit TDC offset, compression ratio and heat-loss multiplier on the motored buffer."""
+        """Fit TDC offset, CR, heat-loss multiplier and gamma offset on the motored buffer."""
         self.estimated = True
         if not self.motored:
             events.append(("warn", f"no motored cycle to estimate TDC from: using tdc_offset "
@@ -148,23 +160,25 @@ class AnalyzerStep:
                            {"tdc_offset": f"{self.tdc_offset:.3f}"}))
             return
         traces, p_map, t_est, speed = (np.array(x) for x in zip(*self.motored))
-        tdc, cr, scale, rms = ca.fit_motored(self.angles, traces, p_map, t_est, speed,
-                                             self.geometry, (self.tdc_offset,
-                                                             self.compression_ratio,
-                                                             self.heat_scale))
+        tdc, cr, scale, dgam, rms = ca.fit_motored(
+            self.angles, traces, p_map, t_est, speed, self.geometry,
+            (self.tdc_offset, self.compression_ratio, self.heat_scale, self.gamma_offset),
+            estimate_gamma=self.estimate_gamma)
         nominal = self.geometry.compression_ratio
         lo, hi = (nominal * c for c in CR_LIMITS)
         if not (math.isfinite(tdc) and abs(tdc) <= TDC_LIMIT and lo <= cr <= hi
-                and 0.05 <= scale <= 5.0):
+                and 0.05 <= scale <= 5.0 and abs(dgam) <= GAMMA_OFFSET_LIMIT):
             events.append(("warn", f"compression-curve estimate implausible (TDC {tdc!r} CAD, "
                            f"CR {cr!r}, heat-loss scale {scale!r}): keeping TDC offset "
                            f"{self.tdc_offset:+.3f} CAD, CR {self.compression_ratio:.3f}", {}))
             return
         self.tdc_offset, self.compression_ratio, self.heat_scale = tdc, cr, scale
+        self.gamma_offset = dgam
         self.fits += 1
         self._rebuild()
         events.append(("ok", f"TDC offset {tdc:+.3f} CAD, compression ratio {cr:.3f}, heat-loss "
-                       f"scale {scale:.3f} from {len(self.motored)} motored cycles",
+                       f"scale {scale:.3f}, gamma offset {dgam:+.4f} from {len(self.motored)} "
+                       "motored cycles",
                        {"tdc_offset": f"{tdc:.4f}", "compression_ratio": f"{cr:.4f}"}))
 
     def step(self, k: int, label: str, trace, p_ivc: float, t_ivc: float, speed: float,
@@ -228,5 +242,6 @@ class AnalyzerStep:
         nan = math.nan
         return {"compression_ratio_estimate": self.compression_ratio,
                 "tdc_offset_estimate": self.tdc_offset, "heat_loss_scale": self.heat_scale,
+                "gamma_offset": self.gamma_offset,
                 "polytropic_index": self.polytropic_index,
                 "peg_offset": result.offset if result is not None else nan}

@@ -11,7 +11,10 @@ ratios. Its thermodynamics are its own, on purpose not those of the plant:
    property tables (air: Heywood 1988 Table A.? / JANAF; products of a C_nH_1.8n fuel: Heywood
    1988 Figs. 4-9, 4-10), mixed by the mass fraction of products f = x_b / lambda (a lean burned
    mixture is its stoichiometric products plus excess air; Ceviz and Kaymaz 2005 show why the
-   lambda dependence matters for lean engines); gamma = c_p / (c_p - R).
+   lambda dependence matters for lean engines); gamma = c_p / (c_p - R), plus a per-cylinder
+   offset fitted on the motored cycles (:func:`fit_motored`; Klein and Eriksson 2005 fit the
+   compression's exponent with the clearance volume for the same reason: an error in gamma
+   goes into the compression ratio).
 2. **heat loss** (:func:`hohenberg_heat`): Hohenberg's correlation (Hohenberg 1979, SAE 790825)
    h = 130 V^-0.06 p^0.8 T^-0.4 (S_p + 1.4)^0.8 with a wall temperature the ECU assumes
    (:data:`T_WALL_ECU`), times a multiplier fitted on the motored cycles (the first law closes
@@ -177,12 +180,16 @@ class AnalysisGrid:
         Nominal slider-crank geometry.
     compression_ratio : float or None
         Estimated compression ratio (None: the geometry's).
+    gamma_offset : float
+        Estimated offset added to :func:`gamma_minus_one` everywhere the analysis uses gamma
+        (pegging, heat release; fitted on the motored cycles by :func:`fit_motored`), -.
     """
 
     angles: np.ndarray
     tdc_offset: float = 0.0
     geometry: EngineGeometry = TABLE1
     compression_ratio: float | None = None
+    gamma_offset: float = 0.0
     theta: np.ndarray = field(init=False)
     volume: np.ndarray = field(init=False)
 
@@ -263,7 +270,7 @@ def fit_polytropic(p, grid: AnalysisGrid, t_est: float):
         :data:`HR_WINDOW` (bar; the heat-loss term's reference).
     """
     t = t_est * grid.comp_ratio
-    n = 1.0 + gamma_minus_one(t)
+    n = 1.0 + gamma_minus_one(t) + grid.gamma_offset
     log_f = np.empty(t.size)
     log_f[0] = 0.0
     np.cumsum(-0.5 * (n[1:] + n[:-1]) * grid.comp_dlv, out=log_f[1:])
@@ -375,7 +382,7 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, sl
     vm5 = grid.vm5[steps]
     t = pm * vm5 * (1.0 / mass_r)
     pdv = pm * grid.dv5[steps]
-    dq = (pdv + vm5 * (p[1:] - p[:-1])) / gamma_minus_one(t, f) + pdv
+    dq = (pdv + vm5 * (p[1:] - p[:-1])) / (gamma_minus_one(t, f) + grid.gamma_offset) + pdv
     if method == "net":
         return dq, np.zeros_like(dq)
     wall = hohenberg_heat(np.maximum(pm, 1e-3), np.maximum(t, 50.0), grid, speed, steps)
@@ -565,7 +572,7 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         passes = range(2 if method == "gross" else 1)  # gamma's composition from pass 1
     f = 0.0
     for _ in passes:
-        net = work_terms / gamma_minus_one(t, f)
+        net = work_terms / (gamma_minus_one(t, f) + grid.gamma_offset)
         dq = net + base
         if method == "gross":
             k_fit = -(float(net[tail].sum()) + base_tail) / denom if denom > 0.0 else 0.0
@@ -614,12 +621,17 @@ def motored_residual(p_raw, grid: AnalysisGrid, p_map: float, t_est: float, spee
 
 
 def fit_motored(angles, traces, p_map, t_est, speed, geometry: EngineGeometry = TABLE1,
-                guess=(0.0, None, 0.55), iterations: int = 8) -> tuple:
-    """Estimate TDC offset, compression ratio and heat-loss multiplier from motored traces.
+                guess=(0.0, None, 0.55, 0.0), iterations: int = 8,
+                estimate_gamma: bool = True) -> tuple:
+    """Estimate TDC offset, compression ratio, heat-loss multiplier and gamma offset.
 
-    Gauss-Newton on the stacked :func:`motored_residual` of every trace, the Jacobian by
-    forward differences: the thermodynamic loss angle (TDC; Hohenberg 1976, Staś 1996) and the
-    clearance volume (Klein and Eriksson 2005; Tunestål 2009) from the same first-law closure.
+    Gauss-Newton on the stacked :func:`motored_residual` of every motored trace, the Jacobian
+    by forward differences: the thermodynamic loss angle (TDC; Hohenberg 1976, Staś 1996), the
+    clearance volume (Klein and Eriksson 2005; Tunestål 2009) and an offset on the charge's
+    gamma from :func:`gamma_minus_one` from the same first-law closure. Klein and
+    Eriksson (2005) fit the compression's polytropic exponent together with the clearance
+    volume because a fixed exponent puts its error into the compression ratio: here a gamma
+    0.005 too low makes the compression ratio 0.13-0.17 too high.
 
     Parameters
     ----------
@@ -631,38 +643,47 @@ def fit_motored(angles, traces, p_map, t_est, speed, geometry: EngineGeometry = 
         Manifold pressure (bar), charge-temperature estimate (K) and speed (rpm) per trace.
     geometry : EngineGeometry
         Nominal geometry.
-    guess : (float, float or None, float)
-        Starting TDC offset (CAD), compression ratio (None: nominal) and multiplier.
+    guess : (float, float or None, float, float)
+        Starting TDC offset (CAD), compression ratio (None: nominal), multiplier and gamma
+        offset.
     iterations : int
         Gauss-Newton iterations at most.
+    estimate_gamma : bool
+        Fit the gamma offset too (False: it stays at its guess).
 
     Returns
     -------
-    (tdc_offset, compression_ratio, heat_scale, rms) : floats
+    (tdc_offset, compression_ratio, heat_scale, gamma_offset, rms) : floats
         Estimates and the RMS of the final residual, J; NaN estimates when the fit fails.
     """
     x = np.array([guess[0], geometry.compression_ratio if guess[1] is None else guess[1],
-                  guess[2]], dtype=float)
-    steps = np.array([0.01, 0.02, 0.02])
+                  guess[2], guess[3] if len(guess) > 3 else 0.0], dtype=float)
+    free = 4 if estimate_gamma else 3
+    steps = np.array([0.01, 0.02, 0.02, 5e-4])
+    lo_step, hi_step = np.array([-0.5, -1.0, -0.3, -0.01]), np.array([0.5, 1.0, 0.3, 0.01])
+    tol = np.array([1e-4, 1e-3, 1e-3, 1e-5])
     traces = np.atleast_2d(np.asarray(traces, dtype=float))
     states = list(zip(*(np.broadcast_to(np.asarray(v, dtype=float), (traces.shape[0],))
                         for v in (p_map, t_est, speed))))
 
     def residual(params):
-        grid = AnalysisGrid(angles, params[0], geometry, params[1])
+        grid = AnalysisGrid(angles, params[0], geometry, params[1], params[3])
         return np.concatenate([motored_residual(tr, grid, *s, params[2])
                                for tr, s in zip(traces, states)])
 
     r0 = residual(x)
+    eye = np.eye(4)
     for _ in range(iterations):
-        jac = np.stack([(residual(x + np.eye(3)[j] * steps[j]) - r0) / steps[j]
-                        for j in range(3)], axis=1)
-        dx, *_ = np.linalg.lstsq(jac, -r0, rcond=None)
-        dx = np.clip(dx, [-0.5, -1.0, -0.3], [0.5, 1.0, 0.3])
+        jac = np.stack([(residual(x + eye[j] * steps[j]) - r0) / steps[j]
+                        for j in range(free)], axis=1)
+        dx = np.zeros(4)
+        dx[:free], *_ = np.linalg.lstsq(jac, -r0, rcond=None)
+        dx = np.clip(dx, lo_step, hi_step)
         x = x + dx
         r0 = residual(x)
-        if np.all(np.abs(dx) < [1e-4, 1e-3, 1e-3]):
+        if np.all(np.abs(dx) < tol):
             break
     if not np.all(np.isfinite(x)):
-        return math.nan, math.nan, math.nan, math.nan
-    return float(x[0]), float(x[1]), float(x[2]), float(np.sqrt(np.mean(r0 ** 2)))
+        return math.nan, math.nan, math.nan, math.nan, math.nan
+    return (float(x[0]), float(x[1]), float(x[2]), float(x[3]),
+            float(np.sqrt(np.mean(r0 ** 2))))

@@ -98,6 +98,8 @@ ANALYZER_ESTIMATE_INFO = {
     "tdc_offset_estimate": ("CAD", "encoder zero minus true TDC, estimated from the motored "
                                    "cycles"),
     "heat_loss_scale": ("-", "multiplier on the Hohenberg heat loss fitted on motored cycles"),
+    "gamma_offset": ("-", "offset on the analysis' gamma of the unburned charge fitted on "
+                          "motored cycles"),
     "polytropic_index": ("-", "polytropic index of the pegged compression"),
     "peg_offset": ("bar", "this cycle's pegging offset subtracted from the measured trace"),
 }

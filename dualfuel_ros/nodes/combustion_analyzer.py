@@ -12,8 +12,9 @@ per cycle on each output:
   (CAD aTDC), dp_max (bar/CAD), ringing_intensity (MW/m^2, Eng 2002): NaN where undefined
   (burn angles of a motored cycle, anything of an implausible trace);
 - /engine/combustion/{compression_ratio_estimate, tdc_offset_estimate (CAD), heat_loss_scale,
-  polytropic_index, peg_offset (bar)}: the cylinder's estimates from its compression curve
-  (the last two of this cycle's pegging fit, NaN when the cycle could not be analysed);
+  gamma_offset, polytropic_index, peg_offset (bar)}: the cylinder's estimates from its
+  compression curve (the last two of this cycle's pegging fit, NaN when the cycle could not be
+  analysed);
 - /engine/combustion/burned_fraction (Float64MultiArray): the burned-fraction curve, its layout
   label naming its crank grid (true CAD aTDC after the TDC correction); empty when undefined;
 - with ca50_source:=analyzer, /engine/ca50_measured: the analysed CA50, NaN for a cycle without

@@ -38,7 +38,8 @@ BURNED_FRACTION = "engine/combustion/burned_fraction"
 # the analyzer's per-cylinder estimates from the compression curve (Float64 per cycle)
 ANALYZER_ESTIMATES = {name: f"engine/combustion/{name}"
                       for name in ("compression_ratio_estimate", "tdc_offset_estimate",
-                                   "heat_loss_scale", "polytropic_index", "peg_offset")}
+                                   "heat_loss_scale", "gamma_offset", "polytropic_index",
+                                   "peg_offset")}
 CA50_REF = "control/ca50_ref"
 # the true trace's limit quantities (engine.limits): bar, bar/CAD, MW/m^2 (Eng 2002)
 P_MAX = "engine/p_max"
