@@ -22,6 +22,7 @@ $(STAMP): requirements.txt setup.py package.xml dualfuel_ros/control/builtin.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --use-pep517 -e .
+	$(BIN)/python -c "from dualfuel_ros.control.combustion_analysis import warm_kernels; warm_kernels()"
 	touch $(STAMP)
 
 report: $(STAMP)

@@ -305,3 +305,41 @@ def test_case_keys_of_the_pressure_sensor_and_the_ca50_source(tmp_path):
                           "plant.sensors.cylinder_pressure.gain=1: unknown key")):
         with pytest.raises(CaseError, match=re.escape(message)):
             parse_case({**doc, **bad}, "x.yaml")
+
+
+def test_compiled_analysis_equals_the_numpy_reference():
+    """control/analysis_kernel.py (numba) against the numpy code it replaces: two operating
+    points, motored then fired cycles, with the same AnalyzerStep in each process."""
+    import json
+    import os
+    import subprocess
+    import sys
+    code = (
+        "import json\n"
+        "from dualfuel_ros.control import combustion_analysis as ca\n"
+        "from dualfuel_ros.control.analyzer import AnalyzerStep\n"
+        "from dualfuel_ros.engine.plant import Demand, Engine, EngineConfig\n"
+        "out = [ca.warm_kernels()]\n"
+        "for speed, p_im, egr, soi in ((1200, 2.9, 0.0, -15.0), (1500, 4.3, 0.4, -12.0)):\n"
+        "    engine = Engine(Demand(speed=speed, p_im=p_im, egr=egr), EngineConfig(seed=3))\n"
+        "    for method in ('gross', 'net'):\n"
+        "        step = AnalyzerStep(method=method)\n"
+        "        for k in range(5):\n"
+        "            i, o = engine.run_cycle(soi)\n"
+        "            r = step.step(k, engine.pressure_sensor.label, o.pressure_measured, i.p_ivc,\n"
+        "                          i.t_ivc, i.speed, i.phi_di, i.phi_ng).result\n"
+        "            out.append([r.ca10, r.ca50, r.ca90, r.imep, r.p_max, r.dp_max, r.offset,\n"
+        "                        r.polytropic_index, r.ringing_intensity,\n"
+        "                        step.compression_ratio, step.gamma_offset])\n"
+        "print(json.dumps(out))\n")
+    runs = {}
+    for kernel in ("numba", "numpy"):
+        env = dict(os.environ, DUALFUEL_ANALYZER_KERNEL=kernel)
+        proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                              text=True, check=True)
+        runs[kernel] = json.loads(proc.stdout.splitlines()[-1])
+    assert runs["numba"][0] is True and runs["numpy"][0] is False  # which one ran
+    a, b = (np.array(runs[k][1:], dtype=float) for k in ("numba", "numpy"))
+    fired = np.r_[2:10, 12:20]  # each engine's first two cycles are motored
+    assert a.shape == (20, 11) and np.all(np.isfinite(a[fired, :4]))
+    assert np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True), np.nanmax(np.abs(a - b), axis=0)

@@ -211,13 +211,14 @@ class AnalyzerStep:
             grid = self._grid(label)
         except ValueError as exc:
             return AnalyzerCycle(None, f"cycle {k}: {exc}", fired, self._estimates(None))
-        if not all(math.isfinite(v) and v > 0 for v in (p_ivc, t_ivc, speed)):
+        if not (0.0 < p_ivc < math.inf and 0.0 < t_ivc < math.inf
+                and 0.0 < speed < math.inf):  # NaN fails too
             return AnalyzerCycle(None, f"cycle {k}: IVC state not usable (p_ivc {p_ivc!r}, "
                                  f"t_ivc {t_ivc!r}, speed {speed!r})", fired,
                                  self._estimates(None))
-        usable = trace.shape == grid.angles.shape and bool(np.all(np.isfinite(trace)))
         if self.estimate_tdc:
-            if not fired and usable:
+            if not fired and trace.shape == grid.angles.shape and bool(
+                    np.all(np.isfinite(trace))):
                 self.motored.append((trace, p_ivc, t_ivc, speed))
                 if self.estimated or len(self.motored) >= self.tdc_cycles:
                     self._estimate(events)

@@ -64,8 +64,9 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dualfuel_ros.control import analysis_kernel as _ak
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
-from dualfuel_ros.engine.limits import ringing_intensity
+from dualfuel_ros.engine.limits import RINGING_BETA, RINGING_GAMMA, RINGING_R
 
 METHODS = ("gross", "net", "rassweiler_withrow")
 """Heat-release methods of :func:`apparent_heat_release`."""
@@ -120,6 +121,9 @@ CP_AIR = tuple(float(c) for c in np.polyfit(_T_TABLE, _CP_AIR, 2))
 CP_PRODUCTS = tuple(float(c) for c in np.polyfit(_T_TABLE, _CP_PRODUCTS, 2))
 """c_p(T) of the frozen stoichiometric products of C_nH_1.8n (diesel) and CH4 alike,
 J/(kg K): quadratic fitted to the products' curve of Heywood 1988, Figs. 4-9 and 4-10."""
+
+_CP_ARRAYS = (np.array(CP_AIR), np.array(CP_PRODUCTS))
+_LEVELS = np.array([0.1, 0.5, 0.9])
 
 POLYTROPIC_CHECK = (1.2, 1.5)
 """Plausible range of the pegging fit's polytropic exponent (Brunt and Pond 1997): outside it
@@ -215,7 +219,9 @@ class AnalysisGrid:
         area = g.wall_area(0.5 * (theta[1:] + theta[:-1]))
         # Hohenberg: h A dt = 130 V^-0.06 p^0.8 T^-0.4 (S_p + 1.4)^0.8 A dtheta / (6 N)
         set_(self, "hohenberg", 130.0 * self.v_mid ** -0.06 * area * step / 6.0)
+        set_(self, "hohenberg_v", self.hohenberg * self.vm5 ** -0.4)
         set_(self, "v_ivc", float(g.volume(g.theta_ivc)))
+        set_(self, "displacement", float(self.geometry.displacement))
         lo, hi = (int(i) for i in np.searchsorted(theta, PEG_WINDOW))
         set_(self, "peg", slice(lo, max(hi, lo + 2 * INDEX_SPAN)))
         vp = v[self.peg]
@@ -233,6 +239,8 @@ class AnalysisGrid:
         set_(self, "hr", slice(lo, hi))
         th = theta[lo:hi]
         set_(self, "hr_keep", int(np.searchsorted(th, HR_WINDOW[1], side="right")))
+        set_(self, "theta_hr", th[:self.hr_keep].copy())
+        set_(self, "volume_hr", v[lo:hi][:self.hr_keep].copy())
         mid = 0.5 * (th[1:] + th[:-1])
         set_(self, "tail", (mid >= TAIL_WINDOW[0]) & (mid <= TAIL_WINDOW[1]))
         comp = slice(self.peg.start, hi)  # pegging fit and motored reference
@@ -240,6 +248,22 @@ class AnalysisGrid:
         set_(self, "comp_ratio", (self.v_ivc / v[comp]) ** 0.35)
         set_(self, "comp_dlv", np.diff(np.log(v[comp])))
         set_(self, "hr_in_comp", slice(lo - comp.start, hi - comp.start))
+
+
+def _power(p, e):
+    """((p[1:] + p[:-1]) / 2)^e by numpy's vectorised log and exp (p > 0)."""
+    out = p[1:] + p[:-1]
+    out *= 0.5
+    np.log(out, out=out)
+    out *= e
+    return np.exp(out, out=out)
+
+
+def _ringing(dp_max: float, p_max: float, t_max: float, speed: float) -> float:
+    """engine.limits.ringing_intensity (Eng 2002) for one cycle's scalars, MW/m^2."""
+    dpdt = max(dp_max, 0.0) * 1e5 * 6.0 * speed
+    c = math.sqrt(RINGING_GAMMA * RINGING_R * t_max) if t_max >= 0.0 else math.nan
+    return (RINGING_BETA * dpdt) ** 2 / (2.0 * RINGING_GAMMA * p_max * 1e5) * c * 1e-6
 
 
 def fit_polytropic(p, grid: AnalysisGrid, t_est: float):
@@ -269,13 +293,22 @@ def fit_polytropic(p, grid: AnalysisGrid, t_est: float):
         motored pressure K F on the samples from the window's start to the end of
         :data:`HR_WINDOW` (bar; the heat-loss term's reference).
     """
+    m = grid.peg.stop - grid.peg.start
+    kern = _ak.kernels()
+    if kern is not None:  # the same fit compiled (analysis_kernel.peg_fit)
+        p_mot = np.empty(grid.comp_ratio.size)
+        a2, a1, a0 = CP_AIR
+        off, k, n = kern["peg_fit"](np.asarray(p, dtype=float), grid.comp.start, m,
+                                    grid.comp_ratio, grid.comp_dlv, float(t_est), a2, a1, a0,
+                                    grid.gamma_offset, R_CHARGE, INDEX_SPAN,
+                                    grid.peg_log_v_ratio, p_mot)
+        return off, k, n, p_mot
     t = t_est * grid.comp_ratio
     n = 1.0 + gamma_minus_one(t) + grid.gamma_offset
     log_f = np.empty(t.size)
     log_f[0] = 0.0
     np.cumsum(-0.5 * (n[1:] + n[:-1]) * grid.comp_dlv, out=log_f[1:])
     f = np.exp(log_f)
-    m = grid.peg.stop - grid.peg.start
     x, y = f[:m], p[grid.peg]
     sx, sy, sxx, sxy = float(x.sum()), float(y.sum()), float(x @ x), float(x @ y)
     k = (m * sxy - sx * sy) / (m * sxx - sx * sx)
@@ -312,6 +345,11 @@ def smooth_window(p, grid: AnalysisGrid, sl: slice, offset: float = 0.0):
     (Brunt and Emtage 1997: filter before differentiating).
     """
     h = grid.kernel.size // 2
+    kern = _ak.kernels()
+    if kern is not None:
+        out = np.empty(sl.stop - sl.start)
+        kern["smooth"](p, sl.start, sl.stop, grid.kernel.size, float(offset), out)
+        return out
     return np.correlate(p[sl.start - h:sl.stop + h], grid.kernel, mode="valid") - offset
 
 
@@ -502,15 +540,22 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     p_raw = np.asarray(p_meas, dtype=float)
     if p_raw.shape != grid.angles.shape:
         return _refuse(f"trace has {p_raw.size} samples, its grid {grid.angles.size}")
-    if not all(math.isfinite(x) and x > 0.0 for x in (p_map, t_est, speed)):
+    if not (0.0 < p_map < math.inf and 0.0 < t_est < math.inf
+            and 0.0 < speed < math.inf):  # NaN fails too
         return _refuse(f"IVC state not usable (p_ivc {p_map!r}, t_ivc {t_est!r}, "
                        f"speed {speed!r})")
-    top, bottom = float(p_raw.max()), float(p_raw.min())
+    kern = _ak.kernels()
+    if kern is not None:
+        top, bottom, at_top, dot_pv = kern["trace_stats"](p_raw, grid.trapezoid)
+    else:
+        top, bottom = float(p_raw.max()), float(p_raw.min())
     if not (math.isfinite(top) and math.isfinite(bottom)):
         return _refuse("trace holds NaN or inf samples")
     if top - bottom < FLAT_RANGE:
         return _refuse(f"flatline: trace spans only {top - bottom:.2f} bar")
-    at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
+    if kern is None:
+        at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
+        dot_pv = float(np.dot(p_raw, grid.trapezoid))
     if top >= full_scale or at_top > 3:
         return _refuse(f"saturated: {at_top} samples at {top:.2f} bar")
     off, k_poly, n, p_mot = fit_polytropic(p_raw, grid, t_est)
@@ -520,22 +565,27 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     hr = grid.hr
     p = smooth_window(p_raw, grid, hr, off)
     n_lo, n_hi = POLYTROPIC_CHECK
-    if not (p.min() > 0.0 and k_poly > 0.0 and n_lo <= n <= n_hi):  # NaN fails too
+    keep = grid.hr_keep
+    if kern is not None:
+        low, i_max, dp_top, pv_max = kern["window_stats"](p, keep, grid.volume_hr)
+    else:
+        low = p.min()
+    if not (low > 0.0 and k_poly > 0.0 and n_lo <= n <= n_hi):  # NaN fails too
         return _refuse(f"implausible compression after pegging (offset {off:+.2f} bar, "
                        f"exponent {n:.3f}): pegging or TDC wrong", offset=off,
                        polytropic_index=n)
-    keep = grid.hr_keep
-    i_max = int(np.argmax(p[:keep]))
-    theta = grid.theta[hr][:keep]
-    dp = p[1:keep] - p[:keep - 1]
-    work = float(np.dot(p_raw, grid.trapezoid)) - off * grid.dv_total
-    known = dict(imep=work / grid.geometry.displacement, p_max=float(p[i_max]),
-                 theta_p_max=float(theta[i_max]), dp_max=float(dp.max()) / grid.step,
+    if kern is None:
+        i_max = int(np.argmax(p[:keep]))
+        dp_top = float(np.max(p[1:keep] - p[:keep - 1]))
+        pv_max = float(np.max(p[:keep] * grid.volume_hr))
+    theta = grid.theta_hr
+    work = dot_pv - off * grid.dv_total
+    known = dict(imep=work / grid.displacement, p_max=float(p[i_max]),
+                 theta_p_max=float(theta[i_max]), dp_max=dp_top / grid.step,
                  offset=off, polytropic_index=n)
     # ringing intensity (Eng 2002) with T_max from the ideal gas at the trapped mass of IVC
-    t_max = float(np.max(p[:keep] * grid.volume[hr][:keep])) * t_est / (p_map * grid.v_ivc)
-    known["ringing_intensity"] = float(ringing_intensity(known["dp_max"], known["p_max"], t_max,
-                                                         speed))
+    t_max = pv_max * t_est / (p_map * grid.v_ivc)
+    known["ringing_intensity"] = _ringing(known["dp_max"], known["p_max"], t_max, speed)
     if not fired:
         return _refuse("motored cycle (no fuel)", **known)
     mass_r = p_map * 1e5 * grid.v_ivc / t_est
@@ -546,8 +596,18 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     tail = grid.tail
     # p / p_mot - 1, p_mot the pegging fit's compression continued: Woschni's pressure rise
     pm_mot = p_mot[grid.hr_in_comp]
-    rise = np.maximum((p[1:] + p[:-1]) / (pm_mot[1:] + pm_mot[:-1]) - 1.0, 0.0)
-    if method == "rassweiler_withrow":
+    if kern is not None and method in ("gross", "net"):  # the passes below compiled
+        steps = slice(hr.start, hr.stop - 1)
+        sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
+        xb = np.empty(keep)
+        j0, j_end, q_total, k_comb = kern["release"](
+            p, pm_mot, grid.vm5[steps], grid.dv5[steps], grid.hohenberg[steps],
+            heat_scale * (sp + 1.4) ** 0.8 / speed, tail, mass_r, lam, keep,
+            _CP_ARRAYS[0], _CP_ARRAYS[1], R_CHARGE, T_WALL_ECU, grid.gamma_offset,
+            method == "gross", combustion_loss, combustion_weight, q, xb,
+            _power(p, 0.4), grid.hohenberg_v[steps])
+        passes = ()
+    elif method == "rassweiler_withrow":
         dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
         passes = ()
     else:
@@ -564,6 +624,7 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
             wall = hohenberg_heat(np.maximum(pm, 1e-3), np.maximum(t, 50.0), grid, speed, steps)
             wall *= heat_scale
             base = pdv + wall
+            rise = np.maximum((p[1:] + p[:-1]) / (pm_mot[1:] + pm_mot[:-1]) - 1.0, 0.0)
             comb = wall * rise
             denom = float(comb[tail].sum())
             base_tail = float(base[tail].sum())
@@ -586,17 +647,23 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         f[:keep - 1] = 0.5 * (xb[1:] + xb[:-1])
         f *= 1.0 / lam
         np.minimum(f, 1.0, out=f)
-    if not passes:
+    if method == "rassweiler_withrow":
         np.add.accumulate(dq, out=q[1:])
         xb, j0, j_end, q_total = _burned_fraction(q[:keep].copy())
     known.update(q_total=q_total, combustion_loss=k_comb)
     if q_total < MIN_RELEASE:
         return _refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
-    crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
+    if kern is not None:
+        angles = np.empty(3)
+        crossings = kern["crossings"](theta, xb, _LEVELS, angles)
+    else:
+        crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
     if crossings != 1:
         return _refuse(f"burned fraction does not rise through 0.5 once ({crossings} "
                        "crossings)", **known)
-    ca10, ca50, ca90 = crossing_angles(theta, xb, (0.1, 0.5, 0.9))
+    if kern is None:
+        angles = crossing_angles(theta, xb, _LEVELS)
+    ca10, ca50, ca90 = angles
     qk = q[:keep] - q[j0]
     return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90),
                          theta=theta, burned_fraction=xb, heat_release=qk, **known)
@@ -687,3 +754,21 @@ def fit_motored(angles, traces, p_map, t_est, speed, geometry: EngineGeometry = 
         return math.nan, math.nan, math.nan, math.nan, math.nan
     return (float(x[0]), float(x[1]), float(x[2]), float(x[3]),
             float(np.sqrt(np.mean(r0 ** 2))))
+
+
+def warm_kernels() -> bool:
+    """Compile (or load from numba's disk cache) the compiled analysis before the first cycle.
+
+    Analyses a synthetic fired trace (a polytropic compression with a Wiebe-shaped pressure
+    rise) on the default encoder grid, so that every kernel of
+    :mod:`~dualfuel_ros.control.analysis_kernel` gets the argument types of a real cycle.
+    Returns True when the compiled kernels are in use (False: the numpy reference runs).
+    """
+    if _ak.kernels() is None:
+        return False
+    angles = np.arange(-148.2, 136.61, 0.2)
+    grid = AnalysisGrid(angles)
+    x = np.clip((grid.theta + 5.0) / 40.0, 0.0, None)
+    p = 3.0 * (grid.v_ivc / grid.volume) ** 1.36 * (1.0 + 1.5 * (1.0 - np.exp(-6.9 * x ** 2)))
+    analyse_cycle(p, grid, 3.0, 380.0, 1200.0)
+    return all(len(_ak.kernels()[name].signatures) > 0 for name in _ak._KERNELS)

@@ -108,6 +108,9 @@ class CombustionAnalyzerNode(Node):
         self.subs.append(CycleSubscription(self, Float64MultiArray,
                                            topics.CYLINDER_PRESSURE_MEASURED, self._on_trace))
         self.invalid = 0
+        # compile (or load from the disk cache) the analysis now, while the graph starts, not at
+        # the first cycle; the subscriptions above queue what arrives meanwhile
+        ca.warm_kernels()
         self.health = Health(self)
         self.health.set("ok", f"waiting for {topics.CYLINDER_PRESSURE_MEASURED}",
                         tdc_offset=f"{tdc_offset:.3f}")
