@@ -240,8 +240,8 @@ def build_parser() -> argparse.ArgumentParser:
                    "generate from the virtual engine")
     p.add_argument("--box", choices=list(calibrate_boxes()), default="table2",
                    help="ranges of the generated data set and the shipped file written: table2 = "
-                   "the paper's Table 2 (config/params/model_calibrated.yaml, the paper's "
-                   "Fig. 4), "
+                   "the paper's Table 2 with the SOIs that phase our engine at CA50 2-14 CAD "
+                   "(config/params/model_calibrated.yaml, the paper's Fig. 4), "
                    "operating = the range the engine reaches in the cases "
                    "(config/params/model_operating.yaml, the nodes' default)")
     p.add_argument("--points", type=_positive_int, default=1054,
@@ -260,8 +260,7 @@ def build_parser() -> argparse.ArgumentParser:
                    default=None, help="fit written to the parameter file (default: the --box's: "
                    "table2 gradient-descent, operating levenberg-marquardt)")
     p.add_argument("--objective", choices=["soc+ca50", "ca50"], default=None,
-                   help="fit objective of the written fit (default: the --box's: table2 soc+ca50, "
-                   "operating ca50)")
+                   help="fit objective of the written fit (default: the --box's: ca50 for both)")
     p.add_argument("--max-iter", type=_positive_int, default=20000,
                    help="gradient-descent iterations")
     p.set_defaults(func=_cmd_calibrate)

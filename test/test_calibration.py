@@ -90,11 +90,13 @@ def test_calibrate_command_on_a_small_plant_data_set(tmp_path, capsys):
     coeffs = load_coefficients(params)
     summary = json.loads((tmp_path / "cal" / "calibration.json").read_text())
     assert summary["points"] == 60 and summary["holdout_points"] == 12
-    assert coeffs.x_r_mean == pytest.approx(summary["methods"]["gradient-descent/soc+ca50"]["coefficients"]["x_r_mean"])
+    written = summary["methods"][summary["written"]]
+    assert summary["written"] == "gradient-descent/ca50"    # the table2 box's fit (the default box)
+    assert coeffs.x_r_mean == pytest.approx(written["coefficients"]["x_r_mean"])
     for fig in ("fig4a_soc_parity.png", "fig4b_ca50_parity.png"):
         assert (tmp_path / "cal" / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # a fit beats the paper's coefficients on our engine
-    fitted = summary["methods"]["levenberg-marquardt/soc+ca50"]["all"]["ca50_sd"]
+    fitted = written["all"]["ca50_sd"]
     assert fitted < summary["methods"]["paper-table3"]["all"]["ca50_sd"]
     # the CSV round-trips as a user's data file
     data = cal.read_dataset(tmp_path / "cal" / "calibration_data.csv")

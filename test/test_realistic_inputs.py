@@ -97,12 +97,6 @@ def test_egr_estimate_errors_at_zero_egr_no_stall(bias):
             assert np.max(np.abs(e)) <= 0.1, (controller, bias, start, e)
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "issue 21's intake physics + regenerated table2 calibration: the feedforward's error at "
-    "case 4 condition 1 (EGR 0, 4-5 s) is -1.502 CAD with NO EGR bias (bias -0.05 is clipped "
-    "to EGR 0: -1.502; -0.02: -1.502; +0.05: -1.886), beyond +-1.5; Table A's SOIs outside "
-    "Table 2's range and Eqn 22 without speed (notes/limits.md). 9-10 s: -0.069/+0.311/"
-    "+0.026/-0.448, within the band"))
 @pytest.mark.parametrize("bias", [-0.05, -0.02, 0.05])
 def test_egr_estimate_errors_at_zero_egr_feedforward_band(bias):
     """Case 4 with an EGR-estimate bias: the feedforward (open loop) within +-1.5 CAD."""

@@ -53,7 +53,14 @@ PLANT_SIGNALS = WIDE_SIGNALS + CYLINDER_SIGNALS
 
 LAGGED = {"ca50": "ca50_measured", "soi_applied": "soi", "p_max": "p_max", "dp_max": "dp_max",
           "ringing_intensity": "ringing_intensity"}
-"""Signals the controllers read from the previous cycle: signal -> field of CycleOutputs."""
+"""Signals the controllers read from the previous cycle: signal -> field of CycleOutputs.
+
+With ``ca50_source: analyzer`` the limit quantities (:data:`LIMIT_SIGNALS`) come from the
+analyzer's result instead, as the graph's controllers then read ``engine/combustion/*``
+(``limit_source: analyzer``, ros.graph)."""
+
+LIMIT_SIGNALS = ("p_max", "dp_max", "ringing_intensity")
+"""The limit supervisor's inputs (engine.limits.LIMIT_NAMES)."""
 
 
 def run_controllers(case: Case, controller: str) -> list[str]:
@@ -147,7 +154,8 @@ def cylinder_trace_keys() -> tuple:
             *(k for k in ctrl if not k.startswith("soi_")))
 
 
-ANALYSED = ("ca10", "ca50", "ca90", "imep", "p_max", "theta_p_max", "dp_max")
+ANALYSED = ("ca10", "ca50", "ca90", "imep", "p_max", "theta_p_max", "dp_max",
+            "ringing_intensity")
 """Results of the combustion analyzer, traced as ``analysed_<name>``."""
 
 ANALYZER_TRACES = tuple(f"analysed_{n}" for n in ANALYSED) + ESTIMATES
@@ -242,6 +250,7 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
     per = {c: {k: [] for k in cylinder_trace_keys() + (ANALYZER_TRACES if analyzers else ())}
            for c in cylinders}
     last = {c: None for c in cylinders}
+    analysed_limits = {c: None for c in cylinders}   # the analyzer's, with ca50_source analyzer
     warnings = 0
     while True:
         k = engine.index
@@ -268,6 +277,8 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
             sig = dict(signals, p_ivc=float(i.p_ivc), t_ivc=float(i.t_ivc))
             for name, attr in LAGGED.items():
                 sig[name] = None if last[c] is None else float(getattr(last[c], attr))
+            if analyzers:
+                sig.update(analysed_limits[c] or dict.fromkeys(LIMIT_SIGNALS))
             for name, step in steps[c]:
                 needed, _ = step.inputs()
                 soi, level, _ = step.step(k, {n: sig[n] for n in needed})
@@ -302,6 +313,7 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
                 for name in ANALYSED:
                     row[f"analysed_{name}"].append(float(getattr(r, name)) if r is not None
                                                    else math.nan)
+                analysed_limits[c] = {n: row[f"analysed_{n}"][-1] for n in LIMIT_SIGNALS}
                 for name, value in a.estimates.items():
                     row[name].append(float(value))
             last[c] = out

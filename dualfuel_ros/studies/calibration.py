@@ -58,22 +58,40 @@ SOIs that put CA50 at 6-12 CAD aTDC over these points lie between -14 and +2 CAD
 between -10 and -1), not Table 2's -20 to -10. Speed, fuelling and EGR keep Table 2's ranges,
 widened by 100 rpm each way for speed steps."""
 
+TABLE2_ENGINE_RANGES = {**TABLE2_RANGES, "soi_cad": (-20.0, 6.0)}
+"""Table 2's box as the paper's procedure samples it on OUR engine: the SOI range reaches from
+Table 2's -20 to +6 CAD aTDC, and only the SOIs whose CA50 lands in :data:`TABLE2_CA50_WINDOW`
+are kept (``generate_dataset(ca50_window=...)``). The paper's Table 2 gives the ranges of its
+simulations; its -20 to -10 CAD are the SOIs that phase ITS engine, not ours: over Table 2's
+box our engine puts CA50 at about -8 to +5 CAD aTDC with them (and 78 % of them beyond the
+250 bar limit), while Table A's cases run at SOI -10 to -1 for CA50 8. With the window the kept
+SOIs span about -17 to +4.4 CAD (the +6 bound does not bind; -20 does not either)."""
+
+TABLE2_CA50_WINDOW = (2.0, 14.0)
+"""CA50 window (CAD aTDC) of the ``table2`` data set: the phasing the engine is run at, around
+the cases' references (8 in Table A, 2-12 in the limits case) up to the retard a limit
+supervisor asks for; beyond it the engine is not operated."""
+
 CALIBRATIONS = {
-    "table2": {"ranges": TABLE2_RANGES, "file": CALIBRATION_FILES["table2"],
-               "method": "gradient-descent", "objective": "soc+ca50"},
+    "table2": {"ranges": TABLE2_ENGINE_RANGES, "ca50_window": TABLE2_CA50_WINDOW,
+               "file": CALIBRATION_FILES["table2"],
+               "method": "gradient-descent", "objective": "ca50"},
     "operating": {"ranges": OPERATING_RANGES, "file": CALIBRATION_FILES["operating"],
                   "method": "levenberg-marquardt", "objective": "ca50"},
 }
-"""Named calibrations: the box their data set spans, the shipped parameter file each writes
-(``config/params/<file>``) and the fit written to it. ``table2`` reproduces the paper's
-calibration (Fig. 4, Table 4: gradient descent, SOC and CA50 errors together). ``operating`` is
-the nodes' default and serves the feedforward law, which inverts Eqn 22 as a whole: it fits the
-CA50 error alone (the paper's own objective), by Levenberg-Marquardt, because the SOC-and-CA50
-fit cannot follow our engine's burn, whose duration in CAD grows with speed and dilution while
-Eqn 22's burn term has no speed in it (at Table A case 6's second point, 1500 rpm, EGR 0.5, it
-misses CA50 by 2 CAD). The price is an SOC split (Eqn 21) that is not physical: the ignition
-term absorbs part of the burn. Gradient descent does not converge on that objective in 20000
-iterations. ``paper`` (model_paper.yaml, Table 3 exactly) is not fitted."""
+"""Named calibrations: the box their data set spans (and, for ``table2``, the CA50 window its
+points must land in), the shipped parameter file each writes (``config/params/<file>``) and the
+fit written to it. ``table2`` reproduces the paper's calibration: Table 2's box sampled where our
+engine runs (:data:`TABLE2_ENGINE_RANGES`), batch gradient descent on the CA50 RMSE (the paper's
+Fig. 3 and its stated objective), 20000 iterations. ``operating`` is the nodes' default: the
+operating box, CA50 error by Levenberg-Marquardt. Both fit the CA50 error alone because the
+feedforward law inverts Eqn 22 as a whole, and Eqn 22's burn term has no speed in it while our
+engine's burn duration in CAD grows with speed and dilution: a fit of SOC and CA50 errors
+together (``--objective soc+ca50``) keeps the SOC split (Eqn 21) physical but misses Table A
+case 6's second point (1500 rpm, EGR 0.5) by +2.1 CAD even on the windowed data set. The price of
+the CA50 objective is an SOC split that is not physical (the ignition term absorbs part of the
+burn: SOC error SD about 1.4 CAD against the paper's 0.30). ``paper`` (model_paper.yaml, Table 3
+exactly) is not fitted."""
 
 
 PAPER_ERRORS = {"soc_sd": 0.2999, "soc_max": 1.4852, "ca50_sd": 0.5317, "ca50_max": 2.1902}
@@ -98,7 +116,7 @@ the points it drops (beyond the limits, or phi_DI + phi_NG > 1)."""
 
 def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, progress=None,
                      ranges: dict | None = None, limits: dict | None = None,
-                     engine: str = DEFAULT_ENGINE) -> dict:
+                     engine: str = DEFAULT_ENGINE, ca50_window: tuple | None = None) -> dict:
     """Steady-state plant data at ``n_points`` seeded Latin-hypercube points over ``ranges``.
 
     ``ranges`` defaults to Table 2's (:data:`TABLE2_RANGES`). A point is dropped when its total
@@ -107,6 +125,9 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
     (default: the Table 1 engine file's, ``config/engines/table1.yaml``: peak pressure,
     pressure-rise rate, ringing intensity); further draws (seeds ``seed`` + 1, ...) replace the
     dropped points until ``n_points`` are kept or :data:`MAX_DRAW_ROUNDS` draws are used.
+    With ``ca50_window`` (lo, hi), CAD aTDC, a point whose CA50 lies outside it is dropped too
+    (counted under ``"ca50_window"``): the SOI is then drawn over a wide range and the kept SOIs
+    are those that phase the engine where it is run (:data:`TABLE2_ENGINE`).
     The counts are returned under ``"dropped"`` (not a data column). ``engine`` is the engine
     file the plant runs (geometry, wall temperature, limits).
     """
@@ -121,7 +142,8 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
     hi = np.array([ranges[k][1] for k in names])
     kept = {k: [] for k in cal.DATA_COLUMNS}
     counts = {"generated": 0, "phi_total": 0, "no_ignition": 0,
-              **{name: 0 for name in lim.LIMIT_NAMES}, "kept": 0, "unused": 0}
+              **{name: 0 for name in lim.LIMIT_NAMES}, "ca50_window": 0, "kept": 0,
+              "unused": 0}
     n_kept = 0
     for draw in range(MAX_DRAW_ROUNDS):
         u = qmc.LatinHypercube(d=len(names), seed=seed + draw).random(n_points)
@@ -141,6 +163,10 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
                 over = ~bad & (st[name] > limits[name])
                 counts[name] += int(over.sum())
                 bad |= over
+            if ca50_window is not None:
+                outside = ~bad & ((st["ca50"] < ca50_window[0]) | (st["ca50"] > ca50_window[1]))
+                counts["ca50_window"] += int(outside.sum())
+                bad |= outside
             valid = np.flatnonzero(~bad)
             ok = valid[:max(n_points - n_kept, 0)]
             counts["unused"] += len(valid) - len(ok)   # valid, beyond the n_points needed
@@ -156,7 +182,8 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
             break
     data = {k: np.concatenate(v) for k, v in kept.items()}
     counts["kept"] = n_kept
-    data["dropped"] = {**counts, "limits": limits}
+    data["dropped"] = {**counts, "limits": limits,
+                       "window": None if ca50_window is None else list(ca50_window)}
     return data
 
 
@@ -245,10 +272,16 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     timings = {}
     t0 = time.perf_counter()
     if data_csv is None:
-        data = generate_dataset(n_points, seed, progress=progress, ranges=ranges, engine=engine)
+        window = spec.get("ca50_window")
+        data = generate_dataset(n_points, seed, progress=progress, ranges=ranges, engine=engine,
+                                ca50_window=window)
         dropped = data.pop("dropped")
         csv_path = cal.write_dataset(data, out_dir / "calibration_data.csv")
         where = "Table 2" if box == "table2" else f"the {box} box"
+        if window:
+            lo, hi = ranges["soi_cad"]
+            where += (f" (SOI {lo:g} to {hi:g} CAD, kept where CA50 is within "
+                      f"{window[0]:g}-{window[1]:g} CAD aTDC)")
         source = (f"virtual engine, {len(data['soc_cad'])} Latin-hypercube points over {where}, "
                   f"seed {seed}")
     else:
@@ -283,9 +316,18 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
             if progress else None
         t0 = time.perf_counter()
         kwargs = {"max_iter": max_iter, "progress": report} if name == "gradient-descent" else {}
-        fit = FIT_METHODS[name](train, PAPER_TABLE3, obj, geometry=geometry, **kwargs)
+        try:
+            fit = FIT_METHODS[name](train, PAPER_TABLE3, obj, geometry=geometry, **kwargs)
+            coeffs = fit.coeffs.__class__(**{**fit.coeffs.as_dict(), "x_r_mean": x_r_mean})
+        except ValueError as exc:   # left the coefficients' valid range (e.g. k_c <= 1)
+            if (obj, name) == (objective, method):
+                raise
+            timings[f"{key}_s"] = time.perf_counter() - t0
+            methods[key] = {"method": name, "objective": obj, "failed": str(exc)}
+            if progress:
+                progress.say(f"{key}: no valid coefficient set ({exc})")
+            continue
         timings[f"{key}_s"] = time.perf_counter() - t0
-        coeffs = fit.coeffs.__class__(**{**fit.coeffs.as_dict(), "x_r_mean": x_r_mean})
         fits[key] = coeffs
         methods[key] = {"method": fit.method, "objective": obj, "iterations": fit.iterations,
                         "train_rmse": fit.rmse,
@@ -355,6 +397,10 @@ def render_markdown(summary: dict) -> str:
     p = summary["paper_errors"]
     rows = []
     for key, m in summary["methods"].items():
+        if m.get("failed"):
+            rows.append([m["method"], m["objective"], "-", "no valid set: " + m["failed"],
+                         "", "", ""])
+            continue
         for part in ("train", "holdout", "all"):
             e = m.get(part)
             if e:
@@ -380,7 +426,9 @@ def render_markdown(summary: dict) -> str:
                 f"ignition, {d['p_max']} beyond p_max {lim['p_max']:g} bar, {d['dp_max']} beyond "
                 f"dp_max {lim['dp_max']:g} bar/CAD, {d['ringing_intensity']} beyond ringing "
                 f"intensity {lim['ringing_intensity']:g} MW/m^2 (each under its first reason; "
-                "the engine's limits, engine.limits).\n")
+                "the engine's limits, engine.limits)"
+                + (f", {d['ca50_window']} with CA50 outside {d['window'][0]:g}-"
+                   f"{d['window'][1]:g} CAD aTDC" if d.get("window") else "") + ".\n")
     else:
         kept = "".join(f"Warning: {w}.\n" for w in summary.get("warnings") or [])
     return (f"# Calibration of the CA50 model\n\nData: {summary['source']}.\n{kept}"

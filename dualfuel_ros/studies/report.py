@@ -292,7 +292,8 @@ def render(results, traces, cal, paper, coeffs, quick, seconds) -> str:
     table2 = load_coefficients(config_path("params", CALIBRATION_FILES["table2"]))
     shipped = load_coefficients(cal["params_file"]) == table2
     lines += [md.replace("## ", "### "), "",
-              "This is the paper's calibration, over Table 2's box (`calibration: table2`). "
+              "This is the paper's calibration, over Table 2's box with the SOIs that phase our "
+              "engine at CA50 2-14 CAD aTDC (`calibration: table2`; README, Calibration). "
               "The shipped `config/params/model_calibrated.yaml` is "
               + ("identical to the calibration above." if shipped else
                  "NOT identical to the calibration above (a --quick report calibrates on fewer "
