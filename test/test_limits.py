@@ -80,6 +80,48 @@ def test_supervisor_retards_fast_and_advances_slowly():
     assert s.reference(after_one + 5.0) == after_one + 5.0  # a later reference is not bounded
 
 
+@pytest.mark.unit
+def test_predictive_bound_approaches_a_limit_from_below():
+    """A synthetic engine whose peak pressure rises 3.3 %/CAD as CA50 advances (the median at
+    Table A's points): the reference steps from 12 to 2 CAD; with the measured CA50 the bound
+    stops CA50 before any cycle exceeds 200 bar and closes in on 0.99 of the limit. Without
+    CA50 (the reactive law alone) the first cycle at the new reference exceeds it."""
+    def p_max(ca50):
+        return 180.0 * math.exp(0.033 * (12.0 - ca50))
+
+    for with_ca50 in (True, False):
+        s = LimitSupervisor({"p_max": 200.0})
+        ca50, seen = 12.0, []
+        s.reference(12.0)
+        for _ in range(30):
+            s.update({"p_max": p_max(ca50), "dp_max": 5.0, "ringing_intensity": 1.0},
+                     ca50=ca50 if with_ca50 else None)
+            ca50 = s.reference(2.0)       # the controllers place CA50 at the bounded reference
+            seen.append(p_max(ca50))
+        if with_ca50:
+            assert max(seen) <= 200.0 and seen[-1] > 0.98 * 200.0, seen
+            assert s.limit == pytest.approx(ca50)
+        else:
+            assert seen[0] > 200.0
+
+
+@pytest.mark.loop
+@pytest.mark.parametrize("controller", ["adaptive", "combined", "feedforward"])
+def test_an_advancing_reference_is_stopped_before_the_limit(controller):
+    """p_max_hold's operating point, limit 230 bar, reference 12 then 2 CAD aTDC at 2 s: the
+    predictive bound keeps every fired cycle from the step on at or below the limit (the
+    reactive law alone let 3 cycles through, up to 258 bar) and holds within 5 % of it."""
+    case = load_case(config_path("cases", "limits", "p_max_hold.yaml"))
+    step = dataclasses.replace(case.changes[0], at=2.0, values={"ca50_ref": 2.0})
+    case = dataclasses.replace(case, limits={**case.limits, "p_max": 230.0}, duration=4.0,
+                               initial={**case.initial, "ca50_ref": 12.0}, changes=(step,))
+    tr, fired = _loop(case, controller)
+    after = fired & (tr["time"] >= 2.0)
+    assert np.all(tr["p_max"][after] <= 230.0), tr["p_max"][after]
+    end = fired & (tr["time"] > 3.5)
+    assert np.all(tr["p_max"][end] >= 0.95 * 230.0) and np.all(tr["ca50"][end] < 8.0)
+
+
 def _loop(case, controller):
     tr = run_loop(case, controller).traces
     return tr, np.isfinite(tr["ca50"])

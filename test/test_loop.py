@@ -151,20 +151,22 @@ def test_the_loop_runs_the_analyzer_as_the_ca50_source():
 
 @pytest.mark.graph
 def test_limit_supervisor_on_the_analyzer_gives_identical_traces(tmp_path):
-    """ca50_source: analyzer with limits: the supervisor reads the analyzer's p_max, dp_max and
-    ringing intensity (the graph's limit_source: analyzer) in the loop too; it acts (the bound
-    is set) and loop and graph agree bit for bit."""
+    """ca50_source: analyzer with limits: the supervisor reads the analyzer's p_max, dp_max,
+    ringing intensity and CA50 (the graph's limit_source: analyzer) in the loop too; it acts
+    (the bound is set) and loop and graph agree bit for bit, for a controller that reads CA50
+    itself (adaptive) and one whose CA50 input only the supervisor adds (feedforward)."""
     import dataclasses
     from dualfuel_ros.ros.run import traces_from_bag
     case = load_case(config_path("cases", "analyzer", "case1.yaml"))
     case = dataclasses.replace(case, name="analyzer_limits", duration=2.0, changes=(),
-                               controllers=("adaptive",), shadow=False,
+                               controllers=("adaptive", "feedforward"), shadow=False,
                                limits={"p_max": 170.0, "dp_max": 15.0, "ringing_intensity": 5.0})
     _run_graph(case, tmp_path)
-    graph = traces_from_bag(tmp_path / "bag" / "adaptive")
-    loop = run_loop(case, "adaptive").traces
-    assert np.isfinite(loop["ca50_limit"]).sum() > 5          # the supervisor acted
-    assert not np.array_equal(loop["analysed_p_max"], loop["p_max"], equal_nan=True)
-    for key in ("ca50_limit", "soi", "ca50", "ca50_measured", "p_max", "analysed_p_max",
-                "analysed_dp_max", "analysed_ringing_intensity"):
-        assert np.array_equal(graph[key], loop[key], equal_nan=True), key
+    for controller in case.controllers:
+        graph = traces_from_bag(tmp_path / "bag" / controller)
+        loop = run_loop(case, controller).traces
+        assert np.isfinite(loop["ca50_limit"]).sum() > 5          # the supervisor acted
+        assert not np.array_equal(loop["analysed_p_max"], loop["p_max"], equal_nan=True)
+        for key in ("ca50_limit", "soi", "ca50", "ca50_measured", "p_max", "analysed_p_max",
+                    "analysed_dp_max", "analysed_ringing_intensity"):
+            assert np.array_equal(graph[key], loop[key], equal_nan=True), (controller, key)

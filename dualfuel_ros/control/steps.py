@@ -76,9 +76,10 @@ class ControllerStep:
     def inputs(self) -> tuple[tuple, dict]:
         """(signal names, signal -> lag) of the cycle this controller needs."""
         names, lags = tuple(self.INPUTS), dict(self.LAGS)
-        if self.limit_supervisor is not None:
-            names += LIMIT_NAMES
-            lags.update({n: 1 for n in LIMIT_NAMES})
+        if self.limit_supervisor is not None:   # the previous cycle's quantities and CA50
+            extra = tuple(n for n in (*LIMIT_NAMES, "ca50") if n not in names)
+            names += extra
+            lags.update({n: 1 for n in extra})
         return names, lags
 
     def step(self, k: int, named: dict) -> tuple[float, str, str]:
@@ -89,7 +90,8 @@ class ControllerStep:
         named = dict(named)
         sup = self.limit_supervisor
         if sup is not None:
-            sup.update({n: named.pop(n, None) for n in LIMIT_NAMES})
+            ca50 = named.get("ca50") if "ca50" in self.INPUTS else named.pop("ca50", None)
+            sup.update({n: named.pop(n, None) for n in LIMIT_NAMES}, ca50=ca50)
             if named.get("ca50_ref") is not None:
                 named["ca50_ref"] = sup.reference(float(named["ca50_ref"]))
         soi, level, message = self.compute(k, named)

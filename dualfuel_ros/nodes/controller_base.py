@@ -90,8 +90,9 @@ class SoiControllerNode(Node):
                                  "sensor) or analyzer (engine/combustion/*)",
                                  ("sensor", "analyzer"))
         if bool_param(self, "limit_supervisor", False, "bound the reference by the engine's "
-                      "limits (limits.*) from the measured engine/p_max, dp_max and "
-                      "ringing_intensity: fast retard, slow advance; the driving controller "
+                      "limits (limits.*) from the measured engine/p_max, dp_max, "
+                      "ringing_intensity and CA50: fast retard, slow advance and a predictive "
+                      "bound; the driving controller "
                       "publishes the bound on control/ca50_limit"):
             self.step.supervise(limits)
             if self.drive:

@@ -70,6 +70,23 @@ def table_a_sweep(cycles: int = 8) -> list[dict]:
     return rows
 
 
+def sensitivities(rows: list[dict]) -> dict:
+    """Fraction per CAD by which each limit quantity rises when CA50 advances, over the sweep.
+
+    For each quantity, d ln x / d(-CA50) between neighbouring :data:`CA50_TARGETS` at every row
+    of :func:`table_a_sweep`; returns ``{name: (smallest, largest, median)}`` (1/CAD). The
+    largest values are the limit supervisor's predictive model
+    (``control.limit_supervisor.SENSITIVITY``).
+    """
+    ca50 = np.array(CA50_TARGETS)
+    out = {}
+    for name in limits.LIMIT_NAMES:
+        local = np.concatenate([-np.diff(np.log(r[name])) / np.diff(ca50) for r in rows])
+        local = local[np.isfinite(local)]
+        out[name] = (float(local.min()), float(local.max()), float(np.median(local)))
+    return out
+
+
 def earliest_feasible(row: dict, lim: dict) -> float:
     """Earliest CA50 target of the sweep inside every limit (NaN if none)."""
     ok = ~limits.beyond({n: row[n] for n in limits.LIMIT_NAMES}, lim)
