@@ -8,10 +8,11 @@ point (the one learned at EGR 0.5 applied at 0.2); with the model-error map over
 (control/combined.py, ModelErrorMap) the offset at EGR 0.2 is the map's there, and it meets its
 targets like the others. The cases pin exact sensors (the 0.1-CAD settling band is below the
 default sensors' noise).
-mixed_ramp_down and egr_step_down are not asserted since the intake-charge physics of issue 21
-(T_IVC 376-395 K at Table A's points): their first conditions (start-up at EGR 0.4 and 0.5, the
-`operating` calibration) settle 14 and 12 cycles after the first fired cycle (target 5);
-REPORT.md lists them as misses with their numbers.
+The start-ups at EGR 0.4-0.5 (egr_step_down, mixed_ramp_down, egr_step_speed_step) settled 12,
+14 and 12 cycles after the first fired cycle on issue 21's intake physics with the drift rate's
+decay phi = 0.5 (the EGR estimate converges by about 0.72-0.75 of its last move per cycle after
+the start); with the default phi = 0.7 they settle in 5 or fewer (docs/controllers.md, "How the
+combined law's defaults were chosen").
 """
 
 import pytest
@@ -22,9 +23,10 @@ from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.loop
 
-ASSERTED = ("boost_ramp_down", "boost_step", "phi_di_step", "reference_steps",
-            "speed_ramp_down", "t_im_ramp_down", "t_im_step")
-NOT_ASSERTED = ("egr_step_down", "mixed_ramp_down")
+ASSERTED = ("boost_ramp_down", "boost_step", "egr_step_down", "egr_step_speed_step",
+            "mixed_ramp_down", "phi_di_step", "reference_steps", "speed_ramp_down",
+            "t_im_ramp_down", "t_im_step")
+NOT_ASSERTED = ()
 
 
 def test_the_unseen_folder_holds_the_asserted_cases_and_the_listed_misses():

@@ -90,7 +90,7 @@ change of the model error that the measured operating point does not show (an un
 disturbance) is followed with the slow K_inf. The paper's adaptive law (Eqns 39-41) is the
 special case K = 1 without feedforward: all of the measured error is taken each cycle.
 
-The rate state's defaults (phi = 0.5, rho_s = 3) and the measurements behind them are in
+The rate state's defaults (phi = 0.7, rho_s = 3) and the measurements behind them are in
 docs/controllers.md, "How the combined law's defaults were chosen".
 
 The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
@@ -187,7 +187,7 @@ class FilterSettings:
     noise_sd: float = 0.5
     drift_sd: float = 0.02
     model_change_gain: float = 8.0
-    rate_decay: float = 0.5
+    rate_decay: float = 0.7
     rate_change_gain: float = 3.0
     initial_sd: float = 1.0
     outlier_gate: float = 4.0

@@ -1,0 +1,144 @@
+"""The measurements behind the combined law's defaults, rerunnable.
+
+docs/controllers.md, "How the combined law's defaults were chosen", quotes this command:
+
+    python -m dualfuel_ros.studies.combined_tuning --decay 0.5 0.7 [--seeds 8] [--workers 2]
+
+For each drift-rate decay phi (``FilterSettings.rate_decay``; everything else at its default),
+through the graph's loop without ROS (``sim/loop.py``, the graph bit for bit):
+
+- every condition of Table A's cases 1-6 and of ``config/cases/unseen/`` (exact sensors) against
+  the combined law's targets (+-0.1 CAD steady-state error, settled within 5 cycles after a
+  ramp, overshoot at most 0.5 CAD): the conditions that miss, with their numbers;
+- the noise test (``noise.yaml``, CA50 noise 0.5 CAD, exact inputs; 6 s as test_combined_loop):
+  SD and mean of the true CA50 error from 1 s on;
+- ``noise_realistic.yaml`` (CA50 noise 0.5 CAD and the default IVC and O2 sensors) with seeds
+  0 .. ``--seeds`` - 1: the combined law's SD and mean, and its SD over the adaptive law's in
+  the same run (each driving alone);
+- with ``--variability``: the variability tests' SD ratios to the feedforward's (20-s runs);
+- with ``--sensors``: ``unseen/egr_step_speed_step`` with the default sensors (its ``sensors:
+  ideal`` pin removed) and with exact sensors but the O2 sensors' default 0.1-s lag alone.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+
+import numpy as np
+
+from dualfuel_ros.cases import case_document, load_case, parse_case
+from dualfuel_ros.control.combined import FilterSettings
+from dualfuel_ros.resources import config_path
+from dualfuel_ros.sim.loop import run_loop
+from dualfuel_ros.sim.metrics import run_metrics
+from dualfuel_ros.studies import combined as cr
+
+SENSOR_VARIANTS = {
+    "default": {},
+    "o2_lag": {"default": "ideal", **{s: {"lag": 0.1} for s in ("o2_ambient", "o2_intake",
+                                                                "o2_exhaust")}},
+}
+"""``plant.sensors`` of the ``--sensors`` runs."""
+
+
+def _case(name: str, sensors=None, **changes):
+    parts = name.split("/")
+    case = load_case(config_path("cases", *parts[:-1], f"{parts[-1]}.yaml"))
+    if sensors is not None:
+        doc = case_document(case)
+        doc.setdefault("plant", {})["sensors"] = sensors
+        case = parse_case(doc, case.path)
+    return dataclasses.replace(case, **changes)
+
+
+def _run(case, controller: str, decay: float | None) -> dict:
+    alone = dataclasses.replace(case, controllers=(controller,), shadow=False)
+    options = None if decay is None or controller != "combined" else \
+        {"combined": {"settings": FilterSettings(rate_decay=decay)}}
+    return run_loop(alone, controller, step_options=options).traces
+
+
+def _late(tr: dict) -> np.ndarray:
+    ok = np.isfinite(tr["ca50"]) & (tr["time"] >= cr.LATE)
+    return (tr["ca50"] - tr["ca50_ref"])[ok]
+
+
+def _job(job):
+    kind, name, decay, seed = job
+    if kind == "targets":
+        case = _case(name, SENSOR_VARIANTS.get(seed))
+        tr = _run(case, "combined", decay)
+        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
+                        np.isfinite(tr["ca50"]), case)
+        misses = []
+        for i, cond in enumerate(m["conditions"]):
+            v = cr.condition_targets(i, cond, case, tr)
+            if not v["met"]:
+                sse = cond["steady_state_error"]
+                label = name if seed is None else f"{name} ({seed} sensors)"
+                misses.append(f"{label} condition {i + 1}: error {sse['min']:+.3f} .. "
+                              f"{sse['max']:+.3f}, settled {v['after']} after the ramp, "
+                              f"overshoot {cond['overshoot']:.3f}")
+        return kind, name, misses
+    if kind == "noise":
+        e = _late(_run(_case("noise", duration=6.0), "combined", decay))
+        return kind, name, (float(np.std(e)), float(np.mean(e)))
+    if kind == "realistic":
+        case = _case("noise_realistic", seed=seed)
+        e = _late(_run(case, "combined", decay))
+        a = _late(_run(case, "adaptive", None))
+        return kind, seed, (float(np.std(e)), float(np.mean(e)), float(np.std(e) / np.std(a)))
+    case = _case(name)
+    sd = {c: float(np.std(_late(_run(case, c, decay)))) for c in ("feedforward", "combined")}
+    return kind, name, sd["combined"] / sd["feedforward"]
+
+
+def jobs(decay: float, seeds: int, variability: bool, sensors: bool = False) -> list:
+    """Return the runs of one setting: (kind, case name, decay, seed or sensor variant)."""
+    names = [f"case{i}" for i in range(1, 7)] + [f"{cr.UNSEEN_FOLDER}/{c.name}"
+                                                 for c in cr.unseen_cases()]
+    out = [("targets", n, decay, None) for n in names] + [("noise", "noise", decay, None)]
+    out += [("realistic", "noise_realistic", decay, s) for s in range(seeds)]
+    if variability:
+        out += [("variability", n, decay, None) for n in cr.VARIABILITY_CASES]
+    if sensors:
+        out += [("targets", f"{cr.UNSEEN_FOLDER}/egr_step_speed_step", decay, v)
+                for v in SENSOR_VARIANTS]
+    return out
+
+
+def main(argv=None) -> int:
+    """Run the settings and print what each gives."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--decay", type=float, nargs="+", default=[FilterSettings().rate_decay])
+    p.add_argument("--seeds", type=int, default=8)
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--variability", action="store_true")
+    p.add_argument("--sensors", action="store_true")
+    a = p.parse_args(argv)
+    with multiprocessing.Pool(a.workers) as pool:
+        for decay in a.decay:
+            res = pool.map(_job, jobs(decay, a.seeds, a.variability, a.sensors))
+            print(f"== rate_decay {decay:g}")
+            misses = [m for kind, _, r in res if kind == "targets" for m in r]
+            print(f"  conditions missing a target: {len(misses)}")
+            for m in misses:
+                print(f"    {m}")
+            for kind, name, r in res:
+                if kind == "noise":
+                    print(f"  noise test: SD {r[0]:.3f}, mean {r[1]:+.3f} CAD")
+                elif kind == "variability":
+                    print(f"  {name}: SD ratio to the feedforward {r:.4f}")
+            rows = [r for kind, _, r in res if kind == "realistic"]
+            if rows:
+                print("  noise_realistic seeds 0-%d: SD %s (max %.3f), mean %s, SD/adaptive max "
+                      "%.3f" % (len(rows) - 1, " ".join(f"{r[0]:.3f}" for r in rows),
+                                max(r[0] for r in rows), " ".join(f"{r[1]:+.3f}" for r in rows),
+                                max(r[2] for r in rows)))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
