@@ -124,7 +124,7 @@ def _cmd_bench(args) -> int:
     progress = Progress("bench")
     if args.only == "live":
         results = benchmark.run_live(args.out, args.realtime_cycles or (250 if args.quick
-                                                                        else 2500),
+                                                                        else 500),
                                      progress=progress)
         print(benchmark.live_table(results))
         print(f"saved {args.out} ({progress.elapsed():.0f} s)")
@@ -170,7 +170,8 @@ def _cmd_echo(args) -> int:
 
 def _cmd_live(args) -> int:
     from dualfuel_ros.ros.live import serve
-    return serve(args.namespace, port=args.port, host=args.host, duration=args.duration)
+    return serve(args.namespace, port=args.port, host=args.host, duration=args.duration,
+                 nice=args.nice)
 
 
 def _cmd_record(args) -> int:
@@ -364,7 +365,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="JSON file (default out/bench/bench.json)")
     p.add_argument("--only", choices=["live"], default=None,
                    help="live: only the real-time SOI delays without and with --live and a "
-                   "subscribed Foxglove client (2500 cycles each, --quick 250, or "
+                   "subscribed Foxglove client (10 runs of 500 cycles, --quick 250, or "
                    "--realtime-cycles)")
     p.set_defaults(func=_cmd_bench)
 
@@ -394,6 +395,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="serve the graph run with dualfuel run --namespace NS (its topics "
                    "/NS/..., plus /diagnostics); default: every topic of the domain")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
+    p.add_argument("--nice", type=int, choices=range(0, 20), metavar="N", default=0,
+                   help="lower this process's CPU priority by N (os.nice; 0-19, default 0; "
+                   "dualfuel run --live uses 10) so that the graph's processes run first")
     p.set_defaults(func=_cmd_live)
 
     p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")

@@ -264,3 +264,72 @@ def test_port_in_use_is_one_line_and_status_2():
         code, out = proc.wait(120), proc.stdout.read()
     assert code == 2, out
     assert "cannot serve on 127.0.0.1" in out and "Traceback" not in out
+
+
+def test_dds_reader_only_while_a_client_subscribes():
+    """No client: the graph's writer has no extra reader. A subscribed client adds one (shared by
+    a second, stalled client, which does not hold up the first); it goes when both leave."""
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from std_msgs.msg import Float64
+    ctx = Context()
+    rclpy.init(context=ctx)
+    stop_event = threading.Event()
+    bridge = spinner = executor = None
+    try:
+        ecu = rclpy.create_node("ecu_like", context=ctx)
+        pub = ecu.create_publisher(Float64, "/engine/ca50", 10)
+        bridge = live.LiveBridge("", port=0, context=ctx)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(ecu)
+        executor.add_node(bridge)
+
+        def spin():
+            n = 0
+            while not stop_event.is_set():
+                executor.spin_once(timeout_sec=0.02)
+                n += 1
+                if n % 2 == 0:
+                    pub.publish(Float64(data=float(n)))
+
+        spinner = threading.Thread(target=spin, daemon=True)
+        spinner.start()
+
+        def wait_for(cond, timeout=30):
+            deadline = time.monotonic() + timeout
+            while not cond() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            return cond()
+
+        assert wait_for(lambda: "/engine/ca50" in bridge.channels)
+        time.sleep(1.0)  # several discovery and flush periods
+        assert pub.get_subscription_count() == 0 and "/engine/ca50" not in bridge.subs
+
+        async def clients():
+            first = Client(await connect(bridge.port))
+            assert await first.pump(lambda: "/engine/ca50" in first.channels, 30)
+            await first.subscribe("/engine/ca50")
+            assert await first.pump(lambda: len(first.values.get("/engine/ca50", [])) >= 3, 30)
+            assert pub.get_subscription_count() == 1
+            stalled = Client(await connect(bridge.port, max_queue=1))
+            assert await stalled.pump(lambda: "/engine/ca50" in stalled.channels, 30)
+            await stalled.subscribe("/engine/ca50")  # and never reads again
+            n0 = len(first.values["/engine/ca50"])
+            assert await first.pump(lambda: len(first.values["/engine/ca50"]) >= n0 + 20, 60)
+            assert pub.get_subscription_count() == 1
+            await first.ws.close()
+            stalled.ws.transport.abort()  # a client that vanishes without a close handshake
+
+        asyncio.run(clients())
+        assert wait_for(lambda: pub.get_subscription_count() == 0)
+        assert "/engine/ca50" not in bridge.subs
+    finally:
+        stop_event.set()
+        if spinner is not None:
+            spinner.join(10)
+        if bridge is not None:
+            bridge.close()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=ctx)

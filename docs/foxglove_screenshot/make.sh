@@ -5,7 +5,7 @@
 set -eu
 OUT=$(realpath -m "$1"); CASE=${2:-config/cases/case1.yaml}
 HERE=$(cd "$(dirname "$0")" && pwd); VIEWER=${VIEWER:-/tmp/foxglove-viewer}
-PORT=${PORT:-18766}; RELAY_PORT=${RELAY_PORT:-18767}; HTTP_PORT=${HTTP_PORT:-18000}
+PORT=${PORT:-18766}; HTTP_PORT=${HTTP_PORT:-18000}
 mkdir -p "$VIEWER/www" && cd "$VIEWER/www"
 cp "$HERE/index.html" "$HERE/main.js" . && cp "$HERE/shot.js" "$VIEWER/" && cp "$HERE/../../config/foxglove/dualfuel.json" .
 ln -sfn "$VIEWER/node_modules/@foxglove/studio-base/assets" assets
@@ -17,11 +17,9 @@ HTTP=$!
 .venv/bin/dualfuel live --port "$PORT" > "$VIEWER/live.log" 2>&1 &
 LIVE=$!
 until grep -q "serving ws://" "$VIEWER/live.log"; do sleep 0.5; done
-.venv/bin/python "$HERE/relay.py" "$RELAY_PORT" "ws://127.0.0.1:$PORT" > "$VIEWER/relay.log" 2>&1 &
-RELAY=$!
 rm -f "$OUT.ready"
 (cd "$VIEWER" && node "$VIEWER/shot.js" \
-  "http://127.0.0.1:$HTTP_PORT/index.html?ds=foxglove-websocket&ds.url=ws://127.0.0.1:$RELAY_PORT" \
+  "http://127.0.0.1:$HTTP_PORT/index.html?ds=foxglove-websocket&ds.url=ws://127.0.0.1:$PORT" \
   "$OUT" 200 > "$VIEWER/shot.log" 2>&1) &
 SHOT=$!
 until [ -f "$OUT.ready" ]; do sleep 1; done   # the viewer is up and connected
@@ -29,5 +27,5 @@ until [ -f "$OUT.ready" ]; do sleep 1; done   # the viewer is up and connected
 .venv/bin/python "$HERE/setparam.py" "$PORT" 1.0 120 "$VIEWER/run.log" > "$VIEWER/setparam.log" 2>&1 &
 .venv/bin/dualfuel run "$CASE" --realtime --out "$VIEWER/run" > "$VIEWER/run.log" 2>&1
 wait $SHOT || true
-kill $RELAY $HTTP; kill -INT $LIVE; wait $LIVE || true
+kill $HTTP; kill -INT $LIVE; wait $LIVE || true
 echo "screenshots: ${OUT%.png}_<i>.png every 5 s (the run: $VIEWER/run.log)"

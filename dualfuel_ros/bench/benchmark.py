@@ -6,12 +6,14 @@ with the ratio measured in this run; the table is also saved as JSON.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import math
 import os
 import platform
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -303,88 +305,140 @@ def graph(case, **kwargs) -> dict:
 
 
 class WatchingClient:
-    """A Foxglove WebSocket client in its own thread that subscribes to every channel and reads.
+    """A Foxglove client (:mod:`dualfuel_ros.bench.watch`) subscribed to every channel.
 
-    What a user's Foxglove does during ``dualfuel run --live``; :attr:`messages` counts the
-    message-data frames received. It runs in the benchmark's process, beside the in-process
-    graph, so it also competes for that process's interpreter lock: the measured cost is an
-    upper bound of what a client in another process (a browser) adds. A context manager:
-    entering connects (retrying until the server listens), leaving disconnects.
+    A context manager: entering connects (retrying until the server listens); leaving
+    disconnects and fills :attr:`messages`, :attr:`channels`, :attr:`cpu_s`.
+
+    With ``in_process=False`` (a user's Foxglove) it is its own process; with ``True`` a thread
+    of the benchmark's process, beside the in-process graph, competing for its interpreter lock
+    (the arrangement measured before the client moved out; kept to show that cause).
     """
 
-    def __init__(self, port: int):
+    def __init__(self, port: int, in_process: bool = False):
         import threading
-        self.port, self.messages, self.channels = port, 0, 0
+        self.port, self.in_process = port, in_process
+        self.messages, self.channels, self.cpu_s = 0, 0, float("nan")
+        self._counts: dict = {}
         self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._main, daemon=True)
+        self._thread = self._proc = None
 
     def __enter__(self):
-        self._thread.start()
+        import threading
+        if self.in_process:
+            self._thread = threading.Thread(target=self._main, daemon=True)
+            self._thread.start()
+        else:
+            self._proc = subprocess.Popen([sys.executable, "-m", "dualfuel_ros.bench.watch",
+                                           str(self.port)], stdout=subprocess.PIPE,
+                                          stdin=subprocess.DEVNULL, text=True)
         return self
 
     def __exit__(self, *exc):
-        self._stop.set()
-        self._thread.join(10)
+        if self._thread is not None:
+            self._stop.set()
+            self._thread.join(10)
+        else:
+            self._proc.send_signal(signal.SIGINT)
+            try:
+                out, _ = self._proc.communicate(timeout=20)
+                self._counts = json.loads(out.strip().splitlines()[-1])
+            except (subprocess.TimeoutExpired, ValueError, IndexError):
+                self._proc.kill()
+                self._proc.communicate()
+        self.messages = int(self._counts.get("messages", 0))
+        self.channels = int(self._counts.get("channels", 0))
+        self.cpu_s = float(self._counts.get("cpu_s", float("nan")))
 
     def _main(self):
         import asyncio
-        asyncio.run(self._session())
 
-    async def _session(self):
-        import asyncio
+        from dualfuel_ros.bench.watch import session
 
-        import websockets
-        deadline = time.monotonic() + 60
-        while True:
-            try:
-                ws = await websockets.connect(f"ws://127.0.0.1:{self.port}",
-                                              subprotocols=["foxglove.sdk.v1"], max_size=None)
-                break
-            except OSError:
-                if time.monotonic() > deadline:
-                    return
-                await asyncio.sleep(0.1)
-        subscribed = set()
-        async with ws:
-            while not self._stop.is_set():
-                try:
-                    raw = await asyncio.wait_for(ws.recv(), 0.2)
-                except asyncio.TimeoutError:
-                    continue
-                except websockets.ConnectionClosed:
-                    return
-                if isinstance(raw, bytes):
-                    self.messages += 1
-                    continue
-                doc = json.loads(raw)
-                if doc.get("op") == "advertise":
-                    new = [c for c in doc["channels"] if c["id"] not in subscribed]
-                    subscribed |= {c["id"] for c in new}
-                    self.channels = len(subscribed)
-                    await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
-                        {"id": c["id"], "channelId": c["id"]} for c in new]}))
+        async def run():
+            stop = asyncio.Event()
+
+            async def watch_flag():
+                while not self._stop.is_set():
+                    await asyncio.sleep(0.1)
+                stop.set()
+
+            flag = asyncio.create_task(watch_flag())
+            await session(self.port, stop, self._counts)
+            await flag
+        asyncio.run(run())
 
 
-def realtime_with_live(seconds: float) -> dict:
+def _cpu_seconds(pid: int) -> float:
+    """CPU seconds (user + system, every thread) process ``pid`` has used so far; nan if gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return float("nan")
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+LIVE_ARRANGEMENTS = {
+    "without": "the graph alone",
+    "server": "dualfuel live beside it (own process, nice 10), no client",
+    "client": "dualfuel live and a Foxglove client in its own process (the target)",
+    "client_in_process": "dualfuel live and the client as a thread of the graph's process",
+}
+"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph)."""
+
+
+def _live_run(case, arrangement: str, processes: bool = False) -> dict:
+    from dualfuel_ros.ros.live import LiveProcess
+    load = os.getloadavg()[0]
+    if arrangement == "without":
+        out = graph(case, realtime=True, processes=processes)
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            with LiveProcess(0, log=Path(tmp) / "live.log") as server:
+                cpu0 = _cpu_seconds(server.proc.pid)
+                client = (WatchingClient(server.port, arrangement == "client_in_process")
+                          if arrangement != "server" else contextlib.nullcontext())
+                t0 = time.monotonic()
+                with client:
+                    out = graph(case, realtime=True, processes=processes)
+                wall = time.monotonic() - t0
+                out["server_cpu_share"] = (_cpu_seconds(server.proc.pid) - cpu0) / wall
+        if arrangement != "server":
+            out.update(client_messages=client.messages, client_channels=client.channels)
+            if not client.in_process:
+                out["client_cpu_share"] = client.cpu_s / wall
+    out["load_average"] = round((load + os.getloadavg()[0]) / 2, 2)
+    return out
+
+
+def realtime_with_live(seconds: float, rounds: int = 2, processes: bool = True) -> dict:
     """SOI delays in real time at 1500 rpm without and with the Foxglove server and a client.
 
-    The same run twice: the graph alone, then with ``dualfuel live`` in its own process (as
-    ``dualfuel run --live`` starts it) and a :class:`WatchingClient` subscribed to every
-    channel. Returns both runs' figures and the ratios with/without of p50 and p99.
+    ``rounds`` times, in turn, the arrangements of :data:`LIVE_ARRANGEMENTS` (so that a change
+    of the machine's load falls on all of them alike); with ``processes`` also one round of
+    ``without`` and ``client`` with ``--processes`` (every ECU node its own process). Returns
+    each run's figures (``runs[arrangement]``: a list), the medians over the rounds of p50 and
+    p99 (``median[arrangement]``) and their ratios to ``without`` (``ratio[arrangement]``;
+    ``client`` is the target's). Each run also holds the live server's and the client process's
+    CPU use (fraction of one core over the run) and the load average during it.
     """
-    from dualfuel_ros.ros.live import LiveProcess
     case = bench_case(seconds, speed=1500.0)
-    out = {"without": graph(case, realtime=True)}
-    with tempfile.TemporaryDirectory() as tmp:
-        with LiveProcess(0, log=Path(tmp) / "live.log") as server, \
-                WatchingClient(server.port) as client:
-            out["with_live"] = graph(case, realtime=True)
-            out["with_live"].update(client_messages=client.messages,
-                                    client_channels=client.channels)
-    for q in ("p50", "p99"):
-        key = f"soi_delay_{q}_ms"
-        if key in out["without"] and key in out["with_live"]:
-            out[f"{q}_ratio"] = out["with_live"][key] / out["without"][key]
+    runs: dict[str, list] = {a: [] for a in LIVE_ARRANGEMENTS}
+    for _ in range(rounds):
+        for arrangement in LIVE_ARRANGEMENTS:
+            runs[arrangement].append(_live_run(case, arrangement))
+    if processes:
+        for arrangement in ("without", "client"):
+            runs[f"processes_{arrangement}"] = [_live_run(case, arrangement, processes=True)]
+    out = {"seconds": seconds, "rounds": rounds, "runs": runs, "median": {}, "ratio": {}}
+    for arrangement, rs in runs.items():
+        out["median"][arrangement] = {
+            q: float(np.median([r[f"soi_delay_{q}_ms"] for r in rs]))
+            for q in ("p50", "p99") if all(f"soi_delay_{q}_ms" in r for r in rs)}
+    for arrangement, med in out["median"].items():
+        base = out["median"]["processes_without" if arrangement.startswith("processes")
+                             else "without"]
+        out["ratio"][arrangement] = {q: med[q] / base[q] for q in med if q in base}
     return out
 
 
@@ -506,10 +560,11 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     say(f"real time at 1500 rpm, {n_rt} cycles ({n_rt * CYCLE_MS_1500 / 1000:.0f} s of wall time)")
     results["realtime_1500"] = graph(bench_case(n_rt * CYCLE_MS_1500 / 1000.0, speed=1500.0),
                                      realtime=True)
-    n_live = max(n_rt // 4, 250)
+    n_live = max(n_rt // 20, 250)
     say(f"real time at 1500 rpm, {n_live} cycles, without and with --live and a subscribed "
         "Foxglove client")
-    results["realtime_live"] = realtime_with_live(n_live * CYCLE_MS_1500 / 1000.0)
+    results["realtime_live"] = realtime_with_live(n_live * CYCLE_MS_1500 / 1000.0,
+                                                  rounds=1 if quick else 2, processes=not quick)
     results.update(six_cylinders(quick, say))
     say("calibration: data set and fits for 1054 points")
     from dualfuel_ros.model import fitting as cal
@@ -656,25 +711,76 @@ def table(r: dict) -> str:
                      + [f"- {w}" for w in reasons(r)])
 
 
-def live_rows(lv: dict) -> list[tuple]:
-    """Rows of :func:`table` for :func:`realtime_with_live`: p50 and p99 without / with.
+LIVE_TARGET_RATIO = 1.10
+"""With --live and a subscribed client, SOI delay p50 and p99 within 10 % of those without."""
 
-    The target: with ``--live`` and a subscribed client each stays within 10 % of the figure
-    without.
+
+def live_verdict(lv: dict) -> tuple[bool, str]:
+    """Return whether :func:`realtime_with_live` met the target and why, from its numbers.
+
+    The cause of a miss is read from the arrangements: the server's presence alone
+    (``server`` / ``without``), forwarding to a subscribed client (``client`` / ``server``), a
+    client sharing the graph's interpreter lock (``client_in_process`` / ``client``), and the
+    run-to-run spread of the graph alone over the rounds (``without``'s max / min): a spread
+    above the 10 % band means this machine's load moves the figure more than the target allows.
     """
-    off, on = lv["without"], lv["with_live"]
-    rows = []
+    ratio, runs = lv["ratio"], lv["runs"]
+    need = ("server", "client", "client_in_process")
+    if not all(len(ratio.get(a, {})) == 2 for a in need):
+        return False, "no SOI delays measured in some run (too few cycles)"
+    worst = max(ratio["client"].values())
+    met = worst <= LIVE_TARGET_RATIO
+    parts = []
     for q in ("p50", "p99"):
-        key = f"soi_delay_{q}_ms"
-        ratio = lv.get(f"{q}_ratio", float("nan"))
-        ok = ratio <= 1.10
-        rows.append((f"real time, 1500 rpm, {on['cycles']} cycles: SOI delay {q} without / with "
-                     f"--live and a client ({on.get('client_messages', 0)} messages received), "
-                     "ms", f"{off.get(key, float('nan')):.3f} / {on.get(key, float('nan')):.3f} "
-                     f"(ratio {ratio:.2f})", "ratio <= 1.10",
-                     "met" if ok else f"missed: {1.10 / ratio:.2f} of target"))
-    rows.append(("real time with --live: late SOIs without / with",
-                 f"{off['late_soi']} / {on['late_soi']} of {on['cycles']}", "-", "-"))
+        alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
+        parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
+                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, the client in the "
+                     f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
+                     f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
+                     "rounds")
+    def median(key):  # nan when no run measured it (a client that had not started)
+        got = [r[key] for r in runs["client"] if math.isfinite(r.get(key, math.nan))]
+        return float(np.median(got)) if got else math.nan
+
+    share, cshare = median("server_cpu_share"), median("client_cpu_share")
+    load = [r["load_average"] for k, rs in runs.items() for r in rs]
+    parts.append(f"the server used {share * 100:.1f} % of a core and the client "
+                 f"{cshare * 100:.1f} % while the graph ran; load average "
+                 f"{min(load):.1f}-{max(load):.1f} on {os.cpu_count()} cores")
+    return met, "; ".join(parts)
+
+
+def live_rows(lv: dict) -> list[tuple]:
+    """Rows of :func:`table` for :func:`realtime_with_live`: p50 and p99 per arrangement.
+
+    Each row: the median over the rounds (each round's value in brackets) and the ratio to the
+    graph alone; the target row (:data:`LIVE_TARGET_RATIO`) is the ``client`` arrangement's.
+    """
+    rows = []
+    cycles = lv["runs"]["without"][0]["cycles"]
+    for arrangement, rs in lv["runs"].items():
+        nan = float("nan")
+        med = {"p50": nan, "p99": nan, **lv["median"][arrangement]}
+        ratio = {"p50": nan, "p99": nan, **lv["ratio"][arrangement]}
+        label = LIVE_ARRANGEMENTS.get(arrangement.removeprefix("processes_"), arrangement)
+        if arrangement.startswith("processes_"):
+            label += ", --processes"
+        each = "; ".join("/".join(f"{r.get(f'soi_delay_{q}_ms', float('nan')):.2f}"
+                                  for q in ("p50", "p99")) for r in rs)
+        target = "-"
+        verdict = "-"
+        if arrangement in ("client", "processes_client"):
+            target = f"ratios <= {LIVE_TARGET_RATIO:.2f}"
+            ok = all(v <= LIVE_TARGET_RATIO for v in ratio.values())
+            verdict = "met" if ok else "missed"
+        extra = ""
+        if "client_messages" in rs[0]:
+            extra = f", {min(r['client_messages'] for r in rs)}+ messages received"
+        late = "/".join(str(r["late_soi"]) for r in rs)
+        rows.append((f"real time 1500 rpm, {cycles} cycles, {label}{extra}: SOI delay "
+                     f"p50 / p99 ms (each round: {each}; late SOIs {late})",
+                     f"{med['p50']:.3f} / {med['p99']:.3f} (ratio {ratio['p50']:.2f} / "
+                     f"{ratio['p99']:.2f})", target, verdict))
     return rows
 
 
@@ -684,7 +790,9 @@ def live_table(r: dict) -> str:
     widths = [max(len(row[i]) for row in rows) for i in range(4)]
     lines = [" | ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
     lines.insert(1, "-+-".join("-" * w for w in widths))
-    return "\n".join(lines + ["", f"machine: {r['machine']}; load average at the start "
+    met, why = live_verdict(r["realtime_live"])
+    return "\n".join(lines + ["", f"target {'met' if met else 'MISSED'}: {why}",
+                              f"machine: {r['machine']}; load average at the start "
                               f"{r.get('load_average', '?')} (other work on the machine moves "
                               "these figures)"])
 
@@ -749,6 +857,10 @@ def reasons(r: dict) -> list[str]:
                    f"{1e3 / r['graph_inprocess_events']['cycles_per_s']:.2f} ms per cycle of "
                    f"the one-cylinder graph; 25x real time at 1500 rpm needs "
                    f"{CYCLE_MS_1500 / 25:.1f} ms per engine cycle")
+    if "realtime_live" in r:
+        met, why = live_verdict(r["realtime_live"])
+        out.append(f"--live with a subscribed client: SOI delay target "
+                   f"{'met' if met else 'missed'}: {why}")
     rt = r["realtime_1500"]
     if "soi_delay_p99_ms" in rt:
         out.append(f"real time: the SOI answers the IVC publication through plant -> EGR "

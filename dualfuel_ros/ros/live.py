@@ -24,12 +24,26 @@ DDS like any other ROS tool:
   is answered with the unchanged value, a status message to the client and a warning on the
   bridge's own /diagnostics entry.
 
-It never slows the ECU: ``dualfuel run --live`` runs the bridge in its own process
-(:class:`LiveProcess`); its subscriptions are best-effort and volatile, so a DDS writer of the
-graph never waits for it; the server queues at most ``message_backlog_size`` messages per client
-and drops the oldest for a client that reads too slowly. The subscriptions' callbacks run in the
-bridge's executor thread; the server's own threads (Rust) call :class:`LiveListener`, which
-hands calibration events to the executor through a guard condition.
+It never slows the ECU (``dualfuel bench --only live`` measures the SOI delays without and
+with it):
+
+- ``dualfuel run --live`` runs the bridge in its own process (:class:`LiveProcess`), so it never
+  holds the interpreter lock of an ECU node, at a lower CPU priority (:data:`LIVE_NICE`): on a
+  busy machine the ECU's processes run first;
+- the bridge subscribes over DDS only to the topics a client has subscribed to (and drops the
+  subscription when the last client leaves or unsubscribes): with no client connected the
+  graph's writers have no extra reader, with a client only the channels it shows cost the
+  graph anything (one more best-effort delivery of the already serialized message);
+- its subscriptions are best-effort and volatile, so a DDS writer of the graph never waits for
+  it; the server queues at most :data:`BACKLOG` messages per client and drops the oldest for a
+  client that reads too slowly or stalls;
+- nothing runs in an ECU callback: the bridge forwards the CDR bytes it receives unchanged, and
+  makes the p-theta message (the only per-message work in Python) at most every
+  :data:`PLOT_PERIOD` s per trace.
+
+The subscriptions' callbacks run in the bridge's executor thread; the server's own threads
+(Rust) call :class:`LiveListener`, which queues calibration events and (un)subscriptions for
+the executor (:data:`FLUSH_PERIOD`).
 """
 
 from __future__ import annotations
@@ -64,6 +78,18 @@ DISCOVERY_PERIOD = 0.5
 
 BACKLOG = 256
 """Messages queued per client before the server drops the oldest (a slow reader)."""
+
+LIVE_NICE = 10
+"""Niceness ``dualfuel run --live`` gives the bridge process (``dualfuel live --nice``): under
+contention for the CPU the graph's processes (niceness 0) get about 9 times its share."""
+
+FLUSH_PERIOD = 0.05
+"""Seconds between two looks of the executor at what the server's threads queued (calibration
+writes, refusals, clients' subscriptions)."""
+
+PLOT_PERIOD = 0.2
+"""Least wall seconds between two p-theta messages of one trace (5 per second for a viewer;
+every trace is still forwarded on the trace's own channel)."""
 
 PLOT_SUFFIX = "/plot"
 PRESSURE_TOPICS = (T.CYLINDER_PRESSURE, T.CYLINDER_PRESSURE_MEASURED)
@@ -248,6 +274,14 @@ class LiveListener(foxglove.websocket.ServerListener):
     def __init__(self, bridge: LiveBridge):
         self.bridge = bridge
 
+    def on_subscribe(self, client, channel):
+        """Count a client's subscription to ``channel`` (its topic is then read over DDS)."""
+        self.bridge.demand(channel.topic, +1)
+
+    def on_unsubscribe(self, client, channel):
+        """Count an unsubscription or a client gone (the last one ends the DDS reader)."""
+        self.bridge.demand(channel.topic, -1)
+
     def on_get_parameters(self, client, param_names, request_id=None):
         """Return the named characteristics (all of them for an empty list)."""
         names = param_names or list(chars.CHARACTERISTICS)
@@ -290,9 +324,13 @@ class LiveBridge(Node):
         self.events: queue.Queue = queue.Queue()
         self.refused: queue.Queue = queue.Queue()
         self.channels: dict[str, foxglove.Channel] = {}
+        self.types: dict[str, tuple] = {}
         self.plots: dict[str, foxglove.Channel] = {}
         self.plot_counts: dict[str, int] = {}
+        self.plot_sent: dict[str, float] = {}
         self.subs = {}
+        self.wanted: dict[str, int] = {}
+        self.demands: queue.Queue = queue.Queue()
         self.forwarded = 0
         self.fox = foxglove.Context()
         self.server = foxglove.start_server(
@@ -307,7 +345,7 @@ class LiveBridge(Node):
         self.port = self.relay.port
         self.pub_calibration = self.create_publisher(String, T.CALIBRATION, CALIBRATION_QOS)
         self.create_subscription(String, T.CALIBRATION, self._on_calibration, 10)
-        self.wake = self.create_guard_condition(self._flush)
+        self.create_timer(FLUSH_PERIOD, self._flush)  # the EventsExecutor has no guard conditions
         self.health = Health(self)
         self.health.set("ok", f"serving ws://{host}:{self.port}", port=self.port)
         self.create_timer(DISCOVERY_PERIOD, self.discover)
@@ -321,7 +359,7 @@ class LiveBridge(Node):
                 continue
             self._serve(topic, types[0])
         self.health.values.update(channels=str(len(self.channels) + len(self.plots)),
-                                  forwarded=str(self.forwarded))
+                                  subscribed=str(len(self.subs)), forwarded=str(self.forwarded))
 
     def _serve(self, topic: str, msgtype: str) -> None:
         schema = ros2msg_schema(msgtype)
@@ -337,12 +375,23 @@ class LiveBridge(Node):
         else:
             channel = foxglove.Channel(topic, context=self.fox)
         self.channels[topic] = channel
+        self.types[topic] = (pytype, schema)
         base = topic[len(self.graph_namespace) + 1:] if self.graph_namespace else topic
         is_pressure = any(base.endswith(f"/{p}") or base == f"/{p}" for p in PRESSURE_TOPICS)
         if is_pressure and msgtype == "std_msgs/msg/Float64MultiArray":
             self.plots[topic] = foxglove.Channel(topic + PLOT_SUFFIX, schema=PLOT_SCHEMA,
                                                  context=self.fox)
             self.plot_counts[topic] = 0
+            self.plot_sent[topic] = -math.inf
+        self.get_logger().info(f"advertised {topic} ({msgtype})"
+                               + (f" and {topic}{PLOT_SUFFIX}" if topic in self.plots else ""))
+        if self.wanted.get(topic, 0) > 0:  # a client subscribed before the topic was served
+            self._subscribe(topic)
+
+    def _subscribe(self, topic: str) -> None:
+        """Subscribe to ``topic`` over DDS, forwarding every message to its channel(s)."""
+        pytype, schema = self.types[topic]
+        channel = self.channels[topic]
 
         def forward(data: bytes, topic=topic, channel=channel):
             self.forwarded += 1
@@ -353,29 +402,47 @@ class LiveBridge(Node):
             plot = self.plots.get(topic)
             if plot is not None:
                 self.plot_counts[topic] += 1
-                if plot.has_sinks():
+                now = time.monotonic()
+                if plot.has_sinks() and now - self.plot_sent[topic] >= PLOT_PERIOD:
                     out = pressure_plot(deserialize_message(data, pytype),
                                         self.plot_counts[topic])
                     if out is not None:
                         plot.log(out)
+                        self.plot_sent[topic] = now
 
         self.subs[topic] = self.create_subscription(pytype, topic, forward, LIVE_QOS, raw=True)
-        self.get_logger().info(f"advertised {topic} ({msgtype})"
-                               + (f" and {topic}{PLOT_SUFFIX}" if topic in self.plots else ""))
+
+    def demand(self, channel_topic: str, change: int) -> None:
+        """Count a client's (un)subscription to a channel; the executor applies it (any thread).
+
+        A ``<topic>/plot`` channel needs ``<topic>``'s DDS subscription.
+        """
+        topic = channel_topic.removesuffix(PLOT_SUFFIX) if (
+            channel_topic.endswith(PLOT_SUFFIX)
+            and channel_topic.removesuffix(PLOT_SUFFIX) in self.plots) else channel_topic
+        self.demands.put((topic, change))
+
+    def _apply_demands(self) -> None:
+        while not self.demands.empty():
+            topic, change = self.demands.get()
+            self.wanted[topic] = max(self.wanted.get(topic, 0) + change, 0)
+            if self.wanted[topic] and topic not in self.subs and self.channels.get(topic):
+                self._subscribe(topic)
+            elif not self.wanted[topic] and topic in self.subs:
+                self.destroy_subscription(self.subs.pop(topic))
 
     # -- calibration ----------------------------------------------------------------------
     def submit(self, event: dict) -> None:
         """Queue a calibration event for publication by the executor (any thread)."""
         self.events.put(event)
-        self.wake.trigger()
 
     def refuse(self, message: str) -> None:
         """Report a refused write to the clients and on /diagnostics (any thread)."""
         self.server.publish_status(f"calibration refused: {message}", StatusLevel.Error)
         self.refused.put(message)
-        self.wake.trigger()
 
     def _flush(self) -> None:
+        self._apply_demands()
         while not self.events.empty():
             event = self.events.get()
             self.pub_calibration.publish(String(data=chars.event_text(**event)))
@@ -403,20 +470,24 @@ class LiveBridge(Node):
 
 
 def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOST,
-          duration: float | None = None, stream=None) -> int:
+          duration: float | None = None, stream=None, nice: int = 0) -> int:
     """Serve the graph under ``namespace`` until Ctrl-C, SIGTERM or ``duration`` s.
 
-    Prints one line ``dualfuel live: serving ws://HOST:PORT ...`` once the server listens
-    (:class:`LiveProcess` waits for it). Returns the exit status: 0, or 2 when the port cannot
-    be bound.
+    ``nice`` is added to this process's niceness first (``os.nice``; :data:`LIVE_NICE` from
+    ``dualfuel run --live``). Prints one line ``dualfuel live: serving ws://HOST:PORT ...`` once
+    the server listens (:class:`LiveProcess` waits for it). Returns the exit status: 0, or 2
+    when the port cannot be bound.
     """
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+    from rclpy.executors import ExternalShutdownException
+    from rclpy.experimental import EventsExecutor
 
     from dualfuel_ros import interrupts
 
     stream = stream or sys.stdout
+    if nice:
+        os.nice(nice)
     ctx = Context()
     rclpy.init(context=ctx)
     bridge = executor = None
@@ -426,7 +497,7 @@ def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOS
         except RuntimeError as exc:
             print(f"dualfuel live: error: cannot serve on {host}:{port}: {exc}", file=sys.stderr)
             return 2
-        executor = SingleThreadedExecutor(context=ctx)
+        executor = EventsExecutor(context=ctx)  # per message ~1/3 of SingleThreadedExecutor's
         executor.add_node(bridge)
         graph = f"/{namespace.strip('/')}" if namespace.strip("/") else "every topic"
         print(f"dualfuel live: serving ws://{host}:{bridge.port} (graph: {graph}; "
@@ -454,7 +525,8 @@ READY_TIMEOUT = 60.0
 class LiveProcess:
     """``dualfuel live`` in its own process, for ``dualfuel run --live``: a context manager.
 
-    Entering starts it and waits until its server listens (:attr:`port` is then the port
+    Entering starts it at niceness +``nice`` (:data:`LIVE_NICE`) and waits until its server
+    listens (:attr:`port` is then the port
     bound, also for port 0); leaving stops it with SIGINT. Its output goes to ``log``.
 
     Raises
@@ -465,8 +537,8 @@ class LiveProcess:
     """
 
     def __init__(self, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, namespace: str = "",
-                 log: Path | str = "live.log"):
-        self.requested, self.host, self.namespace = port, host, namespace
+                 log: Path | str = "live.log", nice: int = LIVE_NICE):
+        self.requested, self.host, self.namespace, self.nice = port, host, namespace, nice
         self.log_path = Path(log)
         self.proc = None
         self.port = None
@@ -475,7 +547,7 @@ class LiveProcess:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(self.log_path, "w")
         cmd = [sys.executable, "-m", "dualfuel_ros.cli", "live", "--port", str(self.requested),
-               "--host", self.host]
+               "--host", self.host, "--nice", str(self.nice)]
         if self.namespace.strip("/"):
             cmd += ["--namespace", self.namespace.strip("/")]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
