@@ -3,8 +3,9 @@
 # the signals and model the controllers use; every controller runs every scenario.
 #
 # Table 2 -> case signals: speed 1200-1500 rpm; P_IVC 2.85-4.37 bar abs is the manifold pressure,
-# so p_im_gauge 1.837-3.356 bar; T_IVC 372.6-408.9 K is about t_im + 50 K here (wall heating and
-# residual gas), so t_im 323-359 K; phi_DI 0.2-0.5; phi_NG 0.2-0.7; EGR 0-0.5. The reference CA50
+# so p_im_gauge 1.837-3.356 bar; T_IVC 372.6-408.9 K is t_im + 75-95 K here (the partly cooled
+# EGR, wall heating and hot residual gas of engine.gas_exchange), so t_im 290-333 K (measured at
+# the box's corners: T_IVC 373-410 K); phi_DI 0.2-0.5; phi_NG 0.2-0.7; EGR 0-0.5. The reference CA50
 # is drawn from 6-10 CAD aTDC (Table A uses 8 and 10).
 #
 #   dualfuel sweep config/sweeps/monte_carlo.yaml             # -> out/sweeps/monte_carlo/
@@ -20,7 +21,7 @@ variants:
     operating_point:
       speed: {uniform: [1200, 1500]}
       p_im_gauge: {uniform: [1.837, 3.356]}
-      t_im: {uniform: [323, 359]}
+      t_im: {uniform: [290, 333]}
       phi_di: {uniform: [0.2, 0.5]}
       phi_ng: {uniform: [0.2, 0.7]}
       egr: {uniform: [0.0, 0.5]}
