@@ -34,7 +34,8 @@ TODAYS_KEYS = ("machine", "quick", "kernel", "plant_single", "plant_single_numpy
                "graph_inprocess_events", "graph_inprocess_single", "graph_processes",
                "graph_processes_single", "realtime_1500", "six_cylinder_lockstep",
                "six_cylinder_realtime_1500", "six_cylinder_realtime_2400", "calibration_data_s",
-               "calibration_gd_s", "calibration_lm_s", "peak_rss_mb", "peak_rss_children_mb")
+               "calibration_gd_s", "calibration_lm_s", "peak_rss_mb", "peak_rss_children_mb",
+               "plant_breakdown")
 """Top-level keys of today's bench.json (``--quick``: no ``main_job_s``)."""
 
 
@@ -61,6 +62,8 @@ def shrunk(mp):
         "cached_load_hits": 0, "reason": "not measured in the smoke run (slow tier)"})
     mp.setattr(b, "plant_single", lambda cycles: single(min(cycles, 5)))
     mp.setattr(b, "kernel_alone_us", lambda repeats=200: alone(2))
+    breakdown = b.plant_breakdown
+    mp.setattr(b, "plant_breakdown", lambda blocks=7, cycles=100: breakdown(2, 3))
     mp.setattr(b, "plant_vectorised", lambda points, repeats: vec(8, 1))
     mp.setattr(b, "analyzer_us_per_cycle", lambda cycles: ana(3))
     mp.setattr(b, "loop_without_ros", lambda c, cycles: loop(c, 5))

@@ -38,6 +38,7 @@ TARGETS = {
     "analyzer_us_per_cycle": 150.0,
     "sweep_speedup": 1.7, "sweep_1000_s": 300.0,
     "six_cylinder_lockstep_x_realtime": 25.0,
+    "plant_over_kernel": 1.25, "plant_of_floor": 0.4,
 }
 FIRING_INTERVAL_MS = 120.0 / 1500.0 / 6 * 1e3  # 13.3 ms: six cylinders at 1500 rpm
 CYCLE_MS_1500 = 120.0 / 1500.0 * 1e3           # 80 ms
@@ -107,7 +108,7 @@ def kernel_alone_us(repeats: int = 200) -> float:
     for _ in range(3):
         engine.run_cycle(-4.0)
     engine.start_cycle()
-    comp = engine.cylinders[1].pending[0]
+    comp = engine.cylinders[1].composition()
     best = math.inf
     for _ in range(5):
         t0 = time.perf_counter()
@@ -116,6 +117,73 @@ def kernel_alone_us(repeats: int = 200) -> float:
         best = min(best, (time.perf_counter() - t0) / repeats * 1e6)
     engine.finish_cycle(-4.0)
     return best
+
+
+def plant_breakdown(blocks: int = 7, cycles: int = 100) -> dict:
+    """Measure the plant's cycle and the kernel alone in interleaved blocks, and where it goes.
+
+    Interleaved, so that the ratio plant / kernel alone is measured under the same load
+    (best block of each, us per cycle). The parts of the compiled cycle, each timed alone on the
+    same engine: the kernel's march called as the plant calls it (``march_us``, without
+    :func:`closed_cycle`'s Python wrapper), the pressure sensor's random draws (its offset step
+    and one standard normal per sample, numpy's generator: ``sensor_draws_us``), the compiled
+    work after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and
+    at IVC (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
+    argument passing).
+    """
+    engine = Engine(Demand())
+    for _ in range(5):
+        engine.run_cycle(-4.0)
+    alone = Engine(Demand())
+    for _ in range(3):
+        alone.run_cycle(-4.0)
+    alone.start_cycle()
+    charge = alone.cylinders[1].composition().charge
+
+    def block(fn, n=cycles):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            fn()
+        return (time.perf_counter() - t0) / n * 1e6
+
+    run = lambda: engine.run_cycle(-4.0)  # noqa: E731
+    closed = lambda: closed_cycle(charge, -4.0, alone.geometry, alone.theta)  # noqa: E731
+    plant_us = kernel_us = math.inf
+    for _ in range(blocks):
+        plant_us = min(plant_us, block(run))
+        kernel_us = min(kernel_us, block(closed))
+    out = {"plant_us": plant_us, "kernel_alone_us": kernel_us,
+           "plant_over_kernel": plant_us / kernel_us, "fused": kernel.fused()}
+    if not kernel.fused():
+        return out
+    from dualfuel_ros.engine import gas_exchange as gx
+    from dualfuel_ros.engine.pressure_sensor import PressureSensor
+    cyl = engine.cylinders[1]
+    f = cyl.fast
+    engine.start_cycle()
+    c = f.comp[:10, 0].tolist()
+    p, p_meas = np.empty(f.k), np.empty(f.j)
+    sensor = PressureSensor(cyl.pressure_sensor.spec, engine.theta, 99)  # its own stream
+    eff = (float(gx.egr_cooler_effectiveness(0.25, 1200.0, 3.0)),
+           float(gx.induction_effectiveness(1200.0, 3.0)))
+    comp = np.empty((20, 1))
+    parts = {
+        "march_us": lambda: kernel._march(
+            *f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall, f.wall_scale,
+            kernel.CORRECTIONS, p, *f.traces),
+        "sensor_draws_us": sensor.draw,
+        "after_march_us": lambda: kernel._finish_cycle(
+            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, f.scratch, p, p_meas,
+            f.res, 0.0, 1200.0, 3.0, 380.0),
+        "compose_us": lambda: kernel._compose_cycle(
+            3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
+            f.t_wall, *eff, comp),
+    }
+    for name, fn in parts.items():
+        out[name] = min(block(fn) for _ in range(blocks))
+    engine.finish_cycle(-4.0)
+    out["python_us"] = plant_us - sum(out[k] for k in parts)
+    return out
 
 
 def _op_loops():
@@ -197,7 +265,7 @@ def solver_limit(costs_ns: dict | None) -> dict:
     for _ in range(3):
         engine.run_cycle(-4.0)
     engine.start_cycle()
-    comp = engine.cylinders[1].pending[0]
+    comp = engine.cylinders[1].composition()
     res = closed_cycle(comp.charge, -4.0, engine.geometry, engine.theta)
     engine.finish_cycle(-4.0)
     counts = solver_operation_count(res, engine.theta, -4.0)
@@ -449,6 +517,67 @@ def run_live(out_path, cycles: int, progress=None) -> dict:
     return results
 
 
+def run_plant(out_path, quick: bool = False, progress=None) -> dict:
+    """Measure only the plant's figures of :func:`run` (``dualfuel bench --only plant``).
+
+    The plant one cycle at a time, the kernel alone, its operation-count floor and
+    :func:`plant_breakdown`; saved as JSON like :func:`run`'s (the same keys).
+    """
+    say = progress.say if progress else (lambda text: None)
+    results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
+                          f"{platform.python_version()}", "quick": quick,
+               "kernel": {"kernel": kernel.kernel_name(), "in_this_process": kernel.kernel_info()}}
+    say(f"plant, one cycle at a time, {kernel.kernel_name()} kernel (best of 3)")
+    results["plant_single"] = best_of(lambda: plant_single(300 if quick else 2000))
+    say("closed-cycle kernel alone, and its operation-count limit")
+    results["kernel_alone_us"] = kernel_alone_us()
+    results["solver_limit"] = solver_limit(operation_costs_ns())
+    say("plant's cycle and the kernel alone, interleaved, and the parts of the cycle")
+    results["plant_breakdown"] = plant_breakdown()
+    Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+    Path(out_path).write_text(json.dumps(results, indent=2))
+    return results
+
+
+def plant_rows(r: dict) -> list[tuple]:
+    """Rows of :func:`table` for the plant's two ratios (issue 24 item 1).
+
+    Plant time per cycle / kernel alone (<= 1.25) and the kernel's operation-count floor /
+    plant time per cycle (>= 0.4), both from :func:`plant_breakdown`'s interleaved blocks.
+    """
+    b = r.get("plant_breakdown")
+    if not b:
+        return []
+    rows = [("plant's time per cycle / kernel alone (interleaved, us)",
+             f"{b['plant_over_kernel']:.2f} ({b['plant_us']:.0f} / {b['kernel_alone_us']:.0f})",
+             f"<= {TARGETS['plant_over_kernel']:g}",
+             "met" if b["plant_over_kernel"] <= TARGETS["plant_over_kernel"] else
+             f"missed: {TARGETS['plant_over_kernel'] / b['plant_over_kernel']:.2f} of target")]
+    lim = r.get("solver_limit", {})
+    if "limit_us" in lim:
+        of_floor = lim["limit_us"] / b["plant_us"]
+        rows.append(("plant's share of the operation-count floor (floor / plant time)",
+                     f"{of_floor:.2f} ({lim['limit_us']:.0f} / {b['plant_us']:.0f} us)",
+                     f">= {TARGETS['plant_of_floor']:g}",
+                     "met" if of_floor >= TARGETS["plant_of_floor"] else
+                     f"missed: {of_floor / TARGETS['plant_of_floor']:.2f} of target"))
+    return rows
+
+
+def plant_table(r: dict) -> str:
+    """Render ``dualfuel bench --only plant`` (:func:`run_plant`) as a table with its reasons."""
+    rows = [("quantity", "measured", "target", "verdict"),
+            ("plant, crank-resolved cycles/s, one at a time", f"{r['plant_single']:.0f}",
+             f">= {TARGETS['plant_single']:.0f}",
+             "met" if r["plant_single"] >= TARGETS["plant_single"] else
+             f"missed: {r['plant_single'] / TARGETS['plant_single']:.2f} of target"),
+            *plant_rows(r)]
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    lines = [" | ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
+    lines.insert(1, "-+-".join("-" * w for w in widths))
+    return "\n".join(lines + ["", "Why (from this run's numbers):", f"- {_plant_reason(r)}"])
+
+
 def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progress=None) -> dict:
     """Measure every benchmark of ``dualfuel bench`` in this run and save them as JSON.
 
@@ -482,6 +611,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     say("closed-cycle kernel alone, and its operation-count limit")
     results["kernel_alone_us"] = kernel_alone_us()
     results["solver_limit"] = solver_limit(operation_costs_ns())
+    say("plant's cycle and the kernel alone, interleaved, and the parts of the cycle")
+    results["plant_breakdown"] = plant_breakdown()
     say("plant, vectorised over 256 operating points (best of 3)")
     results["plant_vectorised_256"] = best_of(lambda: plant_vectorised(256, 2 if quick else 8))
     say("combustion analyzer, one measured cycle at a time (best of 3)")
@@ -577,6 +708,7 @@ def table(r: dict) -> str:
         floor = f"{lim['limit_us']:.1f} us" if "limit_us" in lim else "-"
         rows.append(("closed cycle in the kernel alone / operation-count floor, us",
                      f"{r['kernel_alone_us']:.1f}", floor, "-"))
+    rows += plant_rows(r)
     rows.append(("plant, cycles/s, 256 operating points per call",
                  f"{r['plant_vectorised_256']:.0f}", "-", "-"))
     if "analyzer_us_per_cycle" in r:
@@ -705,10 +837,27 @@ def _plant_reason(r: dict) -> str:
                 f"a few microseconds of interpreter and dispatch overhead each")
     alone = r["kernel_alone_us"]
     lim = r.get("solver_limit", {})
-    text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle: {alone:.0f} us in the "
-            f"compiled closed cycle (one march of 1429 crank angles, the fired trace branching "
-            f"off the motored one at SOC), {plant_us - alone:.0f} us of Python around it "
-            f"(trapped charge, residual gas, air path, 6 sensors, result objects)")
+    b = r.get("plant_breakdown", {})
+    if "python_us" in b:  # the compiled cycle: its parts, measured alone in this run
+        plant_us, alone = b["plant_us"], b["kernel_alone_us"]
+        text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle, "
+                f"{b['plant_over_kernel']:.2f}x the kernel alone ({alone:.0f} us through "
+                f"closed_cycle, interleaved blocks): the march {b['march_us']:.0f} us "
+                f"(called as the plant calls it, without closed_cycle's wrapper), the pressure "
+                f"sensor's random draws {b['sensor_draws_us']:.0f} us (one standard normal per "
+                f"encoder sample from numpy's generator), the compiled work after the march "
+                f"{b['after_march_us']:.0f} us (limits, the sensor's reading, residual gas) and "
+                f"at IVC {b['compose_us']:.0f} us, and {b['python_us']:.0f} us of Python "
+                f"(result objects, 6 sensors, air path, argument passing)")
+        if b["plant_over_kernel"] > TARGETS["plant_over_kernel"]:
+            room = (TARGETS["plant_over_kernel"] - 1.0) * alone
+            text += (f"; the target leaves {room:.0f} us around the kernel, the sensor's draws "
+                     f"and the Python take {b['sensor_draws_us'] + b['python_us']:.0f} us")
+    else:
+        text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle: {alone:.0f} us in "
+                f"the compiled closed cycle (one march of 1429 crank angles, the fired trace "
+                f"branching off the motored one at SOC), {plant_us - alone:.0f} us of Python "
+                f"around it (trapped charge, residual gas, air path, 6 sensors, result objects)")
     if "limit_us" in lim:
         ops = lim["operations"]
         text += (f"; the kernel's {ops['exp'] + ops['log']} exp/log, {ops['sqrt']} sqrt and "
@@ -717,9 +866,13 @@ def _plant_reason(r: dict) -> str:
                  f"the kernel); it takes {alone / lim['limit_us']:.1f}x that: the other "
                  f"~{ops['flop'] // 1000}k flops and the step-to-step dependency chain of a "
                  f"sequential march (each step needs the temperature of the one before)")
+        if lim["limit_us"] / plant_us < TARGETS["plant_of_floor"]:
+            text += (f"; {TARGETS['plant_of_floor']:g} of the floor needs the whole cycle in "
+                     f"{lim['limit_us'] / TARGETS['plant_of_floor']:.0f} us, the kernel alone "
+                     f"takes {alone:.0f} us")
     if r["plant_single"] < TARGETS["plant_single"]:
-        text += (f"; the target needs {1e6 / TARGETS['plant_single']:.0f} us per cycle in all, "
-                 f"the Python part alone is {plant_us - alone:.0f} us")
+        text += (f"; the target of {TARGETS['plant_single']:.0f} cycles/s needs "
+                 f"{1e6 / TARGETS['plant_single']:.0f} us per cycle in all")
     return text
 
 

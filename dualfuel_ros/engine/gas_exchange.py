@@ -278,6 +278,38 @@ def residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = TABLE1):
     return m_r, t_r
 
 
+def egr_cooler_effectiveness(egr, speed, p_intake):
+    """Effectiveness epsilon = 1 - exp(-NTU) of the EGR cooler (:func:`egr_cooler_outlet`).
+
+    NTU = EGR_COOLER_NTU (m_dot / m_dot_ref)^EGR_COOLER_FLOW_EXPONENT, the EGR mass flow m_dot
+    proportional to EGR N p_im (:data:`EGR_FLOW_REFERENCE`); egr a mass fraction, speed rpm,
+    p_intake bar. The plant's compiled cycle takes it from here (numpy's exp and power), so
+    that both paths give the same bits.
+
+    >>> round(float(egr_cooler_effectiveness(0.25, 1200.0, 3.01325)), 4)
+    0.9392
+    """
+    egr0, n0, p0 = EGR_FLOW_REFERENCE
+    flow = np.maximum(np.asarray(egr, dtype=float) / egr0 * np.asarray(speed) / n0
+                      * np.asarray(p_intake) / p0, 1e-6)
+    return 1.0 - np.exp(-EGR_COOLER_NTU * flow ** EGR_COOLER_FLOW_EXPONENT)
+
+
+def induction_effectiveness(speed, p_intake):
+    """Share 1 - exp(-NTU_w) of the wall-to-charge temperature difference taken up in induction.
+
+    NTU_w = INDUCTION_NTU (N p_im / (1200 rpm 3.01 bar))^INDUCTION_FLOW_EXPONENT (speed rpm,
+    p_intake bar; :func:`fresh_charge_temperature`, step 2).
+
+    >>> round(float(induction_effectiveness(1200.0, 3.01325)), 4)
+    0.343
+    """
+    _, n0, p0 = EGR_FLOW_REFERENCE
+    ntu = INDUCTION_NTU * (np.asarray(speed) / n0 * np.asarray(p_intake) / p0) \
+        ** INDUCTION_FLOW_EXPONENT
+    return 1.0 - np.exp(-ntu)
+
+
 def egr_cooler_outlet(t_exhaust, egr, speed, p_intake):
     """Temperature of the recirculated gas leaving the EGR cooler (effectiveness-NTU model).
 
@@ -306,10 +338,7 @@ def egr_cooler_outlet(t_exhaust, egr, speed, p_intake):
     >>> round(float(egr_cooler_outlet(800.0, 0.25, 1200.0, 3.01325)), 1)
     389.6
     """
-    egr0, n0, p0 = EGR_FLOW_REFERENCE
-    flow = np.maximum(np.asarray(egr, dtype=float) / egr0 * np.asarray(speed) / n0
-                      * np.asarray(p_intake) / p0, 1e-6)
-    eps = 1.0 - np.exp(-EGR_COOLER_NTU * flow ** EGR_COOLER_FLOW_EXPONENT)
+    eps = egr_cooler_effectiveness(egr, speed, p_intake)
     t_exh = np.asarray(t_exhaust, dtype=float)
     return t_exh - eps * (t_exh - COOLANT_TEMPERATURE)
 
@@ -363,10 +392,21 @@ def fresh_charge_temperature(t_air, t_exhaust, speed, p_intake, phi_di, phi_ng, 
     fuelling = (np.asarray(phi_di) + np.asarray(phi_ng)) * (1.0 - egr) * np.asarray(p_intake) \
         / t_mix
     t_w = np.asarray(t_wall) + INDUCTION_WALL_LOAD_SLOPE * (fuelling / FUELLING_REFERENCE - 1.0)
-    _, n0, p0 = EGR_FLOW_REFERENCE
-    ntu = INDUCTION_NTU * (np.asarray(speed) / n0 * np.asarray(p_intake) / p0) \
-        ** INDUCTION_FLOW_EXPONENT
-    return t_mix + (1.0 - np.exp(-ntu)) * (t_w - t_mix)
+    return t_mix + induction_effectiveness(speed, p_intake) * (t_w - t_mix)
+
+
+def overlap_orifice(geometry: EngineGeometry = TABLE1):
+    """Return the valve overlap's effective area C_D A (m^2) and duration (CAD).
+
+    Those of :func:`overlap_backflow`: 1/A^2 = 1/A_in^2 + 1/A_ex^2, A = 2 pi D_v L; None for
+    an engine file without IVO and EVC.
+    """
+    if geometry.theta_ivo is None or geometry.theta_evc is None:
+        return None
+    a_in = 2.0 * np.pi * INTAKE_VALVE_DIAMETER_RATIO * geometry.bore * OVERLAP_MEAN_LIFT
+    a_ex = 2.0 * np.pi * EXHAUST_VALVE_DIAMETER_RATIO * geometry.bore * OVERLAP_MEAN_LIFT
+    area = OVERLAP_DISCHARGE_COEFFICIENT / np.sqrt(1.0 / a_in ** 2 + 1.0 / a_ex ** 2)
+    return float(area), geometry.theta_evc - (geometry.theta_ivo + 720.0)
 
 
 def overlap_backflow(p_exhaust, p_intake, t_exhaust, speed, geometry: EngineGeometry = TABLE1):
@@ -402,14 +442,12 @@ def overlap_backflow(p_exhaust, p_intake, t_exhaust, speed, geometry: EngineGeom
     >>> round(float(overlap_backflow(3.31, 3.01, 800.0, 1200.0)) * 1e6, 1)  # mg
     34.6
     """
-    if geometry.theta_ivo is None or geometry.theta_evc is None:
+    orifice = overlap_orifice(geometry)
+    if orifice is None:
         return np.zeros(np.broadcast(np.asarray(p_exhaust), np.asarray(speed)).shape)
+    area, overlap = orifice
     dp = np.maximum(np.asarray(p_exhaust, dtype=float) - np.asarray(p_intake), 0.0) * 1e5
     rho = np.asarray(p_exhaust) * 1e5 / (R_BURNED * np.asarray(t_exhaust))
-    a_in = 2.0 * np.pi * INTAKE_VALVE_DIAMETER_RATIO * geometry.bore * OVERLAP_MEAN_LIFT
-    a_ex = 2.0 * np.pi * EXHAUST_VALVE_DIAMETER_RATIO * geometry.bore * OVERLAP_MEAN_LIFT
-    area = OVERLAP_DISCHARGE_COEFFICIENT / np.sqrt(1.0 / a_in ** 2 + 1.0 / a_ex ** 2)
-    overlap = geometry.theta_evc - (geometry.theta_ivo + 720.0)
     return area * np.sqrt(2.0 * rho * dp) * overlap / (6.0 * np.asarray(speed, dtype=float))
 
 

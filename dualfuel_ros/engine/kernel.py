@@ -52,6 +52,7 @@ from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine import heat_release as hr
 from dualfuel_ros.engine import heat_transfer as ht
 from dualfuel_ros.engine import ignition as ig
+from dualfuel_ros.engine import limits as lim
 from dualfuel_ros.engine import thermo as th
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 
@@ -125,9 +126,13 @@ def _load_numba():
 
 _KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate", "_wiebe",
             "_premixed", "_march", "_march_many", "_trapped_charge_one", "_trapped_charge_many",
-            "_ivc_temperature", "_residual_gas_many")
+            "_ivc_temperature", "_residual_gas_one", "_residual_gas_many")
 """The functions below that numba compiles, on first use (importing numba takes most of a
 second, which a program that never runs a cycle should not pay)."""
+
+
+_EXACT = ("_compose_cycle", "_finish_cycle")
+"""Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
 
 
 def _jit_all(njit) -> None:
@@ -137,11 +142,11 @@ def _jit_all(njit) -> None:
     infinity, which the kernel uses to mark "no SOC yet".
     """
     names = globals()
-    for name in _KERNELS:
+    for name in (*_KERNELS, *_EXACT):
         fn = names[name]
         if not hasattr(fn, "py_func"):
             names[name] = njit(cache=True, nogil=True, error_model="numpy",
-                               fastmath={"contract", "arcp"})(fn)
+                               fastmath={"contract", "arcp"} if name in _KERNELS else False)(fn)
 
 
 # -- compiled building blocks --------------------------------------------------------------------
@@ -406,13 +411,146 @@ def _ivc_temperature(t_fresh, t_residual, residual_mass_fraction):
     return (1.0 - residual_mass_fraction) * t_fresh + residual_mass_fraction * t_residual
 
 
+def _residual_gas_one(p_evo, t_evo, p_exhaust, clearance_volume):
+    """:func:`gas_exchange.residual_gas` of one cycle: (m_r kg, T_r K)."""
+    gamma = 1.0 + _gamma_m1(t_evo)
+    t_r = t_evo * (p_exhaust / p_evo) ** ((gamma - 1.0) / gamma)
+    return p_exhaust * 1e5 * clearance_volume / (_R_BURNED * t_r), t_r
+
+
 def _residual_gas_many(p_evo, t_evo, p_exhaust, clearance_volume, m_out, t_out):
     """:func:`gas_exchange.residual_gas` of M cycles."""
     for k in range(p_evo.shape[0]):
-        gamma = 1.0 + _gamma_m1(t_evo[k])
-        t_r = t_evo[k] * (p_exhaust[k] / p_evo[k]) ** ((gamma - 1.0) / gamma)
-        t_out[k] = t_r
-        m_out[k] = p_exhaust[k] * 1e5 * clearance_volume / (_R_BURNED * t_r)
+        m_out[k], t_out[k] = _residual_gas_one(p_evo[k], t_evo[k], p_exhaust[k], clearance_volume)
+
+
+# -- the plant's cycle around the closed cycle, compiled (one call at IVC, one at the SOI) --------
+# Compiled without fastmath (:data:`_EXACT`): the same operations in the same order as the numpy
+# functions they replace (gas_exchange.fresh_charge_temperature, ivc_temperature,
+# overlap_backflow, limits.trace_quantities, pressure_sensor.PressureSensor.measure), so that they
+# give the same bits; the kernels they call (_trapped_charge_one, _ivc_temperature,
+# _residual_gas_one) keep their own flags, as when the plant called them one by one, and the
+# plant calls _march itself from Python, as closed_cycle does.
+_COOLANT, _CP_EGR = gx.COOLANT_TEMPERATURE, gx.CP_RATIO_EGR
+_WALL_LOAD_SLOPE, _FUELLING_REF = gx.INDUCTION_WALL_LOAD_SLOPE, gx.FUELLING_REFERENCE
+_BACKPRESSURE = gx.BACKPRESSURE_RATIO
+_RING_BETA, _RING_GAMMA, _RING_R = lim.RINGING_BETA, lim.RINGING_GAMMA, lim.RINGING_R
+
+PLANT_PAR = ("bore", "displacement", "v_ivc", "t_wall", "wall_scale", "clearance_volume",
+             "overlap_area", "overlap_cad", "gain", "noise", "thermal_shock", "full_scale")
+"""Rows of the per-cylinder constants array of :func:`_finish_cycle` (overlap_area 0: none)."""
+
+PLANT_RESULTS = (*("soc", "ca50", "ignition_delay_ms", "ng_integral_at_soi", "premixed_fraction",
+                   "burn_duration_diffusion", "imep", "q_released", "q_wall"),
+                 "p_max", "dp_max", "ringing_intensity", "t_max", "residual_mass", "residual_t")
+"""What :func:`_finish_cycle` writes into its ``res`` array, in this order."""
+
+
+def _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass, residual_t,
+                   residual_o2, r_gas, fired, v_ivc, t_wall, eps_cooler, eps_induction, out):
+    """Compose one cylinder's trapped charge at IVC (plant.compose_charge), into ``out`` (20, 1).
+
+    T_fresh of :func:`gas_exchange.fresh_charge_temperature` from the EGR cooler's and the
+    induction's effectiveness (their exp and power evaluated by numpy, passed in), T_IVC by
+    four passes of the mixing fixed point, then :func:`_trapped_charge_one`. Returns T_IVC, K.
+    """
+    t_egr = residual_t - eps_cooler * (residual_t - _COOLANT)
+    w_air, w_egr = 1.0 - egr, egr * _CP_EGR
+    t_mix = (w_air * t_im + w_egr * t_egr) / (w_air + w_egr)
+    fuelling = (phi_di + phi_ng) * (1.0 - egr) * p_im / t_mix
+    t_w = t_wall + _WALL_LOAD_SLOPE * (fuelling / _FUELLING_REF - 1.0)
+    t_fresh = t_mix + eps_induction * (t_w - t_mix)
+    pv = p_im * 1e5 * v_ivc
+    t_ivc = t_fresh
+    for _ in range(4):
+        y_r = residual_mass * r_gas * t_ivc / pv
+        t_ivc = _ivc_temperature(t_fresh, residual_t, y_r)
+    _trapped_charge_one(p_im, t_ivc, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass,
+                        residual_o2, fired, v_ivc, out, 0)
+    return t_ivc
+
+
+def _finish_cycle(grid, par, plan, angles, z, scratch, p, p_meas, res, offset, speed, p_im,
+                  t_ivc):
+    """One cylinder's cycle after its closed cycle, compiled in one call.
+
+    The plant calls :func:`_march` first, exactly as :func:`closed_cycle` does (from Python,
+    so that it is the same compiled code: inlined into a caller, LLVM may contract its
+    multiply-adds differently), into ``p`` (K,) and ``scratch`` (4, K: temperature, motored
+    pressure, burned fraction, motored temperature). ``grid`` (10, K): :func:`plant_grid`;
+    ``par``: :data:`PLANT_PAR`; ``plan`` (2, J) int and ``angles`` (J,): the pressure sensor's
+    samples (bracket, case, true angle); ``z`` (J,): its standard-normal draws. Fills
+    ``p_meas`` (J,): the sensor's reading (gain p + offset + noise + thermal shock, clipped at
+    full scale), and ``res[9:]`` of :data:`PLANT_RESULTS`: limits.trace_quantities of the true
+    trace and residual_state (blow-down residual plus the overlap backflow).
+    """
+    theta = grid[0]
+    n = theta.shape[0]
+    # limits.trace_quantities: p_max, dp_max, T_max = T_IVC p V / (p_0 V_0), ringing intensity
+    # T_max = max(T_IVC p_i V_i) / (p_0 V_0): rounding is monotonic, so max(a_i) / d is
+    # max(a_i / d) bit for bit, with one division instead of K
+    vol = grid[9]
+    p_max = p[0]
+    pv_max = t_ivc * p[0] * vol[0]
+    dp_max = (p[1] - p[0]) / (theta[1] - theta[0])
+    for i in range(1, n):
+        v = p[i]
+        if v > p_max or v != v:
+            p_max = v
+        v = t_ivc * p[i] * vol[i]
+        if v > pv_max or v != v:
+            pv_max = v
+        if i < n - 1:
+            v = (p[i + 1] - p[i]) / (theta[i + 1] - theta[i])
+            if v > dp_max or v != v:
+                dp_max = v
+    t_max = pv_max / (p[0] * vol[0])
+    dm = dp_max if (dp_max > 0.0 or dp_max != dp_max) else 0.0
+    b = _RING_BETA * (dm * 1e5 * 6.0 * speed)
+    res[9], res[10], res[12] = p_max, dp_max, t_max
+    res[11] = b * b / (2.0 * _RING_GAMMA * (p_max * 1e5)) * math.sqrt(
+        _RING_GAMMA * _RING_R * t_max) * 1e-6
+    # the pressure sensor's reading of the true trace
+    gain, noise, shock, full_scale = par[8], par[9], par[10], par[11]
+    xb = scratch[2]
+    xb_end = max(xb[n - 1], 1e-12)
+    for k in range(p_meas.shape[0]):
+        # numpy.interp's value at the sample's true angle x (the same operations as its
+        # arr_interp); kind 0: x inside [theta[j], theta[j+1]), 1: on theta[j], 2/3: left/right
+        j, kind, x = plan[0, k], plan[1, k], angles[k]
+        if kind == 0:
+            slope = (p[j + 1] - p[j]) / (theta[j + 1] - theta[j])
+            y = slope * (x - theta[j]) + p[j]
+            if np.isnan(y):
+                y = slope * (x - theta[j + 1]) + p[j + 1]
+                if np.isnan(y) and p[j] == p[j + 1]:
+                    y = p[j]
+        else:
+            y = p[j] if kind == 1 else p[0] if kind == 2 else p[n - 1]
+        v = gain * y + offset
+        if noise > 0.0:
+            v = v + (0.0 + noise * z[k])
+        if shock > 0.0:  # the same interpolation of the burned fraction
+            if kind == 0:
+                slope = (xb[j + 1] - xb[j]) / (theta[j + 1] - theta[j])
+                y = slope * (x - theta[j]) + xb[j]
+                if np.isnan(y):
+                    y = slope * (x - theta[j + 1]) + xb[j + 1]
+                    if np.isnan(y) and xb[j] == xb[j + 1]:
+                        y = xb[j]
+            else:
+                y = xb[j] if kind == 1 else xb[0] if kind == 2 else xb[n - 1]
+            v = v + -shock * y / xb_end
+        p_meas[k] = full_scale if v > full_scale else v
+    # residual_state: blow-down to the exhaust back-pressure, plus the overlap backflow
+    p_exh = _BACKPRESSURE * p_im
+    m_r, t_r = _residual_gas_one(p[n - 1], scratch[0][n - 1], p_exh, par[5])
+    m_bf = 0.0
+    if par[6] > 0.0:
+        dp = max(p_exh - p_im, 0.0) * 1e5
+        rho = p_exh * 1e5 / (_R_BURNED * t_r)
+        m_bf = par[6] * math.sqrt(2.0 * rho * dp) * par[7] / (6.0 * speed)
+    res[13], res[14] = m_r + m_bf, t_r
 
 
 # -- the Python interface ------------------------------------------------------------------------
@@ -540,7 +678,41 @@ def _compiled_residual_gas(p_evo, t_evo, p_exhaust, geometry: EngineGeometry = T
     return m_r, t_r
 
 
-_state = {"name": None, "compile_s": None, "reason": ""}
+def plant_grid(theta, geometry: EngineGeometry) -> np.ndarray:
+    """Return the (10, K) grid array :func:`_finish_cycle` takes for one cylinder's geometry.
+
+    Rows 0-8: :func:`_grid_arrays` (the per-step rows padded with 0 to K), row 9: V(theta) as
+    :func:`limits.trace_quantities` computes it (``geometry.volume(theta)``).
+    """
+    arrays = _grid_arrays(ref.grid_geometry(theta, geometry))
+    k = arrays[0].shape[0]
+    grid = np.zeros((10, k))
+    for row, a in enumerate(arrays[:9]):
+        grid[row, :a.shape[0]] = a
+    grid[9] = geometry.volume(np.asarray(theta, dtype=float))
+    return grid
+
+
+def plant_constants(theta, geometry: EngineGeometry, t_wall: float, wall_scale: float,
+                    sensor) -> np.ndarray:
+    """Return the :data:`PLANT_PAR` array of one cylinder (``sensor``: its PressureSensor)."""
+    g = _grid_arrays(ref.grid_geometry(theta, geometry))
+    orifice = gx.overlap_orifice(geometry)
+    area, cad = orifice if orifice is not None else (0.0, 0.0)
+    s = sensor.spec
+    return np.array([g[9], g[10], g[11], t_wall, wall_scale, float(geometry.clearance_volume),
+                     area, cad, sensor.gain, s.noise,
+                     s.thermal_shock if s.thermal_shock > 0 else 0.0, s.full_scale], dtype=float)
+
+
+def composition_from(out: np.ndarray) -> gx.Composition:
+    """Return the :class:`gas_exchange.Composition` of :func:`_compose_cycle`'s (20, 1) array."""
+    out = np.array(out, dtype=float)
+    return gx.Composition(charge=ref.Charge(**dict(zip(_CHARGE_FIELDS, out[:10]))),
+                          **dict(zip(_COMPOSITION_FIELDS, out[10:])))
+
+
+_state = {"name": None, "compile_s": None, "reason": "", "fused": True}
 
 
 def _compile() -> None:
@@ -564,10 +736,59 @@ def _compile() -> None:
             res = _compiled_closed_cycle(comp.charge, -10.0)
             _compiled_residual_gas(res.p_evo, res.t_evo, 3.3)
         _ivc_temperature(300.0, 800.0, 0.03)
+        _compile_plant_cycle()
     except Exception as exc:  # numba typing/lowering errors, a broken LLVM, an unwritable cache
         _fallback(f"the numba kernel did not compile ({type(exc).__name__}: {exc})")
         return
     _state.update(name="numba", compile_s=time.perf_counter() - t0)
+
+
+def _compile_plant_cycle() -> None:
+    """Compile (or load) :func:`_compose_cycle` and :func:`_finish_cycle` on the plant's types."""
+    theta = ref.crank_grid(TABLE1)
+    grid = plant_grid(theta, TABLE1)
+    k = theta.shape[0]
+    comp = np.empty((20, 1))
+    t_ivc = _compose_cycle(3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True,
+                           ivc_volume(TABLE1), 450.0, 0.9, 0.3, comp)
+    scratch, p = np.empty((4, k)), np.empty(k)
+    _march(*grid[:9], TABLE1.bore, TABLE1.displacement, ivc_volume(TABLE1),
+           *comp[:2, 0].tolist(), comp[2, 0] * comp[3, 0], *comp[4:10, 0].tolist(), -5.0, 1.0,
+           1.0, 450.0, 1.0, CORRECTIONS, p, *scratch)
+    par = np.array([TABLE1.bore, TABLE1.displacement, ivc_volume(TABLE1), 450.0,
+                    1.0, TABLE1.clearance_volume, 1e-4, 20.0, 1.0, 0.05, 0.5, 600.0])
+    angles = np.ascontiguousarray(theta[1:-1])
+    plan = np.zeros((2, angles.shape[0]), dtype=np.int64)
+    plan[0] = np.arange(1, k - 1)
+    plan[1] = 1
+    _finish_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), scratch, p,
+                  np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), 0.0, 1200.0, 3.0, t_ivc)
+
+
+def fused() -> bool:
+    """Tell whether the plant runs its cycle compiled.
+
+    Through :func:`_compose_cycle`, :func:`_march` and :func:`_finish_cycle`: numba runs and
+    :func:`unfused` is not in effect.
+    """
+    if _state["name"] is None:
+        _compile()
+    return _state["name"] == "numba" and _state["fused"]
+
+
+@contextlib.contextmanager
+def unfused():
+    """Run the block with the plant's numpy helpers around the compiled kernel, one by one.
+
+    The path before the plant's cycle was compiled (trapped charge, residual gas, limits and
+    the pressure sensor in numpy): the reference the tests compare the fused path with.
+    """
+    saved = _state["fused"]
+    _state["fused"] = False
+    try:
+        yield
+    finally:
+        _state["fused"] = saved
 
 
 def _fallback(reason: str) -> None:

@@ -417,6 +417,8 @@ class _Cylinder:
         self.soi = config.initial_soi
         self.sensors: dict[str, FaultySensor] = {}
         self.pending = None
+        self.fast = None  # the compiled cycle's arrays (MultiCylinderEngine._fast_setup)
+        self._effectiveness = (None, None)
 
     def demand(self, d: Demand) -> Demand:
         """Return the cylinder's own fuelling: the demand with its pilot and gas deviations."""
@@ -440,12 +442,63 @@ class _Cylinder:
         self.r_gas = float(comp.charge.r_gas[0])
         return comp, t_ivc, egr
 
+    def compose_fast(self, d: Demand, fired: bool, airpath: EgrPath) -> tuple[float, float]:
+        """:meth:`compose` through the compiled :func:`kernel._compose_cycle` (same bits).
+
+        The charge goes to ``self.fast.comp``; returns (T_IVC K, the EGR fraction drawn).
+        The EGR cooler's and the induction's effectiveness (numpy's exp and power, as the
+        reference) are kept while the EGR fraction, speed and manifold pressure stay the same.
+        """
+        egr = airpath.egr
+        if self.deviation.egr_maldistribution != 0.0:
+            egr = min(max(egr * (1.0 + self.deviation.egr_maldistribution), 0.0), 0.95)
+        dd = self.demand(d)
+        speed, p_im = float(dd.speed), float(dd.p_im)
+        key = (egr, speed, p_im)
+        key_was, eff = self._effectiveness
+        if key != key_was:
+            eff = (float(gx.egr_cooler_effectiveness(egr, speed, p_im)),
+                   float(gx.induction_effectiveness(speed, p_im)))
+            self._effectiveness = (key, eff)
+        f = self.fast
+        t_ivc = kernel._compose_cycle(p_im, float(dd.t_im), speed, float(dd.phi_di),
+                                      float(dd.phi_ng), float(egr),
+                                      float(airpath.x_o2_of_egr_in_manifold), self.residual_mass,
+                                      self.residual_t, self.residual_o2, self.r_gas, fired,
+                                      f.v_ivc, f.t_wall, eff[0], eff[1], f.comp)
+        self.r_gas = float(f.comp[3, 0])
+        return t_ivc, egr
+
+    def composition(self):
+        """Return the pending cycle's trapped charge (:class:`gas_exchange.Composition`)."""
+        comp = self.pending[0]
+        return comp if comp is not None else kernel.composition_from(self.fast.comp)
+
     def run(self, comp, soi_applied: float, theta, delay_scale=1.0, burn_scale=1.0):
         """Run the closed cycle with the injector's own timing offset on the applied SOI."""
         return kernel.closed_cycle(comp.charge, soi_applied + self.deviation.injector_timing,
                                    self.geometry, theta, delay_scale=delay_scale,
                                    burn_scale=burn_scale, t_wall=self.t_wall,
                                    wall_scale=self.wall_scale)
+
+
+class _FastCycle:
+    """One cylinder's preallocated arrays of the compiled cycle (kernel._finish_cycle)."""
+
+    def __init__(self, theta, cyl: _Cylinder):
+        sensor = cyl.pressure_sensor
+        self.grid = kernel.plant_grid(theta, cyl.geometry)
+        self.par = kernel.plant_constants(theta, cyl.geometry, float(cyl.t_wall),
+                                          float(cyl.wall_scale), sensor)
+        self.v_ivc = float(self.par[2])
+        self.t_wall, self.wall_scale = float(cyl.t_wall), float(cyl.wall_scale)
+        # the kernel's arguments as closed_cycle passes them: grid rows, bore, displacement, V_IVC
+        self.rows = (*(self.grid[i] for i in range(9)), *self.par[:3].tolist())
+        self.comp = np.empty((20, 1))
+        self.scratch = np.empty((4, theta.shape[0]))
+        self.traces = tuple(self.scratch[i] for i in range(4))
+        self.res = np.empty(len(kernel.PLANT_RESULTS))
+        self.k, self.j = theta.shape[0], sensor.angles.size
 
 
 class MultiCylinderEngine:
@@ -527,6 +580,16 @@ class MultiCylinderEngine:
                                                  self.config.seed, stream=stream)
         self._started = None
         self._finished: list[int] = []
+        self._soi_faults = tuple(f for f in self.config.faults if f.type == "soi_loss")
+
+    def _fast(self) -> bool:
+        """Whether this cycle runs compiled (kernel.fused); sets the cylinders' arrays up."""
+        if not kernel.fused():
+            return False
+        for cyl in self.cylinders.values():
+            if cyl.fast is None:
+                cyl.fast = _FastCycle(self.theta, cyl)
+        return True
 
     def _new_airpath(self, x_o2_exhaust: float) -> EgrPath:
         return EgrPath(self.demand.egr, x_o2_exhaust, self.config.egr_delay,
@@ -553,9 +616,15 @@ class MultiCylinderEngine:
         d = self.demand
         fired = self.index >= self.config.motored_cycles
         dt = float(cycle_period(d.speed))
+        fast = self._fast()
         per_cyl = []
         for cyl in self._in_order():
-            comp, t_ivc, egr = cyl.compose(d, fired, self.airpath)
+            if fast:
+                t_ivc, egr = cyl.compose_fast(d, fired, self.airpath)
+                comp, x_r = None, float(cyl.fast.comp[15, 0])
+            else:
+                comp, t_ivc, egr = cyl.compose(d, fired, self.airpath)
+                x_r = float(comp.x_r[0])
             s = cyl.sensors
             cyl.pending = (comp, t_ivc)
             per_cyl.append((cyl.number, CycleInputs(
@@ -564,7 +633,7 @@ class MultiCylinderEngine:
                 p_ivc=s["p_ivc"].read_at(d.p_im, dt, self.time),
                 t_ivc=s["t_ivc"].read_at(t_ivc, dt, self.time),
                 o2_ambient=math.nan, o2_intake=math.nan, o2_exhaust=math.nan,
-                egr=egr, x_r=float(comp.x_r[0]), fired=fired)))
+                egr=egr, x_r=x_r, fired=fired)))
         s = self.sensors
         wide = dict(o2_ambient=s["o2_ambient"].read_at(X_O2_AIR, dt, self.time),
                     o2_intake=s["o2_intake"].read_at(self.airpath.x_o2_intake, dt, self.time),
@@ -609,11 +678,59 @@ class MultiCylinderEngine:
         cyl = self.cylinders[cylinder]
         comp, t_ivc = cyl.pending
         dt = self._started
-        lost = any(f.type == "soi_loss" and f.active(self.time) for f in self.config.faults)
+        lost = any(f.active(self.time) for f in self._soi_faults) if self._soi_faults else False
         if lost:
             soi = cyl.soi  # the command never reached the injector: it holds the previous SOI
         applied, clamped = injector_soi(soi)
         scale_ign, scale_burn = variability_scales(self.rng, self.config)
+        if comp is None:  # the compiled cycle (start_cycle composed it into cyl.fast)
+            out = self._finish_fast(cyl, t_ivc, dt, applied, clamped, lost, scale_ign, scale_burn)
+        else:
+            out = self._finish_reference(cyl, comp, t_ivc, dt, applied, clamped, lost,
+                                         scale_ign, scale_burn)
+        cyl.soi = applied
+        cyl.pending = None
+        self._finished.append(cylinder)
+        if len(self._finished) == self.n:
+            self._x_o2_exhaust = self._exhaust_o2()
+            self.time += dt
+            self.airpath.advance(self.time, dt, self.demand.egr, self._x_o2_exhaust)
+            self.index += 1
+            self._started = None
+        return out
+
+    def _finish_fast(self, cyl, t_ivc, dt, applied, clamped, lost, scale_ign, scale_burn):
+        """Run the closed cycle, then the pressure sensor, limits and residual, compiled.
+
+        :func:`kernel._march` as :func:`kernel.closed_cycle` calls it, then
+        :func:`kernel._finish_cycle`; only the published traces are new arrays.
+        """
+        f = cyl.fast
+        sensor = cyl.pressure_sensor
+        z = sensor.draw()
+        p, p_meas = np.empty(f.k), np.empty(f.j)
+        c = f.comp[:10, 0].tolist()
+        r = kernel._march(*f.rows, c[0], c[1], c[2] * c[3], c[4], c[5], c[6], c[7], c[8], c[9],
+                          applied + cyl.deviation.injector_timing, scale_ign, scale_burn,
+                          f.t_wall, f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
+        kernel._finish_cycle(f.grid, f.par, sensor.plan, sensor.true_angles, z, f.scratch, p,
+                             p_meas, f.res, sensor.offset, float(self.demand.speed),
+                             float(self.demand.p_im), t_ivc)
+        ca50 = r[1]
+        x_o2 = float(f.comp[18, 0])
+        out = CycleOutputs(
+            index=self.index, time=self.time, soi=applied, soi_clamped=clamped, soc=r[0],
+            ca50=ca50, ca50_measured=cyl.sensors["ca50"].read_at(ca50, dt, self.time),
+            soi_lost=lost, imep=r[6], pressure=p, p_ivc_true=self.demand.p_im, t_ivc_true=t_ivc,
+            x_o2_exhaust=x_o2, pressure_measured=p_meas, **dict(zip(
+                limits.LIMIT_NAMES, f.res[9:12].tolist())))
+        cyl.residual_mass, cyl.residual_t = f.res[13:15].tolist()
+        cyl.residual_o2 = cyl.x_o2_exhaust = x_o2
+        return out
+
+    def _finish_reference(self, cyl, comp, t_ivc, dt, applied, clamped, lost, scale_ign,
+                          scale_burn):
+        """Run the same cycle through the numpy helpers around the compiled (or numpy) kernel."""
         res = cyl.run(comp, applied, self.theta, scale_ign, scale_burn)
         ca50 = float(res.ca50[0])
         out = CycleOutputs(
@@ -629,15 +746,6 @@ class MultiCylinderEngine:
         cyl.residual_mass, cyl.residual_t = residual_state(res, self.demand.p_im, cyl.geometry,
                                                            self.demand.speed)
         cyl.residual_o2 = cyl.x_o2_exhaust = float(comp.x_o2_exhaust[0])
-        cyl.soi = applied
-        cyl.pending = None
-        self._finished.append(cylinder)
-        if len(self._finished) == self.n:
-            self._x_o2_exhaust = self._exhaust_o2()
-            self.time += dt
-            self.airpath.advance(self.time, dt, self.demand.egr, self._x_o2_exhaust)
-            self.index += 1
-            self._started = None
         return out
 
     def finish_cycle(self, soi) -> dict[int, CycleOutputs]:

@@ -202,6 +202,34 @@ class PressureSensor:
         self.offset = float(np.clip(self.rng.normal(0.0, spec.offset_max / 2.0), -spec.offset_max,
                                     spec.offset_max)) if spec.offset_max > 0 else 0.0
         self.label = grid_label(self.angles)
+        # the compiled plant's sampling plan (kernel._finish_cycle): each sample's true angle,
+        # the bracket numpy.interp finds for it and its case (0 inside, 1 on a grid point,
+        # 2 left of the grid, 3 right of it)
+        self.true_angles = np.ascontiguousarray(self.angles - spec.tdc_error)
+        j = np.searchsorted(self.theta, self.true_angles, side="right") - 1
+        last = self.theta.size - 1
+        kind = np.where(j < 0, 2, np.where(j > last, 3, 0))
+        jc = np.clip(j, 0, last)
+        kind = np.where((kind == 0) & ((jc == last) | (self.theta[jc] == self.true_angles)), 1,
+                        kind)
+        kind = np.where((jc == last) & (self.true_angles > self.theta[last]), 3, kind)
+        self.plan = np.ascontiguousarray(np.stack([jc, kind]).astype(np.int64))
+        self._z = np.zeros(self.angles.size)
+
+    def draw(self) -> np.ndarray:
+        """Take the random steps of one cycle's :meth:`measure`, for the compiled plant.
+
+        The offset's drift step, then the samples' standard-normal noise into a buffer (the
+        same draws from the same stream as :meth:`measure`; the reading is noise x ``z``).
+        Returns the buffer (zeros without noise).
+        """
+        s = self.spec
+        if s.offset_drift > 0:
+            step = 0.0 + s.offset_drift * self.rng.standard_normal()  # = normal(0, drift)
+            self.offset = min(max(self.offset + step, -s.offset_max), s.offset_max)
+        if s.noise > 0:
+            self.rng.standard_normal(out=self._z)
+        return self._z
 
     def measure(self, pressure: np.ndarray,
                 burned_fraction: np.ndarray | None = None) -> np.ndarray:

@@ -220,6 +220,7 @@ class FaultySensor(Sensor):
         self.faults = tuple(faults)
         self._stuck: dict[int, float] = {}
         self._last = initial
+        self._plain = spec.ideal and not self.faults
 
     def read_at(self, true_value: float, dt: float, t: float) -> float:
         """Read as :meth:`Sensor.read`, then apply the faults active at time ``t``.
@@ -238,6 +239,12 @@ class FaultySensor(Sensor):
         float
             The reading (NaN or inf under such a fault).
         """
+        if self._plain:  # a perfect sensor without faults: what read() gives, without its steps
+            if not math.isfinite(true_value):
+                return true_value
+            self._state = true_value
+            self._last = value = true_value + self.spec.bias + 0.0
+            return value
         value = self.read(true_value, dt)
         for i, f in enumerate(self.faults):
             if not f.active(t):
