@@ -160,16 +160,16 @@ def test_finish_cycle_equals_limits_sensor_and_residual_references():
         s.plan = np.ascontiguousarray(np.stack([j, kind]).astype(np.int64))
         s._z = np.zeros(s.angles.size)
     expected = b.measure(p, xb)
-    z = a.draw()
     grid = kernel.plant_grid(theta, TABLE1)
     par = kernel.plant_constants(theta, TABLE1, 450.0, 1.0, a)
     scratch = np.stack([res.temperature[0], res.p_motored[0], xb, xb])
     p_meas, out = np.empty(a.angles.size), np.empty(len(kernel.PLANT_RESULTS))
     t_ivc = float(comp.charge.t_ivc[0])
-    kernel._finish_cycle(grid, par, a.plan, a.true_angles, z, scratch, np.ascontiguousarray(p),
-                         p_meas, out, a.offset, 1200.0, engine.demand.p_im, t_ivc)
+    kernel._finish_cycle(grid, par, a.plan, a.true_angles, a._z, a.pcg_state(), scratch,
+                         np.ascontiguousarray(p), p_meas, out, a.offset, 1200.0,
+                         engine.demand.p_im, t_ivc)
     assert np.array_equal(p_meas, expected)
-    assert (p_meas == 100.0).any() and a.offset == b.offset
+    assert (p_meas == 100.0).any() and out[15] == b.offset
     q = limits.trace_quantities(theta, p, 1200.0, t_ivc, TABLE1)
     got = dict(zip(kernel.PLANT_RESULTS, out.tolist()))
     for name in ("p_max", "dp_max", "t_max", "ringing_intensity"):
@@ -216,3 +216,19 @@ def test_unknown_deviation_free_cylinder_keeps_its_geometry():
     engine.run_cycle(-5.0)
     grids = [engine.cylinders[c].fast.grid for c in (1, 2)]
     assert not np.array_equal(grids[0][1], grids[1][1])  # V(theta) of CR 17 and CR 16
+
+
+def test_compiled_normals_are_numpys_and_hand_the_stream_back():
+    """kernel._standard_normal on the sensor's PCG64 state gives numpy's standard_normal draws
+    (ziggurat tails and wedges included), and the sensor's rng continues where it stopped."""
+    spec = PressureSensorSpec()
+    a, b = (PressureSensor(spec, np.linspace(-148.4, 137.0, 1428), seed=11, stream=2)
+            for _ in range(2))
+    st = a.pcg_state()
+    n = 200_000
+    got = np.array([kernel._standard_normal(st) for _ in range(n)])
+    expected = b.rng.standard_normal(n)
+    assert np.array_equal(got, expected)
+    assert np.abs(got).max() > kernel._ZIG_R  # the tail beyond the ziggurat's base was drawn
+    assert a.rng.standard_normal() == b.rng.standard_normal()
+    assert a.pcg_state() is not st  # taken again from numpy's generator, where it was left

@@ -128,7 +128,8 @@ def plant_breakdown(blocks: int = 7, cycles: int = 100) -> dict:
     (best block of each, us per cycle). The parts of the compiled cycle, each timed alone on the
     same engine: the kernel's march called as the plant calls it (``march_us``, without
     :func:`closed_cycle`'s Python wrapper), the pressure sensor's random draws (its offset step
-    and one standard normal per sample, numpy's generator: ``sensor_draws_us``), the compiled
+    and one standard normal per sample: numpy's PCG64 stream and ziggurat, compiled into the
+    call after the march: ``sensor_draws_us``), the compiled
     work after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and
     at IVC (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
     argument passing).
@@ -169,20 +170,25 @@ def plant_breakdown(blocks: int = 7, cycles: int = 100) -> dict:
     eff = (float(gx.egr_cooler_effectiveness(0.25, 1200.0, 3.0)),
            float(gx.induction_effectiveness(1200.0, 3.0)))
     comp = np.empty((20, 1))
+    empty = np.zeros(0, dtype=np.uint64)
     parts = {
         "march_us": lambda: kernel._march(
             *f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall, f.wall_scale,
             kernel.CORRECTIONS, p, *f.traces),
-        "sensor_draws_us": sensor.draw,
+        "sensor_draws_us": lambda: kernel._finish_cycle(
+            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, sensor.pcg_state(),
+            f.scratch, p, p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
         "after_march_us": lambda: kernel._finish_cycle(
-            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, f.scratch, p, p_meas,
-            f.res, 0.0, 1200.0, 3.0, 380.0),
+            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, empty, f.scratch, p,
+            p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
         "compose_us": lambda: kernel._compose_cycle(
             3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
             f.t_wall, *eff, comp),
     }
     for name, fn in parts.items():
         out[name] = min(block(fn) for _ in range(blocks))
+    # the draws are taken inside the compiled call after the march: their share is the difference
+    out["sensor_draws_us"] = max(out["sensor_draws_us"] - out["after_march_us"], 0.0)
     engine.finish_cycle(-4.0)
     out["python_us"] = plant_us - sum(out[k] for k in parts)
     return out
@@ -953,10 +959,11 @@ def _plant_reason(r: dict) -> str:
                 f"closed_cycle, interleaved blocks): the march {b['march_us']:.0f} us "
                 f"(called as the plant calls it, without closed_cycle's wrapper), the pressure "
                 f"sensor's random draws {b['sensor_draws_us']:.0f} us (one standard normal per "
-                f"encoder sample from numpy's generator), the compiled work after the march "
-                f"{b['after_march_us']:.0f} us (limits, the sensor's reading, residual gas) and "
-                f"at IVC {b['compose_us']:.0f} us, and {b['python_us']:.0f} us of Python "
-                f"(result objects, 6 sensors, air path, argument passing)")
+                f"encoder sample, numpy's PCG64 and ziggurat compiled), the compiled work after "
+                f"the march {b['after_march_us']:.0f} us (limits, the sensor's reading, "
+                f"residual gas) and at IVC {b['compose_us']:.0f} us, and "
+                f"{b['python_us']:.0f} us of Python (result objects, 6 sensors, air path, "
+                f"argument passing)")
         if b["plant_over_kernel"] > TARGETS["plant_over_kernel"]:
             room = (TARGETS["plant_over_kernel"] - 1.0) * alone
             text += (f"; the target leaves {room:.0f} us around the kernel, the sensor's draws "

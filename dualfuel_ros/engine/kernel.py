@@ -131,8 +131,46 @@ _KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate"
 second, which a program that never runs a cycle should not pay)."""
 
 
-_EXACT = ("_compose_cycle", "_finish_cycle")
+_EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_compose_cycle", "_finish_cycle")
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
+
+
+def _bind_generator() -> None:
+    """Bind numpy's ziggurat tables and the compiled 128-bit LCG step of PCG64.
+
+    The tables are numba's copy of numpy's (``numba.np.random._constants``, the tables of
+    numpy's ``ziggurat_constants.h`` that numba's own Generator support uses); the step is one
+    128-bit multiply-add in LLVM IR.
+    """
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+    from numba.np.random import _constants as zc
+
+    @intrinsic
+    def pcg64_step(typingctx, hi, lo, inc_hi, inc_lo):
+        u64 = types.uint64
+        sig = types.UniTuple(u64, 2)(u64, u64, u64, u64)
+
+        def codegen(context, builder, signature, args):
+            i64, i128 = ir.IntType(64), ir.IntType(128)
+            shift = ir.Constant(i128, 64)
+
+            def word(h, low):
+                return builder.or_(builder.shl(builder.zext(h, i128), shift),
+                                   builder.zext(low, i128))
+            s = builder.add(builder.mul(word(args[0], args[1]),
+                                        ir.Constant(i128, _PCG64_MULTIPLIER)),
+                            word(args[2], args[3]))
+            return context.make_tuple(builder, signature.return_type,
+                                      [builder.trunc(builder.lshr(s, shift), i64),
+                                       builder.trunc(s, i64)])
+        return sig, codegen
+
+    names = globals()
+    names["_pcg64_step"] = pcg64_step
+    names.update(_ZIG_KI=zc.ki_double, _ZIG_WI=zc.wi_double, _ZIG_FI=zc.fi_double,
+                 _ZIG_R=float(zc.ziggurat_nor_r), _ZIG_INV_R=float(zc.ziggurat_nor_inv_r))
 
 
 def _jit_all(njit) -> None:
@@ -142,6 +180,8 @@ def _jit_all(njit) -> None:
     infinity, which the kernel uses to mark "no SOC yet".
     """
     names = globals()
+    if names["_ZIG_KI"] is None:
+        _bind_generator()
     for name in (*_KERNELS, *_EXACT):
         fn = names[name]
         if not hasattr(fn, "py_func"):
@@ -437,13 +477,80 @@ _BACKPRESSURE = gx.BACKPRESSURE_RATIO
 _RING_BETA, _RING_GAMMA, _RING_R = lim.RINGING_BETA, lim.RINGING_GAMMA, lim.RINGING_R
 
 PLANT_PAR = ("bore", "displacement", "v_ivc", "t_wall", "wall_scale", "clearance_volume",
-             "overlap_area", "overlap_cad", "gain", "noise", "thermal_shock", "full_scale")
+             "overlap_area", "overlap_cad", "gain", "noise", "thermal_shock", "full_scale",
+             "offset_drift", "offset_max")
 """Rows of the per-cylinder constants array of :func:`_finish_cycle` (overlap_area 0: none)."""
 
 PLANT_RESULTS = (*("soc", "ca50", "ignition_delay_ms", "ng_integral_at_soi", "premixed_fraction",
                    "burn_duration_diffusion", "imep", "q_released", "q_wall"),
-                 "p_max", "dp_max", "ringing_intensity", "t_max", "residual_mass", "residual_t")
+                 "p_max", "dp_max", "ringing_intensity", "t_max", "residual_mass", "residual_t",
+                 "offset")
 """What :func:`_finish_cycle` writes into its ``res`` array, in this order."""
+
+
+_PCG64_MULTIPLIER = (2549297995355413924 << 64) + 4865540595714422341
+"""PCG64's 128-bit LCG multiplier (O'Neill 2014; numpy's PCG_DEFAULT_MULTIPLIER_128)."""
+_U1, _U8, _U11, _U58, _U63, _U64 = (np.uint64(v) for v in (1, 8, 11, 58, 63, 64))
+_UFF, _M52 = np.uint64(0xFF), np.uint64(0x000FFFFFFFFFFFFF)
+_ZIG_KI = _ZIG_WI = _ZIG_FI = None  # numpy's ziggurat tables, bound by _jit_all
+_ZIG_R = _ZIG_INV_R = 0.0
+
+
+def _pcg64_step(hi, lo, inc_hi, inc_lo):
+    """Advance PCG64's 128-bit state (hi, lo) by one LCG step: s * multiplier + inc (mod 2^128).
+
+    The reference in Python integers; :func:`_jit_all` replaces it by one 128-bit multiply-add
+    in LLVM (a numba intrinsic).
+    """
+    s = ((int(hi) << 64) | int(lo)) * _PCG64_MULTIPLIER + ((int(inc_hi) << 64) | int(inc_lo))
+    s &= (1 << 128) - 1
+    return np.uint64(s >> 64), np.uint64(s & ((1 << 64) - 1))
+
+
+def _pcg64_next(st):
+    """Return numpy's PCG64 next_uint64 (step, then the XSL-RR output) of state ``st``.
+
+    ``st`` (4,) uint64: state high and low words, increment high and low words; advanced.
+    """
+    hi, lo = _pcg64_step(st[0], st[1], st[2], st[3])
+    st[0] = hi
+    st[1] = lo
+    x = hi ^ lo
+    rot = hi >> _U58
+    return (x >> rot) | (x << ((_U64 - rot) & _U63))
+
+
+def _next_double(st):
+    """Return numpy's PCG64 next_double: the top 53 bits of next_uint64 over 2^53."""
+    return np.float64(_pcg64_next(st) >> _U11) * (1.0 / 9007199254740992.0)
+
+
+def _standard_normal(st):
+    """Return one ``Generator.standard_normal()`` draw from the PCG64 state ``st`` (advanced).
+
+    numpy's random_standard_normal: the 256-layer ziggurat of Marsaglia and Tsang (2000) with
+    numpy's tables, and its tail and wedge tests; the same draws as numpy's generator, for the
+    plant's pressure-sensor noise without numpy's per-call overhead.
+    """
+    while True:
+        r = _pcg64_next(st)
+        idx = r & _UFF
+        r >>= _U8
+        rabs = (r >> _U1) & _M52
+        x = np.float64(rabs) * _ZIG_WI[idx]
+        if r & _U1:
+            x = -x
+        if rabs < _ZIG_KI[idx]:
+            return x
+        if idx == 0:
+            while True:
+                xx = -_ZIG_INV_R * np.log1p(-_next_double(st))
+                yy = -np.log1p(-_next_double(st))
+                if yy + yy > xx * xx:
+                    return -(_ZIG_R + xx) if (rabs >> _U8) & _U1 else _ZIG_R + xx
+        if (_ZIG_FI[idx - 1] - _ZIG_FI[idx]) * _next_double(st) + _ZIG_FI[idx] < np.exp(
+                -0.5 * x * x):
+            return x
 
 
 def _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass, residual_t,
@@ -470,7 +577,7 @@ def _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_ma
     return t_ivc
 
 
-def _finish_cycle(grid, par, plan, angles, z, scratch, p, p_meas, res, offset, speed, p_im,
+def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offset, speed, p_im,
                   t_ivc):
     """One cylinder's cycle after its closed cycle, compiled in one call.
 
@@ -479,7 +586,10 @@ def _finish_cycle(grid, par, plan, angles, z, scratch, p, p_meas, res, offset, s
     multiply-adds differently), into ``p`` (K,) and ``scratch`` (4, K: temperature, motored
     pressure, burned fraction, motored temperature). ``grid`` (10, K): :func:`plant_grid`;
     ``par``: :data:`PLANT_PAR`; ``plan`` (2, J) int and ``angles`` (J,): the pressure sensor's
-    samples (bracket, case, true angle); ``z`` (J,): its standard-normal draws. Fills
+    samples (bracket, case, true angle). The sensor's random steps, in :meth:`PressureSensor.
+    measure`'s order (the offset's drift step, then one standard normal per sample): from its
+    PCG64 state ``st`` (4,) uint64 (:func:`_standard_normal`, advanced here), or, if ``st`` is
+    empty, from ``z`` (J,) (the offset step then taken by the caller). Fills
     ``p_meas`` (J,): the sensor's reading (gain p + offset + noise + thermal shock, clipped at
     full scale), and ``res[9:]`` of :data:`PLANT_RESULTS`: limits.trace_quantities of the true
     trace and residual_state (blow-down residual plus the overlap backflow).
@@ -512,6 +622,11 @@ def _finish_cycle(grid, par, plan, angles, z, scratch, p, p_meas, res, offset, s
         _RING_GAMMA * _RING_R * t_max) * 1e-6
     # the pressure sensor's reading of the true trace
     gain, noise, shock, full_scale = par[8], par[9], par[10], par[11]
+    draw = st.shape[0] == 4
+    if draw and par[12] > 0.0:
+        step = 0.0 + par[12] * _standard_normal(st)
+        offset = min(max(offset + step, -par[13]), par[13])
+    res[15] = offset
     xb = scratch[2]
     xb_end = max(xb[n - 1], 1e-12)
     for k in range(p_meas.shape[0]):
@@ -529,7 +644,7 @@ def _finish_cycle(grid, par, plan, angles, z, scratch, p, p_meas, res, offset, s
             y = p[j] if kind == 1 else p[0] if kind == 2 else p[n - 1]
         v = gain * y + offset
         if noise > 0.0:
-            v = v + (0.0 + noise * z[k])
+            v = v + (0.0 + noise * (_standard_normal(st) if draw else z[k]))
         if shock > 0.0:  # the same interpolation of the burned fraction
             if kind == 0:
                 slope = (xb[j + 1] - xb[j]) / (theta[j + 1] - theta[j])
@@ -702,7 +817,8 @@ def plant_constants(theta, geometry: EngineGeometry, t_wall: float, wall_scale: 
     s = sensor.spec
     return np.array([g[9], g[10], g[11], t_wall, wall_scale, float(geometry.clearance_volume),
                      area, cad, sensor.gain, s.noise,
-                     s.thermal_shock if s.thermal_shock > 0 else 0.0, s.full_scale], dtype=float)
+                     s.thermal_shock if s.thermal_shock > 0 else 0.0, s.full_scale,
+                     s.offset_drift, s.offset_max], dtype=float)
 
 
 def composition_from(out: np.ndarray) -> gx.Composition:
@@ -756,13 +872,15 @@ def _compile_plant_cycle() -> None:
            *comp[:2, 0].tolist(), comp[2, 0] * comp[3, 0], *comp[4:10, 0].tolist(), -5.0, 1.0,
            1.0, 450.0, 1.0, CORRECTIONS, p, *scratch)
     par = np.array([TABLE1.bore, TABLE1.displacement, ivc_volume(TABLE1), 450.0,
-                    1.0, TABLE1.clearance_volume, 1e-4, 20.0, 1.0, 0.05, 0.5, 600.0])
+                    1.0, TABLE1.clearance_volume, 1e-4, 20.0, 1.0, 0.05, 0.5, 600.0, 0.05, 0.3])
     angles = np.ascontiguousarray(theta[1:-1])
     plan = np.zeros((2, angles.shape[0]), dtype=np.int64)
     plan[0] = np.arange(1, k - 1)
     plan[1] = 1
-    _finish_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), scratch, p,
-                  np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), 0.0, 1200.0, 3.0, t_ivc)
+    for st in (np.array([1, 2, 3, 5], dtype=np.uint64), np.zeros(0, dtype=np.uint64)):
+        _finish_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), st, scratch, p,
+                      np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), 0.0, 1200.0, 3.0,
+                      t_ivc)
 
 
 def fused() -> bool:

@@ -707,13 +707,14 @@ class MultiCylinderEngine:
         """
         f = cyl.fast
         sensor = cyl.pressure_sensor
-        z = sensor.draw()
+        st = sensor.pcg_state()  # the sensor's draws are taken in the compiled call
+        z = sensor._z if st.shape[0] else sensor.draw()
         p, p_meas = np.empty(f.k), np.empty(f.j)
         c = f.comp[:10, 0].tolist()
         r = kernel._march(*f.rows, c[0], c[1], c[2] * c[3], c[4], c[5], c[6], c[7], c[8], c[9],
                           applied + cyl.deviation.injector_timing, scale_ign, scale_burn,
                           f.t_wall, f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
-        kernel._finish_cycle(f.grid, f.par, sensor.plan, sensor.true_angles, z, f.scratch, p,
+        kernel._finish_cycle(f.grid, f.par, sensor.plan, sensor.true_angles, z, st, f.scratch, p,
                              p_meas, f.res, sensor.offset, float(self.demand.speed),
                              float(self.demand.p_im), t_ivc)
         ca50 = r[1]
@@ -724,7 +725,7 @@ class MultiCylinderEngine:
             soi_lost=lost, imep=r[6], pressure=p, p_ivc_true=self.demand.p_im, t_ivc_true=t_ivc,
             x_o2_exhaust=x_o2, pressure_measured=p_meas, **dict(zip(
                 limits.LIMIT_NAMES, f.res[9:12].tolist())))
-        cyl.residual_mass, cyl.residual_t = f.res[13:15].tolist()
+        cyl.residual_mass, cyl.residual_t, sensor.offset = f.res[13:16].tolist()
         cyl.residual_o2 = cyl.x_o2_exhaust = x_o2
         return out
 

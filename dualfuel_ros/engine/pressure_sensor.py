@@ -194,7 +194,8 @@ class PressureSensor:
         self.spec = spec
         self.theta = np.asarray(theta, dtype=float)
         key = (SEED_SALT,) if stream == 0 else (SEED_SALT, stream)
-        self.rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+        self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+        self._pcg = None  # the stream's PCG64 state while the compiled plant draws from it
         margin = abs(spec.tdc_error)
         self.angles = encoder_grid(self.theta[0] + margin, self.theta[-1] - margin,
                                    spec.resolution)
@@ -215,6 +216,32 @@ class PressureSensor:
         kind = np.where((jc == last) & (self.true_angles > self.theta[last]), 3, kind)
         self.plan = np.ascontiguousarray(np.stack([jc, kind]).astype(np.int64))
         self._z = np.zeros(self.angles.size)
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The sensor's own random stream (numpy's generator, up to date with every draw)."""
+        if self._pcg is not None:  # hand the state the compiled plant advanced back to numpy
+            state = self._rng.bit_generator.state
+            hi, lo, inc_hi, inc_lo = (int(v) for v in self._pcg)
+            state["state"] = {"state": (hi << 64) | lo, "inc": (inc_hi << 64) | inc_lo}
+            self._rng.bit_generator.state = state
+            self._pcg = None
+        return self._rng
+
+    def pcg_state(self) -> np.ndarray:
+        """Return the stream's PCG64 state for the compiled plant to draw from (and advance).
+
+        (4,) uint64: state and increment, high and low words. While the compiled plant holds it,
+        :attr:`rng` hands it back to numpy's generator on the next use. An empty array if the
+        stream is not numpy's PCG64 with no buffered 32-bit draw: then :meth:`draw` draws.
+        """
+        if self._pcg is None:
+            state = self._rng.bit_generator.state
+            if state.get("bit_generator") != "PCG64" or state.get("has_uint32"):
+                return np.zeros(0, dtype=np.uint64)
+            s, inc, mask = state["state"]["state"], state["state"]["inc"], (1 << 64) - 1
+            self._pcg = np.array([s >> 64, s & mask, inc >> 64, inc & mask], dtype=np.uint64)
+        return self._pcg
 
     def draw(self) -> np.ndarray:
         """Take the random steps of one cycle's :meth:`measure`, for the compiled plant.
