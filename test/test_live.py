@@ -40,8 +40,13 @@ def test_schemas_and_plot_message():
                                           size=5, stride=5)]
     out = live.pressure_plot(msg, 7)
     assert out["crank_angle"] == [-2.0, -1.0, 0.0, 1.0, 2.0]
-    assert out["pressure"][:4] == [1.0, 2.0, 5.0, 4.0] and math.isnan(out["pressure"][4])
+    assert out["pressure"] == [1.0, 2.0, 5.0, 4.0, None]  # JSON has no NaN
     assert (out["p_max"], out["theta_p_max"], out["cycle"]) == (5.0, 0.0, 7)
+    # decimated for the view: every 2nd of 5 samples; the peak from every sample
+    msg.data = [1.0, 6.0, 5.0, 4.0, 3.0]
+    out = live.pressure_plot(msg, 0, points=3)
+    assert out["crank_angle"] == [-2.0, 0.0, 2.0] and out["pressure"] == [1.0, 5.0, 3.0]
+    assert (out["p_max"], out["theta_p_max"]) == (6.0, -1.0)
     assert live.pressure_plot(Float64MultiArray(), 0) is None
     assert live.in_graph("/rig2/engine/ca50", "rig2") and not live.in_graph("/engine/ca50", "rig2")
     assert live.in_graph("/engine/ca50", "")

@@ -39,7 +39,7 @@ with it):
   client that reads too slowly or stalls;
 - nothing runs in an ECU callback: the bridge forwards the CDR bytes it receives unchanged, and
   makes the p-theta message (the only per-message work in Python) at most every
-  :data:`PLOT_PERIOD` s per trace.
+  :data:`PLOT_PERIOD` s per trace, from every k-th sample (:data:`PLOT_POINTS`).
 
 The subscriptions' callbacks run in the bridge's executor thread; the server's own threads
 (Rust) call :class:`LiveListener`, which queues calibration events and (un)subscriptions for
@@ -48,6 +48,7 @@ the executor (:data:`FLUSH_PERIOD`).
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import queue
@@ -58,6 +59,7 @@ import time
 from pathlib import Path
 
 import foxglove
+import numpy as np
 from foxglove.websocket import Capability, Parameter, StatusLevel
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -135,11 +137,25 @@ def ros2msg_schema(msgtype: str) -> foxglove.Schema | None:
     return foxglove.Schema(name=msgtype, encoding="ros2msg", data=text.encode())
 
 
-def pressure_plot(msg: Float64MultiArray, count: int = 0) -> dict | None:
+PLOT_POINTS = 360
+"""Most points of a p-theta message: every k-th sample of the trace, k = ceil(n / PLOT_POINTS)
+(the 1428 samples of 0.2 CAD: every 4th, 0.8 CAD apart), so that the view costs the bridge a
+quarter of the JSON; the peak (``p_max``, ``theta_p_max``) is taken from every sample, and the
+full trace is on the trace's own channel."""
+
+
+@functools.lru_cache(maxsize=32)
+def _grid(label: str) -> np.ndarray:
+    return grid_from_label(label)
+
+
+def pressure_plot(msg: Float64MultiArray, count: int = 0,
+                  points: int = PLOT_POINTS) -> dict | None:
     """Return the plot message of one cylinder-pressure trace, or None for an empty trace.
 
     The crank grid is read from the layout label (docs/topics.md, ``crank_angle:
-    linspace(a, b, n) CAD aTDC; bar``), never assumed.
+    linspace(a, b, n) CAD aTDC; bar``), never assumed. At most ``points`` samples, evenly
+    strided (:data:`PLOT_POINTS`); a non-finite pressure is sent as null (JSON has no NaN).
 
     >>> from std_msgs.msg import MultiArrayDimension
     >>> m = Float64MultiArray(data=[1.0, 3.0, 2.0])
@@ -149,17 +165,21 @@ def pressure_plot(msg: Float64MultiArray, count: int = 0) -> dict | None:
     {'crank_angle': [-1.0, 0.0, 1.0], 'pressure': [1.0, 3.0, 2.0], 'p_max': 3.0, \
 'theta_p_max': 0.0, 'cycle': 0}
     """
-    values = [float(v) for v in msg.data]
-    if not values or not msg.layout.dim:
+    values = np.asarray(msg.data, dtype=float)
+    if not values.size or not msg.layout.dim:
         return None
-    theta = grid_from_label(msg.layout.dim[0].label)
-    n = min(len(values), theta.size)
-    finite = [i for i in range(n) if math.isfinite(values[i])]
-    if not finite:
+    theta = _grid(msg.layout.dim[0].label)
+    n = min(values.size, theta.size)
+    values, theta = values[:n], theta[:n]
+    finite = np.isfinite(values)
+    if not finite.any():
         return None
-    peak = max(finite, key=lambda i: values[i])
-    return {"crank_angle": [round(float(t), 4) for t in theta[:n]], "pressure": values[:n],
-            "p_max": values[peak], "theta_p_max": round(float(theta[peak]), 4), "cycle": count}
+    peak = int(np.argmax(np.where(finite, values, -np.inf)))
+    keep = slice(0, n, max(1, math.ceil(n / points)))
+    pressure = [v if math.isfinite(v) else None for v in values[keep].tolist()]
+    return {"crank_angle": np.round(theta[keep], 4).tolist(), "pressure": pressure,
+            "p_max": float(values[peak]), "theta_p_max": round(float(theta[peak]), 4),
+            "cycle": count}
 
 
 def in_graph(topic: str, namespace: str) -> bool:
