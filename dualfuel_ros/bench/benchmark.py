@@ -728,9 +728,11 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     need = ("server", "client", "client_in_process")
     if not all(len(ratio.get(a, {})) == 2 for a in need):
         return False, "no SOI delays measured in some run (too few cycles)"
-    worst = max(ratio["client"].values())
-    met = worst <= LIVE_TARGET_RATIO
-    parts = []
+    targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
+    missed = [f"{a} {q} x{ratio[a][q]:.2f}" for a in targets for q in ("p50", "p99")
+              if not ratio[a][q] <= LIVE_TARGET_RATIO]
+    met = not missed
+    parts = [f"by {', '.join(missed)}"] if missed else []
     for q in ("p50", "p99"):
         alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
         parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "

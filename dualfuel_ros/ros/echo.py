@@ -3,18 +3,15 @@
 from __future__ import annotations
 
 import sys
-import time
 
-import rclpy
 import yaml
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from dualfuel_ros import interrupts
 from dualfuel_ros.nodes.topics import resolve
 from dualfuel_ros.ros.bag import message_class
+from dualfuel_ros.ros.context import spin, tool_context
 
 ECHO_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                       reliability=ReliabilityPolicy.BEST_AVAILABLE,
@@ -70,45 +67,33 @@ def echo(topic: str, count: int | None = None, wait: float = 10.0, stream=None,
     """
     stream = stream or sys.stdout
     topic = resolve(topic, namespace)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    node = executor = None
-    try:
+    with tool_context() as ctx:
         node = Node("dualfuel_echo", context=ctx, start_parameter_services=False)
         executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(node)
-        deadline = time.monotonic() + wait
-        msgtype = None
-        while msgtype is None:
-            types = dict(node.get_topic_names_and_types()).get(topic)
-            if types:
-                msgtype = types[0]
-                break
-            if time.monotonic() > deadline:
+        try:
+            executor.add_node(node)
+
+            def types():
+                return dict(node.get_topic_names_and_types()).get(topic)
+
+            if not spin(executor, until=types, duration=wait, period=0.05):
                 print(f"dualfuel echo: topic {topic} not found within {wait:g} s "
                       f"(is the graph running on ROS_DOMAIN_ID the same as here?)",
                       file=sys.stderr)
                 return 2
-            interrupts.spin_once(executor, 0.05)
-        pytype = message_class(msgtype)
-        shown = [0]
+            pytype = message_class(types()[0])
+            shown = [0]
 
-        def on_msg(msg):
-            if count is not None and shown[0] >= count:
-                return
-            print(to_yaml(msg), file=stream)
-            print("---", file=stream, flush=True)
-            shown[0] += 1
+            def on_msg(msg):
+                if count is not None and shown[0] >= count:
+                    return
+                print(to_yaml(msg), file=stream)
+                print("---", file=stream, flush=True)
+                shown[0] += 1
 
-        node.create_subscription(pytype, topic, on_msg, ECHO_QOS)
-        while count is None or shown[0] < count:
-            interrupts.spin_once(executor, 0.1)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if executor is not None:
+            node.create_subscription(pytype, topic, on_msg, ECHO_QOS)
+            spin(executor, until=lambda: count is not None and shown[0] >= count)
+        finally:
             executor.shutdown()
-        if node is not None:
             node.destroy_node()
-        rclpy.try_shutdown(context=ctx)
+    return 0

@@ -200,16 +200,43 @@ SUBPROTOCOLS = ("foxglove.sdk.v1", "foxglove.websocket.v1")
 ws-protocol spec's older name (Foxglove Studio 1.x, Lichtblick), whose framing is the same."""
 
 
+HANDSHAKE_TIMEOUT = 10.0
+"""Seconds a client (and the SDK server) may take to send its HTTP upgrade request (answer)."""
+
+
+def _rewrite_protocol(head: bytes, protocol: str | None) -> tuple[bytes, list[str]]:
+    r"""Return ``head`` (HTTP) with Sec-WebSocket-Protocol set to ``protocol``; the ones offered.
+
+    ``protocol`` None leaves the head as it is.
+
+    >>> _rewrite_protocol(b"GET / HTTP/1.1\r\nSec-WebSocket-Protocol: a, b\r\n\r\n", "c")
+    (b'GET / HTTP/1.1\r\nSec-WebSocket-Protocol: c\r\n\r\n', ['a', 'b'])
+    """
+    lines = head.decode("latin-1").split("\r\n")
+    offered = []
+    for i, line in enumerate(lines):
+        name, sep, value = line.partition(":")
+        if i and sep and name.strip().lower() == "sec-websocket-protocol":
+            offered += [v.strip() for v in value.split(",") if v.strip()]
+            if protocol is not None:
+                lines[i] = f"Sec-WebSocket-Protocol: {protocol}"
+    return "\r\n".join(lines).encode("latin-1"), offered
+
+
 class SubprotocolRelay:
-    """The server's public port: a WebSocket relay in front of foxglove-sdk's server.
+    """The server's public port: a relay in front of foxglove-sdk's WebSocket server.
 
     foxglove-sdk 0.30.3 accepts only ``foxglove.sdk.v1`` and refuses a client that offers only
     ``foxglove.websocket.v1``, the name the ws-protocol spec and older clients use for the same
-    framing. The relay accepts either (:data:`SUBPROTOCOLS`) on ``host:port`` and connects each
-    client to the SDK server on loopback ``upstream_port`` with ``foxglove.sdk.v1``, passing
-    every frame unchanged both ways. Per client it holds only the frames in flight: a client
-    that reads slowly stalls its own upstream connection, for which the SDK server then drops
-    the oldest messages (:data:`BACKLOG`). It runs an asyncio loop in its own thread.
+    framing. The relay accepts either (:data:`SUBPROTOCOLS`) on ``host:port``: it passes the
+    client's HTTP upgrade request to the SDK server on loopback ``upstream_port`` with the
+    subprotocol renamed to ``foxglove.sdk.v1`` (the WebSocket key, and so the accept hash, are
+    unchanged), renames it back in the answer, and from then on copies the bytes both ways
+    unchanged: the WebSocket connection is the client's with the SDK server, frame for frame,
+    and the relay does no per-frame work (it moves whole socket reads). It holds only the bytes
+    in flight: a client that reads slowly stalls its own upstream connection, for which the SDK
+    server then drops the oldest messages (:data:`BACKLOG`). A client offering neither name gets
+    the SDK server's own answer. It runs an asyncio loop in its own thread.
 
     Raises
     ------
@@ -220,8 +247,9 @@ class SubprotocolRelay:
     def __init__(self, host: str, port: int, upstream_port: int):
         import asyncio
         import threading
-        self.host, self.upstream = host, f"ws://127.0.0.1:{upstream_port}"
+        self.host, self.upstream_port = host, upstream_port
         self.port, self.error, self.server = None, None, None
+        self.writers: set = set()
         self.loop = asyncio.new_event_loop()
         self.ready = threading.Event()
         self.thread = threading.Thread(target=self._run, args=(port,), daemon=True,
@@ -233,16 +261,10 @@ class SubprotocolRelay:
 
     def _run(self, port: int) -> None:
         import asyncio
-
-        from websockets.asyncio.server import serve
         asyncio.set_event_loop(self.loop)
-
-        async def start():
-            return await serve(self._handle, self.host, port, subprotocols=list(SUBPROTOCOLS),
-                               max_size=None, compression=None)
-
         try:
-            self.server = self.loop.run_until_complete(start())
+            self.server = self.loop.run_until_complete(
+                asyncio.start_server(self._handle, self.host, port))
             self.port = self.server.sockets[0].getsockname()[1]
         except (OSError, ValueError) as exc:
             self.error = exc
@@ -251,24 +273,42 @@ class SubprotocolRelay:
         if self.server is not None:
             self.loop.run_forever()
 
-    async def _handle(self, client) -> None:
+    async def _handle(self, reader, writer) -> None:
         import asyncio
-
-        import websockets
+        up_writer = None
+        self.writers.add(writer)
         try:
-            async with websockets.connect(self.upstream, subprotocols=[SUBPROTOCOLS[0]],
-                                          max_size=None, compression=None) as upstream:
-                async def pipe(source, sink):
-                    async for message in source:
-                        await sink.send(message)
+            head = await asyncio.wait_for(reader.readuntil(b"\r\n\r\n"), HANDSHAKE_TIMEOUT)
+            _, offered = _rewrite_protocol(head, None)
+            chosen = next((p for p in SUBPROTOCOLS if p in offered), None)
+            if chosen is not None:
+                head, _ = _rewrite_protocol(head, SUBPROTOCOLS[0])
+            up_reader, up_writer = await asyncio.open_connection("127.0.0.1", self.upstream_port)
+            self.writers.add(up_writer)
+            up_writer.write(head)
+            answer = await asyncio.wait_for(up_reader.readuntil(b"\r\n\r\n"),
+                                            HANDSHAKE_TIMEOUT)
+            if chosen is not None:
+                answer, _ = _rewrite_protocol(answer, chosen)
+            writer.write(answer)
 
-                tasks = [asyncio.create_task(pipe(client, upstream)),
-                         asyncio.create_task(pipe(upstream, client))]
-                _, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
-                for task in pending:
-                    task.cancel()
-        except (OSError, websockets.WebSocketException):
-            return  # the client or the server went away: nothing else is affected
+            async def pipe(source, sink):
+                while data := await source.read(1 << 16):
+                    sink.write(data)
+                    await sink.drain()
+
+            tasks = [asyncio.create_task(pipe(reader, up_writer)),
+                     asyncio.create_task(pipe(up_reader, writer))]
+            _, pending = await asyncio.wait(tasks, return_when=asyncio.FIRST_COMPLETED)
+            for task in pending:
+                task.cancel()
+        except (OSError, EOFError, ValueError, asyncio.TimeoutError, asyncio.LimitOverrunError):
+            pass  # the client or the server went away, or spoke no HTTP: nobody else is affected
+        finally:
+            for w in (writer, up_writer):
+                if w is not None:
+                    self.writers.discard(w)
+                    w.close()
 
     def stop(self) -> None:
         """Close the port and every relayed connection; stop the thread."""
@@ -277,6 +317,8 @@ class SubprotocolRelay:
 
         async def close():
             self.server.close()
+            for w in list(self.writers):
+                w.close()
             await self.server.wait_closed()
             self.loop.stop()
 
@@ -498,44 +540,32 @@ def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOS
     the server listens (:class:`LiveProcess` waits for it). Returns the exit status: 0, or 2
     when the port cannot be bound.
     """
-    import rclpy
-    from rclpy.context import Context
-    from rclpy.executors import ExternalShutdownException
     from rclpy.experimental import EventsExecutor
 
-    from dualfuel_ros import interrupts
+    from dualfuel_ros.ros.context import spin, tool_context
 
     stream = stream or sys.stdout
     if nice:
         os.nice(nice)
-    ctx = Context()
-    rclpy.init(context=ctx)
-    bridge = executor = None
-    try:
+    with tool_context() as ctx:
         try:
             bridge = LiveBridge(namespace, port=port, host=host, context=ctx)
         except RuntimeError as exc:
             print(f"dualfuel live: error: cannot serve on {host}:{port}: {exc}", file=sys.stderr)
             return 2
         executor = EventsExecutor(context=ctx)  # per message ~1/3 of SingleThreadedExecutor's
-        executor.add_node(bridge)
-        graph = f"/{namespace.strip('/')}" if namespace.strip("/") else "every topic"
-        print(f"dualfuel live: serving ws://{host}:{bridge.port} (graph: {graph}; "
-              f"open it in Foxglove with config/foxglove/dualfuel.json; Ctrl-C to stop)",
-              file=stream, flush=True)
-        t0 = time.monotonic()
-        while duration is None or time.monotonic() - t0 < duration:
-            interrupts.spin_once(executor, 0.1)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if bridge is not None:
+        try:
+            executor.add_node(bridge)
+            graph = f"/{namespace.strip('/')}" if namespace.strip("/") else "every topic"
+            print(f"dualfuel live: serving ws://{host}:{bridge.port} (graph: {graph}; "
+                  f"open it in Foxglove with config/foxglove/dualfuel.json; Ctrl-C to stop)",
+                  file=stream, flush=True)
+            spin(executor, duration=duration)
+        finally:
             bridge.close()
             bridge.destroy_node()
-        if executor is not None:
             executor.shutdown()
-        rclpy.try_shutdown(context=ctx)
+    return 0
 
 
 READY_TIMEOUT = 60.0

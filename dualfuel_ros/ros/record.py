@@ -12,12 +12,10 @@ import time
 from datetime import datetime
 from pathlib import Path
 
-import rclpy
-from rclpy.context import Context
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 
-from dualfuel_ros import interrupts
 from dualfuel_ros.ros.bag import BagRecorder
+from dualfuel_ros.ros.context import spin, tool_context
 from dualfuel_ros.ros.graph import in_process_args
 
 
@@ -37,28 +35,20 @@ def record(output=None, topics=None, duration=None, stream=None, namespace: str 
     if output.exists():
         print(f"dualfuel record: error: {output} already exists", file=stream)
         return 2
-    ctx = Context()
-    rclpy.init(context=ctx)
-    recorder = executor = None
-    try:
+    with tool_context() as ctx:
         t_start = time.monotonic()
         recorder = BagRecorder(output, topics, context=ctx, **in_process_args(namespace),
                                announce=lambda text: print(
                                    f"dualfuel record: [{time.monotonic() - t_start:6.2f} s] "
                                    f"{text}", file=stream, flush=True))
         executor = SingleThreadedExecutor(context=ctx)
-        executor.add_node(recorder)
-        what = "every topic" if topics is None else ", ".join(topics)
-        print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream,
-              flush=True)
-        t0 = time.monotonic()
-        while duration is None or time.monotonic() - t0 < duration:
-            interrupts.spin_once(executor, 0.05)
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if recorder is not None:
+        try:
+            executor.add_node(recorder)
+            what = "every topic" if topics is None else ", ".join(topics)
+            print(f"dualfuel record: recording {what} to {output} (Ctrl-C to stop)", file=stream,
+                  flush=True)
+            spin(executor, duration=duration, period=0.05)
+        finally:
             recorder.close()
             n = sum(recorder.counts.values())
             print(f"dualfuel record: wrote {n} messages on {len(recorder.counts)} topics to "
@@ -66,6 +56,5 @@ def record(output=None, topics=None, duration=None, stream=None, namespace: str 
             if recorder.missing():
                 print(f"dualfuel record: never saw {', '.join(recorder.missing())}", file=stream)
             recorder.destroy_node()
-        if executor is not None:
             executor.shutdown()
-        rclpy.try_shutdown(context=ctx)
+    return 0
