@@ -60,7 +60,9 @@ over CA50 2-14 CAD aTDC (``studies.limits.sensitivities(table_a_sweep())``; smal
 from below (about 80 % of the remaining gap per cycle for the peak pressure)."""
 
 PREDICT_MARGIN = 0.99
-"""Fraction of each limit the predictive bound aims at."""
+"""Fraction of each limit the predictive bound aims at: the engine settles about 1 % inside a
+limit, so a reference that would put it within 1 % of one is held up to about 0.25 CAD later
+(ln(1/0.99) / SENSITIVITY["p_max"])."""
 
 
 class LimitSupervisor:

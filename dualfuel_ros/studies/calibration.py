@@ -63,9 +63,11 @@ TABLE2_ENGINE_RANGES = {**TABLE2_RANGES, "soi_cad": (-20.0, 6.0)}
 Table 2's -20 to +6 CAD aTDC, and only the SOIs whose CA50 lands in :data:`TABLE2_CA50_WINDOW`
 are kept (``generate_dataset(ca50_window=...)``). The paper's Table 2 gives the ranges of its
 simulations; its -20 to -10 CAD are the SOIs that phase ITS engine, not ours: over Table 2's
-box our engine puts CA50 at about -8 to +5 CAD aTDC with them (and 78 % of them beyond the
-250 bar limit), while Table A's cases run at SOI -10 to -1 for CA50 8. With the window the kept
-SOIs span about -17 to +4.4 CAD (the +6 bound does not bind; -20 does not either)."""
+box with them, 6135 of our engine's 7302 points that are not too rich go beyond the 250 bar
+limit, and those inside it put CA50 at -4.6 to +7.3 CAD aTDC (1st-99th percentile, median
++1.5), while Table A's cases run at SOI -10 to -1 for CA50 8. With the window the kept SOIs
+span -16.6 to +4.6 CAD (neither bound of the SOI range binds). Measured with
+``generate_dataset(1054, 0, ranges=...)`` and its ``"dropped"`` counts."""
 
 TABLE2_CA50_WINDOW = (2.0, 14.0)
 """CA50 window (CAD aTDC) of the ``table2`` data set: the phasing the engine is run at, around
@@ -87,11 +89,12 @@ Fig. 3 and its stated objective), 20000 iterations. ``operating`` is the nodes' 
 operating box, CA50 error by Levenberg-Marquardt. Both fit the CA50 error alone because the
 feedforward law inverts Eqn 22 as a whole, and Eqn 22's burn term has no speed in it while our
 engine's burn duration in CAD grows with speed and dilution: a fit of SOC and CA50 errors
-together (``--objective soc+ca50``) keeps the SOC split (Eqn 21) physical but misses Table A
-case 6's second point (1500 rpm, EGR 0.5) by +2.1 CAD even on the windowed data set. The price of
-the CA50 objective is an SOC split that is not physical (the ignition term absorbs part of the
-burn: SOC error SD about 1.4 CAD against the paper's 0.30). ``paper`` (model_paper.yaml, Table 3
-exactly) is not fitted."""
+together (``--objective soc+ca50``) keeps the SOC split (Eqn 21) physical (held-out SOC SD
+0.22 CAD) but its feedforward misses Table A case 6's second point (1500 rpm, EGR 0.5) by
++2.03 CAD even on the windowed data set (the CA50 fit: +1.13, every other condition within
+0.51). The price of the CA50 objective is an SOC split that is not physical (the ignition term
+absorbs part of the burn: held-out SOC error SD 1.25 CAD against the paper's 0.30).
+``paper`` (model_paper.yaml, Table 3 exactly) is not fitted."""
 
 
 PAPER_ERRORS = {"soc_sd": 0.2999, "soc_max": 1.4852, "ca50_sd": 0.5317, "ca50_max": 2.1902}
