@@ -194,7 +194,8 @@ class PressureSensor:
         self.spec = spec
         self.theta = np.asarray(theta, dtype=float)
         key = (SEED_SALT,) if stream == 0 else (SEED_SALT, stream)
-        self.rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+        self._rng = np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+        self._pcg = None  # the stream's PCG64 state while the compiled plant draws from it
         margin = abs(spec.tdc_error)
         self.angles = encoder_grid(self.theta[0] + margin, self.theta[-1] - margin,
                                    spec.resolution)
@@ -202,6 +203,60 @@ class PressureSensor:
         self.offset = float(np.clip(self.rng.normal(0.0, spec.offset_max / 2.0), -spec.offset_max,
                                     spec.offset_max)) if spec.offset_max > 0 else 0.0
         self.label = grid_label(self.angles)
+        # the compiled plant's sampling plan (kernel._finish_cycle): each sample's true angle,
+        # the bracket numpy.interp finds for it and its case (0 inside, 1 on a grid point,
+        # 2 left of the grid, 3 right of it)
+        self.true_angles = np.ascontiguousarray(self.angles - spec.tdc_error)
+        j = np.searchsorted(self.theta, self.true_angles, side="right") - 1
+        last = self.theta.size - 1
+        kind = np.where(j < 0, 2, np.where(j > last, 3, 0))
+        jc = np.clip(j, 0, last)
+        kind = np.where((kind == 0) & ((jc == last) | (self.theta[jc] == self.true_angles)), 1,
+                        kind)
+        kind = np.where((jc == last) & (self.true_angles > self.theta[last]), 3, kind)
+        self.plan = np.ascontiguousarray(np.stack([jc, kind]).astype(np.int64))
+        self._z = np.zeros(self.angles.size)
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """The sensor's own random stream (numpy's generator, up to date with every draw)."""
+        if self._pcg is not None:  # hand the state the compiled plant advanced back to numpy
+            state = self._rng.bit_generator.state
+            hi, lo, inc_hi, inc_lo = (int(v) for v in self._pcg)
+            state["state"] = {"state": (hi << 64) | lo, "inc": (inc_hi << 64) | inc_lo}
+            self._rng.bit_generator.state = state
+            self._pcg = None
+        return self._rng
+
+    def pcg_state(self) -> np.ndarray:
+        """Return the stream's PCG64 state for the compiled plant to draw from (and advance).
+
+        (4,) uint64: state and increment, high and low words. While the compiled plant holds it,
+        :attr:`rng` hands it back to numpy's generator on the next use. An empty array if the
+        stream is not numpy's PCG64 with no buffered 32-bit draw: then :meth:`draw` draws.
+        """
+        if self._pcg is None:
+            state = self._rng.bit_generator.state
+            if state.get("bit_generator") != "PCG64" or state.get("has_uint32"):
+                return np.zeros(0, dtype=np.uint64)
+            s, inc, mask = state["state"]["state"], state["state"]["inc"], (1 << 64) - 1
+            self._pcg = np.array([s >> 64, s & mask, inc >> 64, inc & mask], dtype=np.uint64)
+        return self._pcg
+
+    def draw(self) -> np.ndarray:
+        """Take the random steps of one cycle's :meth:`measure`, for the compiled plant.
+
+        The offset's drift step, then the samples' standard-normal noise into a buffer (the
+        same draws from the same stream as :meth:`measure`; the reading is noise x ``z``).
+        Returns the buffer (zeros without noise).
+        """
+        s = self.spec
+        if s.offset_drift > 0:
+            step = 0.0 + s.offset_drift * self.rng.standard_normal()  # = normal(0, drift)
+            self.offset = min(max(self.offset + step, -s.offset_max), s.offset_max)
+        if s.noise > 0:
+            self.rng.standard_normal(out=self._z)
+        return self._z
 
     def measure(self, pressure: np.ndarray,
                 burned_fraction: np.ndarray | None = None) -> np.ndarray:
