@@ -201,6 +201,23 @@ def test_default_chain_is_unbiased_over_table2():
     assert abs(s["mean"]) < abs(stats[False]["mean"]) and s["rms"] < stats[False]["rms"], stats
 
 
+def test_pressure_ratio_method_lags_the_heat_release(synthetic):
+    """Sellnau's pressure ratio p / p_mot - 1 as the burn curve (method pressure_ratio): valid,
+    ordered, and later than the release it stands for (it weighs heat by 1 / (p V), so the
+    heat released late, at lower temperature, counts more): 2.5 CAD on this trace."""
+    theta, p = synthetic
+    angles, meas = sample(theta, p)
+    r = ca.analyse_cycle(meas, ca.AnalysisGrid(angles), P_IVC, T_IVC, SPEED,
+                         method="pressure_ratio")
+    assert r.valid, r.reason
+    assert r.ca10 < r.ca50 < r.ca90 and 1.0 < r.ca50 - wiebe_ca50() < 4.0, r.ca50
+    step = AnalyzerStep(method="pressure_ratio")
+    assert step.method == "pressure_ratio"
+    with pytest.raises(ValueError, match="apparent_heat_release|must be one of"):
+        ca.apparent_heat_release(meas[:10], ca.AnalysisGrid(angles), 1.0, SPEED, slice(0, 10),
+                                 method="pressure_ratio")
+
+
 def test_implausible_traces_are_refused(synthetic):
     theta, p = synthetic
     angles, meas = sample(theta, p)

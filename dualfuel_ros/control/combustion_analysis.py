@@ -31,7 +31,9 @@ ratios. Its thermodynamics are its own, on purpose not those of the plant:
    assumed; ``peg="manifold"`` (Brunt and Pond 1997, IVC pressure = MAP) stays as an alternative.
 5. **heat release** (:func:`apparent_heat_release`): single-zone net release
    dQ = gamma/(gamma - 1) p dV + 1/(gamma - 1) V dp (Heywood 1988, Eqn 9.27) plus the heat
-   loss (``gross``), the net release alone (``net``) or Rassweiler-Withrow (1938).
+   loss (``gross``), the net release alone (``net``) or Rassweiler-Withrow (1938); or, instead
+   of a heat release, Sellnau's pressure ratio p / p_mot - 1 against the pegging fit's
+   motored compression (``pressure_ratio``; Sellnau et al. 2000).
 6. **results** (:func:`analyse_cycle`): burned fraction, CA10/50/90, gross IMEP, peak pressure
    and its angle, maximum pressure-rise rate, with plausibility checks (flatline, saturation,
    implausible compression exponent, misfire, burned fraction not through 0.5 once).
@@ -51,6 +53,9 @@ models; and Compression estimation from simulated and measured cylinder pressure
 2004-01-1464, SAE 2002-01-0843.
 Randolph, A. L. (1990). Methods of processing cylinder-pressure transducer signals to maximize
 data accuracy. SAE 900170.
+Sellnau, M. C., Matekunas, F. A., Battiston, P. A., Chang, C.-F. and Lancaster, D. R. (2000).
+Cylinder-pressure-based engine control using pressure-ratio-management and low-cost
+non-intrusive cylinder pressure sensors. SAE 2000-01-0932.
 Rassweiler, G. M. and Withrow, L. (1938). Motion pictures of engine flames correlated with
 pressure cards. SAE Transactions 42, 185-204.
 Woschni, G. (1967). A universally applicable equation for the instantaneous heat transfer
@@ -68,8 +73,12 @@ from dualfuel_ros.control import analysis_kernel as _ak
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.engine.limits import RINGING_BETA, RINGING_GAMMA, RINGING_R
 
-METHODS = ("gross", "net", "rassweiler_withrow")
-"""Heat-release methods of :func:`apparent_heat_release`."""
+METHODS = ("gross", "net", "rassweiler_withrow", "pressure_ratio")
+"""Burn-rate methods: the heat releases of :func:`apparent_heat_release` and Sellnau's pressure
+ratio (:func:`analyse_cycle`)."""
+
+HEAT_RELEASE_METHODS = ("gross", "net", "rassweiler_withrow")
+"""The methods of :data:`METHODS` that :func:`apparent_heat_release` computes."""
 
 PEG_METHODS = ("polytropic", "manifold")
 """Pegging methods: :func:`fit_polytropic` (default) and :func:`peg_offset` (MAP at IVC)."""
@@ -409,13 +418,13 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, sl
         Release of each step (wall heat included for ``gross``) and the wall heat alone, J.
     """
     steps = slice(sl.start, sl.stop - 1)
+    if method not in HEAT_RELEASE_METHODS:
+        raise ValueError(f"method={method!r} must be one of {', '.join(HEAT_RELEASE_METHODS)}")
     if method == "rassweiler_withrow":
         v = grid.volume[sl]
         ratio = (v[:-1] / v[1:]) ** RW_EXPONENT
         dq = (p[1:] - p[:-1] * ratio) * (v[:-1] * (1e5 / (RW_EXPONENT - 1.0)))
         return dq, np.zeros_like(dq)
-    if method not in METHODS:
-        raise ValueError(f"method={method!r} must be one of {', '.join(METHODS)}")
     pm = (p[1:] + p[:-1]) * 0.5
     vm5 = grid.vm5[steps]
     t = pm * vm5 * (1.0 / mass_r)
@@ -610,6 +619,13 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     elif method == "rassweiler_withrow":
         dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
         passes = ()
+    elif method == "pressure_ratio":
+        # Sellnau et al. (2000): PR = p / p_mot - 1 against the pegging fit's motored
+        # compression continued, normalised like the releases; in J as the constant-volume
+        # release of the pressure rise at the window's end, V p_mot PR / (n - 1)
+        q[:] = (p / pm_mot - 1.0) * (grid.volume[hr.stop - 1] * pm_mot[-1] * 1e5
+                                      / (RW_EXPONENT - 1.0))
+        passes = ()
     else:
         if method not in METHODS:
             raise ValueError(f"method={method!r} must be one of {', '.join(METHODS)}")
@@ -649,6 +665,7 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         np.minimum(f, 1.0, out=f)
     if method == "rassweiler_withrow":
         np.add.accumulate(dq, out=q[1:])
+    if method in ("rassweiler_withrow", "pressure_ratio"):
         xb, j0, j_end, q_total = _burned_fraction(q[:keep].copy())
     known.update(q_total=q_total, combustion_loss=k_comb)
     if q_total < MIN_RELEASE:

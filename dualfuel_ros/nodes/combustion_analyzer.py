@@ -70,7 +70,8 @@ class CombustionAnalyzerNode(Node):
         super().__init__("combustion_analyzer", **kwargs)
         method = str_param(self, "method", "gross", "heat release: gross (net + Hohenberg wall "
                            "heat with the fitted multipliers, gamma(T, lambda)), net "
-                           "(gamma(T, lambda)) or rassweiler_withrow", ca.METHODS)
+                           "(gamma(T, lambda)), rassweiler_withrow or pressure_ratio "
+                           "(Sellnau: p / p_motored - 1)", ca.METHODS)
         peg = str_param(self, "peg", "polytropic", "pegging: polytropic (least-squares fit of "
                         "p = K V^-n + offset to the compression) or manifold (the trace after "
                         "IVC referenced to /engine/p_ivc)", ca.PEG_METHODS)

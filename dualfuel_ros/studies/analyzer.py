@@ -49,6 +49,7 @@ SCENARIOS = (
     ("all default errors (the analyzer's default methods)", DEFAULT, {}),
     ("all default errors, net heat release (no wall heat)", DEFAULT, {"method": "net"}),
     ("all default errors, Rassweiler-Withrow", DEFAULT, {"method": "rassweiler_withrow"}),
+    ("all default errors, pressure ratio (Sellnau 2000)", DEFAULT, {"method": "pressure_ratio"}),
     ("all default errors, manifold pegging (P_IVC = MAP)", DEFAULT, {"peg": "manifold"}),
 )
 """(label, sensor, analysis options) of the sensitivity table."""
