@@ -250,6 +250,25 @@ def analyzer_us_per_cycle(cycles: int) -> float:
     return (time.perf_counter() - t0) / cycles * 1e6
 
 
+def analyzer_reference_us_per_cycle(cycles: int) -> float:
+    """Measure :func:`analyzer_us_per_cycle` on the analysis' numpy reference, us per cycle.
+
+    ``DUALFUEL_ANALYZER_KERNEL=numpy`` instead of the compiled loops (control/analysis_kernel.py).
+    """
+    from dualfuel_ros.control import analysis_kernel
+    old = os.environ.get(analysis_kernel.KERNEL_ENV)
+    os.environ[analysis_kernel.KERNEL_ENV] = "numpy"
+    analysis_kernel.kernels.cache_clear()
+    try:
+        return analyzer_us_per_cycle(cycles)
+    finally:
+        if old is None:
+            os.environ.pop(analysis_kernel.KERNEL_ENV)
+        else:
+            os.environ[analysis_kernel.KERNEL_ENV] = old
+        analysis_kernel.kernels.cache_clear()
+
+
 def loop_without_ros(case, cycles: int) -> float:
     """Measure the graph's work without DDS (sim/loop.py), cycles per second.
 
@@ -543,6 +562,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
                                            for _ in range(3))
     results["analyzer_plant_ratio"] = results["analyzer_us_per_cycle"] * results[
         "plant_single"] / 1e6  # analyzer time / the plant's time per cycle
+    results["analyzer_reference_us_per_cycle"] = min(
+        analyzer_reference_us_per_cycle(500 if quick else 2000) for _ in range(3))
     loop_cycles = 200 if quick else 1000
     case = bench_case(loop_cycles * 0.1)
     say("closed loop without ROS (best of 3)")
@@ -642,6 +663,10 @@ def table(r: dict) -> str:
         plant_us = 1e6 / r["plant_single"]
         rows.append(("combustion analyzer / plant's cycle (one cylinder)",
                      f"{us / plant_us:.2f}", "-", f"plant {plant_us:.0f} us per cycle"))
+        if "analyzer_reference_us_per_cycle" in r:
+            ref = r["analyzer_reference_us_per_cycle"]
+            rows.append(("combustion analyzer, numpy reference, us per cycle", f"{ref:.0f}", "-",
+                         f"compiled {ref / us:.2f}x faster"))
     rows.append(("closed loop without ROS, cycles/s", f"{base:.0f}", "-", "ratio 1.00"))
     sw = r.get("sweep_scaling")
     if sw:
