@@ -11,8 +11,10 @@ from dualfuel_ros.cases import CaseError, case_document, load_case, parse_case
 from dualfuel_ros.control.combined import (
     CombinedController,
     FilterSettings,
+    NOMINAL_INPUT_NOISE,
     InputConditioner,
     ModelErrorMap,
+    NoiseScale,
     noise_sd,
 )
 from dualfuel_ros.control.input_guard import InputGuard
@@ -125,12 +127,14 @@ def test_without_any_valid_model_input_feedforward_holds_with_an_error_and_combi
     assert level == "warn" and "nominal egr" in message and soi != step.soi_initial
 
 
-def test_realistic_input_noise_does_not_raise_the_combined_gain():
+@pytest.mark.parametrize("seed", [0, 3])
+def test_realistic_input_noise_does_not_raise_the_combined_gain(seed):
     """CA50 noise 0.5 CAD and every input at its default sensor (config/cases/
     noise_realistic.yaml): the combined controller's true CA50 error SD <= 0.15 CAD and <= 0.5x
-    the adaptive law's, from 1 s on. The mean stays within +-0.15 CAD (the issue's +-0.1 is missed
-    by this seed's start-up: REPORT.md gives the number and why)."""
-    case = _case("noise_realistic")
+    the adaptive law's, from 1 s on. Seed 3 needs the nominal input-noise prior (without it SD
+    0.185: the first cycles took input noise for motion). The mean stays within +-0.15 CAD (the
+    issue's +-0.1 is missed by seed 0's +0.110 and seed 7's +0.127: docs/controllers.md)."""
+    case = dataclasses.replace(_case("noise_realistic"), seed=seed)
     sd, mean = {}, {}
     for controller in ("combined", "adaptive"):
         tr = run_loop(dataclasses.replace(case, controllers=(controller,), shadow=False),
@@ -154,6 +158,26 @@ def test_noise_estimate_and_conditioning_tell_noise_from_motion():
     assert value == x[-1] + 0.5 and excess > 0.4
     exact = InputConditioner()
     assert [exact.update(v) for v in (1.0, 1.0, 2.0, 2.5)] == [1.0, 1.0, 2.0, 2.5]
+
+
+def test_the_nominal_noise_prior_gates_from_the_start_and_yields_to_an_exact_sensor():
+    """NoiseScale with a prior: the nominal SD before any change, then blended with the changes'
+    estimate; dropped as soon as the changes show no noise (all 0, or smooth)."""
+    sd0 = NOMINAL_INPUT_NOISE["p_ivc"]
+    noisy = NoiseScale(40, sd0, 10)
+    assert noisy.sd == sd0 and NoiseScale(40).sd == 0.0  # from cycle 1, not from 0
+    rng = np.random.default_rng(1)
+    for v in np.diff(3.0 + sd0 * rng.normal(size=6)):
+        noisy.add(v)
+    assert 0.5 * sd0 < noisy.sd < 1.5 * sd0
+    for changes in ([0.0, 0.0], [0.03, 0.02, 0.015]):  # an exact sensor; a settling
+        exact = NoiseScale(40, sd0, 10)
+        for v in changes:
+            exact.add(v)
+        assert exact.sd == 0.0, changes
+    c = InputConditioner(gain=0.2, gate=4.0, window=40, prior_sd=sd0, prior_weight=10)
+    c.update(3.0)
+    assert c.peek(3.05) == (3.0, 3.05, 0.0)  # within the prior's band: no motion, not delayed
 
 
 def test_the_map_interpolates_is_bounded_freezes_and_resets():

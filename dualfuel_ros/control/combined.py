@@ -182,6 +182,9 @@ class FilterSettings:
     ``outlier_gate``: innovations beyond this many standard deviations sqrt(P- + r) are not
     used (0 = every innovation is used); ``outlier_limit`` consecutive ones are taken as a real
     change: the filter is re-initialised with P = initial_sd^2 and uses the next one.
+    ``noise_window``: cycles of input changes each input's noise SD is estimated from;
+    ``noise_prior``: weight, in cycles of changes, of the nominal input noise
+    (:data:`NOMINAL_INPUT_NOISE`) in that estimate (0 = estimated from the changes alone).
     """
 
     noise_sd: float = 0.5
@@ -193,6 +196,7 @@ class FilterSettings:
     outlier_gate: float = 4.0
     outlier_limit: int = 2
     noise_window: int = 40
+    noise_prior: int = 10
     input_gain: float = 0.2
     input_gate: float = 4.0
     map_rate: float = 0.1
@@ -215,7 +219,7 @@ class FilterSettings:
         check_range("map_limit", self.map_limit, 0.0, 50.0, unit="CAD")
         if not isinstance(self.map_freeze, bool):
             raise ValueError(f"map_freeze={self.map_freeze!r} must be true or false")
-        for name, lo in (("outlier_limit", 1), ("noise_window", 3)):
+        for name, lo in (("outlier_limit", 1), ("noise_window", 3), ("noise_prior", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or not lo <= v <= 10000:
                 raise ValueError(f"{name}={v!r} must be a whole number {lo}-10000")
@@ -368,23 +372,77 @@ HYBRID_FLIPS = 0.25
 NOISE_ESTIMATOR = hybrid_sd
 
 
-class NoiseScale:
-    """The noise SD of a signal, estimated from its last ``window`` cycle-to-cycle changes."""
+NOMINAL_INPUT_NOISE = {"p_ivc": 0.02, "t_ivc": 2.0, "egr": 0.01}
+"""Nominal noise SD of the measured inputs with production sensors (bar, K, mass fraction): the
+ECU's datasheet knowledge of its sensors, the prior of each input's noise estimate
+(:class:`NoiseScale`), never the plant's actual sensor settings.
 
-    def __init__(self, window: int = 40):
+- ``p_ivc``: 0.02 bar, a manifold-absolute-pressure sensor such as NXP's MPX4250A (1.5 % of its
+  20-250 kPa span, about 0.035 bar worst case; quantisation 0.0025 bar adds 0.0007).
+- ``t_ivc``: 2 K, the IVC temperature estimated from the manifold thermistor (+-1-2 K) and a
+  charge-heating model.
+- ``egr``: 0.01, the EGR estimate (Eqn 69) from three wideband O2 sensors (Bosch LSU 4.9, SD
+  0.001 O2 mass fraction each): E = (x_amb - x_int) / (x_amb - x_exh) gives, by first-order
+  error propagation, sigma_E = sigma_O2 sqrt(1 + (1 - E)^2 + E^2) / (x_amb - x_exh); with
+  x_amb = 0.233, x_amb - x_exh about 0.12 (Table A's middle point) and E = 0.25: 0.0106.
+
+Speed and the equivalence ratios are the ECU's own commands and set points: no prior (0)."""
+
+
+class NoiseScale:
+    """The noise SD of a signal, estimated from its last ``window`` cycle-to-cycle changes.
+
+    With a prior (``prior_sd`` sigma_0 > 0, ``prior_weight`` N0 > 0 pseudo-changes) the
+    estimate starts from the sensor's nominal noise instead of from 0:
+
+        sigma^2 = sigma_0^2                                    for m < 4 changes,
+        sigma^2 = (N0 sigma_0^2 + m sigma_m^2) / (N0 + m)      for m >= 4,
+
+    m the changes kept since the restart (not limited to the window, so the prior's weight
+    dies away) and sigma_m :func:`hybrid_sd` of the window's changes. The prior is dropped (the
+    changes alone decide, as without one) as soon as the changes contradict it: two changes
+    or more that never flip sign or are all 0 (a smooth motion or an exact sensor: noise flips
+    the sign of successive changes 2/3 of the time), or a robust SD (:func:`mad_sd`) of three
+    or more below a quarter of sigma_0 (an exact sensor; a noise of sigma_0 gives that with
+    about 5 % probability over three changes).
+    """
+
+    def __init__(self, window: int = 40, prior_sd: float = 0.0, prior_weight: int = 0):
         self.window = int(window)
+        self.prior_sd = float(prior_sd)
+        self.prior_weight = int(prior_weight)
         self.changes: list[float] = []
+        self.count = 0
         self.skip = 0
 
     def restart(self, skip: int = 0) -> None:
         """Forget the changes kept and ignore the next ``skip`` ones (an engine start)."""
         self.changes = []
+        self.count = 0
         self.skip = int(skip)
+
+    def _contradicted(self) -> bool:
+        c = self.changes
+        if len(c) >= 2 and not sign_flips(c) > 0.0:
+            return True
+        return len(c) >= 3 and mad_sd(c) < 0.25 * self.prior_sd
+
+    @property
+    def observed_sd(self) -> float:
+        """:func:`hybrid_sd` of the changes kept, without the prior."""
+        return NOISE_ESTIMATOR(self.changes)
 
     @property
     def sd(self) -> float:
-        """:func:`noise_sd` of the changes kept."""
-        return NOISE_ESTIMATOR(self.changes)
+        """:func:`noise_sd` of the changes kept, with the prior (see the class docstring)."""
+        est = NOISE_ESTIMATOR(self.changes)
+        if self.prior_sd <= 0.0 or self.prior_weight <= 0 or self._contradicted():
+            return est
+        m = self.count
+        if m < 4:
+            return self.prior_sd
+        n0 = self.prior_weight
+        return math.sqrt((n0 * self.prior_sd ** 2 + m * est ** 2) / (n0 + m))
 
     def add(self, change: float) -> None:
         """Keep one more change (the oldest one goes beyond ``window``)."""
@@ -392,6 +450,7 @@ class NoiseScale:
             self.skip -= 1
             return
         self.changes.append(float(change))
+        self.count += 1
         if len(self.changes) > self.window:
             self.changes.pop(0)
 
@@ -413,14 +472,21 @@ class InputConditioner:
     reading's noise; a ramp too slow to leave the band in one cycle lags by at most the band
     before s jumps. White noise is reduced to sqrt(gain / (2 - gain)) of its SD (0.33 at gain
     0.2) and its excess over a 4-sigma band is nil in practice. With an exact sensor sigma^ = 0:
-    s = x and the excess is the whole change, as without conditioning. ``gain`` = 1: no
-    smoothing (the band still tells motion from noise).
+    s = x and the excess is the whole change, as without conditioning.
+
+    With a nominal noise (``prior_sd``, :data:`NOMINAL_INPUT_NOISE`) the motion band uses
+    sigma^ with that prior (:attr:`NoiseScale.sd`), so the first cycles after a start do not take
+    the sensor's noise for motion; the smoothing uses the changes' own estimate alone
+    (:attr:`NoiseScale.observed_sd`), so an exact sensor's reading is never delayed: a reading
+    within the prior's band but beyond the observed one is taken as it is, without excess.
+    ``gain`` = 1: no smoothing (the band still tells motion from noise).
     """
 
-    def __init__(self, gain: float = 0.2, gate: float = 4.0, window: int = 40):
+    def __init__(self, gain: float = 0.2, gate: float = 4.0, window: int = 40,
+                 prior_sd: float = 0.0, prior_weight: int = 0):
         self.gain = float(gain)
         self.gate = float(gate)
-        self.scale = NoiseScale(window)
+        self.scale = NoiseScale(window, prior_sd, prior_weight)
         self.value = math.nan
         self._last = math.nan
 
@@ -434,9 +500,10 @@ class InputConditioner:
             return x, x, 0.0
         nu = x - self.value
         band = self.gate * self.scale.sd
-        if abs(nu) > band:
-            return self.value, x, math.copysign(abs(nu) - band, nu)
-        return self.value, self.value + self.gain * nu, 0.0
+        excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
+        if abs(nu) > self.gate * self.scale.observed_sd:
+            return self.value, x, excess
+        return self.value, self.value + self.gain * nu, excess
 
     def restart(self, skip: int = 0) -> None:
         """Start afresh (no smoothed value, no noise known); ignore the next ``skip`` changes."""
@@ -557,7 +624,8 @@ class CombinedController:
         self.geometry = geometry
         self.filter = ModelErrorFilter(settings)
         st = self.filter.settings
-        self.inputs = {name: InputConditioner(st.input_gain, st.input_gate, st.noise_window)
+        self.inputs = {name: InputConditioner(st.input_gain, st.input_gate, st.noise_window,
+                                              NOMINAL_INPUT_NOISE.get(name, 0.0), st.noise_prior)
                        for name in CONDITIONED}
         self.soi_prev = float(check_range("soi_initial", soi_initial, geometry.theta_ivc,
                                           geometry.theta_evo, lo_open=True, hi_open=True))

@@ -64,6 +64,9 @@ class CombinedNode(SoiControllerNode):
                                     1, 1000),
             noise_window=int_param(self, "noise_window", d.noise_window, "cycles of input changes "
                                    "each input's noise SD is estimated from", 3, 10000),
+            noise_prior=int_param(self, "noise_prior", d.noise_prior, "weight, in cycles of "
+                                  "changes, of the nominal sensor noise (NOMINAL_INPUT_NOISE) "
+                                  "in each input's noise estimate (0 = none)", 0, 10000),
             input_gain=float_param(self, "input_gain", d.input_gain, "smoothing gain of a "
                                    "measured input inside its noise band (1 = no smoothing)",
                                    0.001, 1.0),

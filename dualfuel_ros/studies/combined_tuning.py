@@ -2,9 +2,11 @@
 
 docs/controllers.md, "How the combined law's defaults were chosen", quotes this command:
 
-    python -m dualfuel_ros.studies.combined_tuning --decay 0.5 0.7 [--seeds 8] [--workers 2]
+    python -m dualfuel_ros.studies.combined_tuning [--decay 0.5 0.7] [--prior 0 10 40]
+        [--drift 0.01 0.02] [--seeds 8] [--workers 2] [--variability] [--sensors]
 
-For each drift-rate decay phi (``FilterSettings.rate_decay``; everything else at its default),
+For each combination of drift-rate decay phi (``FilterSettings.rate_decay``), nominal input-noise
+prior weight (``noise_prior``) and steady drift (``drift_sd``), everything else at its default,
 through the graph's loop without ROS (``sim/loop.py``, the graph bit for bit):
 
 - every condition of Table A's cases 1-6 and of ``config/cases/unseen/`` (exact sensors) against
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 import multiprocessing
 
 import numpy as np
@@ -53,10 +56,11 @@ def _case(name: str, sensors=None, **changes):
     return dataclasses.replace(case, **changes)
 
 
-def _run(case, controller: str, decay: float | None) -> dict:
+def _run(case, controller: str, decay: dict | None) -> dict:
+    """``decay``: the FilterSettings fields to change (None: the defaults)."""
     alone = dataclasses.replace(case, controllers=(controller,), shadow=False)
     options = None if decay is None or controller != "combined" else \
-        {"combined": {"settings": FilterSettings(rate_decay=decay)}}
+        {"combined": {"settings": FilterSettings(**decay)}}
     return run_loop(alone, controller, step_options=options).traces
 
 
@@ -95,7 +99,7 @@ def _job(job):
     return kind, name, sd["combined"] / sd["feedforward"]
 
 
-def jobs(decay: float, seeds: int, variability: bool, sensors: bool = False) -> list:
+def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False) -> list:
     """Return the runs of one setting: (kind, case name, decay, seed or sensor variant)."""
     names = [f"case{i}" for i in range(1, 7)] + [f"{cr.UNSEEN_FOLDER}/{c.name}"
                                                  for c in cr.unseen_cases()]
@@ -113,15 +117,20 @@ def main(argv=None) -> int:
     """Run the settings and print what each gives."""
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--decay", type=float, nargs="+", default=[FilterSettings().rate_decay])
+    p.add_argument("--prior", type=int, nargs="+", default=[FilterSettings().noise_prior],
+                   help="noise_prior: weight of the nominal input noise, cycles (0 = none)")
+    p.add_argument("--drift", type=float, nargs="+", default=[FilterSettings().drift_sd],
+                   help="drift_sd: the model error's steady drift per cycle, CAD")
     p.add_argument("--seeds", type=int, default=8)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--variability", action="store_true")
     p.add_argument("--sensors", action="store_true")
     a = p.parse_args(argv)
     with multiprocessing.Pool(a.workers) as pool:
-        for decay in a.decay:
-            res = pool.map(_job, jobs(decay, a.seeds, a.variability, a.sensors))
-            print(f"== rate_decay {decay:g}")
+        for decay, prior, drift in itertools.product(a.decay, a.prior, a.drift):
+            changes = {"rate_decay": decay, "noise_prior": prior, "drift_sd": drift}
+            res = pool.map(_job, jobs(changes, a.seeds, a.variability, a.sensors))
+            print(f"== rate_decay {decay:g}, noise_prior {prior}, drift_sd {drift:g}")
             misses = [m for kind, _, r in res if kind == "targets" for m in r]
             print(f"  conditions missing a target: {len(misses)}")
             for m in misses:
