@@ -62,10 +62,8 @@ def test_refused_traces_hand_the_injector_to_feedforward(tmp_path):
     saturated, the analyzer publishes NaN and warns, the adaptive controller falls back."""
     case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), duration=2.0,
                      changes=(), plant={"sensors": {"default": "ideal",  # as the case file pins
-                                                     "cylinder_pressure": {"full_scale": 160.0}}},
-                     # the default set: table2's feedforward misses this point by ~1.4-1.6 CAD
-                     # on the current intake physics (issue 21), which is not what this tests
-                     calibration="operating")
+                                                     "cylinder_pressure": {"full_scale": 160.0}}})
+    assert case.calibration_of("feedforward") == "table2"   # the case file's (the paper's) set
     results = run_case(case, tmp_path)
     tr = traces_from_bag(tmp_path / "bag" / "adaptive")
     fired = np.isfinite(tr["ca50"])
