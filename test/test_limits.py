@@ -108,13 +108,12 @@ def test_predictive_bound_approaches_a_limit_from_below():
 @pytest.mark.loop
 @pytest.mark.parametrize("controller", ["adaptive", "combined", "feedforward"])
 def test_an_advancing_reference_is_stopped_before_the_limit(controller):
-    """p_max_hold's operating point, limit 230 bar, reference 12 then 2 CAD aTDC at 2 s: the
-    predictive bound keeps every fired cycle from the step on at or below the limit (the
-    reactive law alone let 3 cycles through, up to 258 bar) and holds within 5 % of it."""
-    case = load_case(config_path("cases", "limits", "p_max_hold.yaml"))
-    step = dataclasses.replace(case.changes[0], at=2.0, values={"ca50_ref": 2.0})
-    case = dataclasses.replace(case, limits={**case.limits, "p_max": 230.0}, duration=4.0,
-                               initial={**case.initial, "ca50_ref": 12.0}, changes=(step,))
+    """config/cases/limits/p_max_advance.yaml (p_max_hold's operating point, limit 230 bar,
+    reference 12 then 2 CAD aTDC at 2 s): the predictive bound keeps every fired cycle from the
+    step on at or below the limit (the reactive law alone let 3 cycles through, up to 258 bar)
+    and holds within 5 % of it."""
+    case = load_case(config_path("cases", "limits", "p_max_advance.yaml"))
+    assert case.limits["p_max"] == 230.0 and case.change_times() == [2.0]
     tr, fired = _loop(case, controller)
     after = fired & (tr["time"] >= 2.0)
     assert np.all(tr["p_max"][after] <= 230.0), tr["p_max"][after]
@@ -175,3 +174,18 @@ def test_a_users_csv_is_never_filtered_but_warned_about(tmp_path):
     assert len(back["phi_ng"]) == 3
     (w,) = calibrate.user_data_warnings(back)
     assert "1 of 3 points" in w and "line" in w and "3" in w and "never filtered" in w
+
+
+@pytest.mark.loop
+def test_report_section_shows_the_predictive_bound_case():
+    from dualfuel_ros.studies import limits as limits_report
+    case, res = limits_report.advance_runs()
+    assert set(res) == set(case.controllers)
+    for r in res.values():
+        assert r["cycles"] == 20 and r["beyond"] == 0 and r["p_max_max"] <= 230.0
+        assert r["ca50_end"] == pytest.approx(r["bound_end"], abs=0.15)   # held at the bound
+    hold = (load_case(config_path("cases", "limits", "p_max_hold.yaml")), {})
+    text = "\n".join(limits_report.render([], hold, advance=(case, res)))
+    assert "### The predictive bound" in text and "p_max_advance.yaml" in text
+    for name, r in res.items():
+        assert f"| {name} | 20 | 0 | {r['p_max_max']:.1f} |" in text

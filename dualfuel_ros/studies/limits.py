@@ -10,6 +10,8 @@ supervisor against an infeasible reference.
   retarding is the efficiency lost.
 - :func:`supervisor_runs`: ``config/cases/limits/p_max_hold.yaml`` through the loop without DDS
   (bit-identical to the graph) for every controller of the case.
+- :func:`advance_runs`: ``config/cases/limits/p_max_advance.yaml``, a reference stepping earlier
+  into the limit: the supervisor's predictive bound.
 """
 
 from __future__ import annotations
@@ -37,6 +39,9 @@ SOIS = tuple(float(s) for s in np.arange(-18.0, 6.01, 1.0))
 
 HOLD_CASE = ("limits", "p_max_hold.yaml")
 """The supervisor's case under config/cases/."""
+
+ADVANCE_CASE = ("limits", "p_max_advance.yaml")
+"""The predictive bound's case under config/cases/."""
 
 
 def table_a_sweep(cycles: int = 8) -> list[dict]:
@@ -124,6 +129,30 @@ def supervisor_runs() -> tuple:
     return case, out
 
 
+def advance_runs() -> tuple:
+    """Run the predictive bound's case for each of its controllers through the loop.
+
+    Returns (case, results); each result: fired cycles from the step on, how many of them go
+    beyond the peak-pressure limit, the largest peak pressure after the step, and CA50, peak
+    pressure and the bound in the last cycle.
+    """
+    from dualfuel_ros.sim.loop import run_loop
+
+    case = load_case(config_path("cases", *ADVANCE_CASE))
+    t_step = case.change_times()[0]
+    out = {}
+    for controller in case.controllers:
+        tr = run_loop(case, controller).traces
+        after = np.isfinite(tr["ca50"]) & (tr["time"] >= t_step)
+        p = tr["p_max"][after]
+        out[controller] = {"cycles": int(after.sum()),
+                           "beyond": int(np.sum(p > case.limits["p_max"])),
+                           "p_max_max": float(p.max()), "ca50_end": float(tr["ca50"][after][-1]),
+                           "p_max_end": float(p[-1]),
+                           "bound_end": float(tr["ca50_limit"][after][-1])}
+    return case, out
+
+
 def figure(rows: list[dict], path: Path) -> Path:
     """Peak pressure and ringing intensity against CA50 at Table A's points (PNG)."""
     import matplotlib
@@ -149,8 +178,9 @@ def figure(rows: list[dict], path: Path) -> Path:
     return path
 
 
-def render(rows: list[dict], hold: tuple, figure_name: str = "limits_vs_ca50.png") -> list[str]:
-    """Markdown lines of the report's limits section."""
+def render(rows: list[dict], hold: tuple, figure_name: str = "limits_vs_ca50.png",
+           advance: tuple | None = None) -> list[str]:
+    """Markdown lines of the report's limits section (``advance``: :func:`advance_runs`)."""
     lim = limits.DEFAULT_LIMITS
     lines = ["", "## The engine's limits", "",
              f"The Table 1 engine's limits (`dualfuel_ros/engine/limits.py`): peak pressure "
@@ -203,6 +233,19 @@ def render(rows: list[dict], hold: tuple, figure_name: str = "limits_vs_ca50.png
             f"| {name} | {100 * w['p_max']:.1f} % | {100 * w['dp_max']:.1f} % | "
             f"{100 * w['ringing_intensity']:.1f} % | {r['p_max_max']:.1f} | {r['bound']:.2f} | "
             f"{r['ca50_held']:.2f} | {r['error'][0]:+.3f} .. {r['error'][1]:+.3f} | {cost} |")
+    if advance is not None:
+        case, res = advance
+        lines += ["", f"### The predictive bound: a reference stepping into the limit "
+                  f"(`config/cases/{'/'.join(ADVANCE_CASE)}`)", "",
+                  f"{case.description}. Before each cycle the supervisor predicts the limit "
+                  "quantities at a candidate CA50 from the previous cycle's measured CA50 and "
+                  "quantities (`control/limit_supervisor.py`, `SENSITIVITY`) and stops the "
+                  "reference where a limit would be reached. Fired cycles from the step on:", "",
+                  "| controller | cycles | beyond the p_max limit | largest p_max, bar | "
+                  "last cycle: CA50, CAD / p_max, bar / bound, CAD |", "|---|---|---|---|---|"]
+        for name, r in res.items():
+            lines.append(f"| {name} | {r['cycles']} | {r['beyond']} | {r['p_max_max']:.1f} | "
+                         f"{r['ca50_end']:.2f} / {r['p_max_end']:.1f} / {r['bound_end']:.2f} |")
     lines += ["", "Table A's cases carry no `limits` key: their references are the paper's, and "
               "the plant's `/diagnostics` counts the cycles beyond the engine's limits.", ""]
     return lines

@@ -230,7 +230,8 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
     say("engine limits: Table A's points against CA50, the limit supervisor (no ROS)")
     rows = limits_report.table_a_sweep()
     limits_report.figure(rows, figures / "limits_vs_ca50.png")
-    text += "\n".join(limits_report.render(rows, limits_report.supervisor_runs())) + "\n"
+    text += "\n".join(limits_report.render(rows, limits_report.supervisor_runs(),
+                                            advance=limits_report.advance_runs())) + "\n"
     path = out / "REPORT.md"
     path.write_text(text)
     (out / "report.json").write_text(json.dumps({k: v[1] for k, v in {**results, **{
