@@ -121,17 +121,18 @@ def kernel_alone_us(repeats: int = 200) -> float:
     return best
 
 
-def plant_breakdown(blocks: int = 7, cycles: int = 100) -> dict:
+def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
     """Measure the plant's cycle and the kernel alone in interleaved blocks, and where it goes.
 
-    Interleaved, so that the ratio plant / kernel alone is measured under the same load
-    (best block of each, us per cycle). The parts of the compiled cycle, each timed alone on the
-    same engine: the kernel's march called as the plant calls it (``march_us``, without
-    :func:`closed_cycle`'s Python wrapper), the pressure sensor's random draws (its offset step
-    and one standard normal per sample: numpy's PCG64 stream and ziggurat, compiled into the
-    call after the march: ``sensor_draws_us``), the compiled
-    work after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and
-    at IVC (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
+    Interleaved, so that the ratio plant / kernel alone is measured under the same load, in
+    many short blocks (best block of each, us per cycle: on a loaded machine a short block is
+    more often one that no other process interrupted). The parts of the compiled cycle, each
+    timed alone on the same engine: the kernel's march called as the plant calls it
+    (``march_us``, without :func:`closed_cycle`'s Python wrapper), the pressure sensor's random
+    draws (its offset step and one standard normal per sample: numpy's PCG64 stream and
+    ziggurat, compiled into the call after the march: ``sensor_draws_us``), the compiled work
+    after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and at IVC
+    (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
     argument passing).
     """
     engine = Engine(Demand())

@@ -132,6 +132,9 @@ second, which a program that never runs a cycle should not pay)."""
 
 
 _EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_compose_cycle", "_finish_cycle")
+_INLINE = ("_pcg64_next", "_next_double", "_standard_normal")
+"""Inlined into their caller by numba (a call per random draw between compiled functions costs
+more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
 
 
@@ -186,7 +189,8 @@ def _jit_all(njit) -> None:
         fn = names[name]
         if not hasattr(fn, "py_func"):
             names[name] = njit(cache=True, nogil=True, error_model="numpy",
-                               fastmath={"contract", "arcp"} if name in _KERNELS else False)(fn)
+                               fastmath={"contract", "arcp"} if name in _KERNELS else False,
+                               inline="always" if name in _INLINE else "never")(fn)
 
 
 # -- compiled building blocks --------------------------------------------------------------------

@@ -28,7 +28,7 @@ from dualfuel_ros.engine import kernel, limits
 from dualfuel_ros.engine.airpath import EGR_TRANSPORT_DELAY, MANIFOLD_TIME_CONSTANT, EgrPath
 from dualfuel_ros.engine.cycle import CycleResult, crank_grid
 from dualfuel_ros.engine.description import EngineDescription, load_engine
-from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry, cycle_period
+from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.engine.heat_transfer import T_WALL
 from dualfuel_ros.engine.pressure_sensor import PressureSensor, PressureSensorSpec
 from dualfuel_ros.engine.sensors import Fault, FaultySensor, SensorSpec
@@ -452,17 +452,19 @@ class _Cylinder:
         egr = airpath.egr
         if self.deviation.egr_maldistribution != 0.0:
             egr = min(max(egr * (1.0 + self.deviation.egr_maldistribution), 0.0), 0.95)
-        dd = self.demand(d)
-        speed, p_im = float(dd.speed), float(dd.p_im)
+        f = self.fast
+        if d is not f.demand:  # the cylinder's fuelling of this demand, as floats (kept)
+            dd = self.demand(d)
+            f.demand, f.fuelling = d, (float(dd.p_im), float(dd.t_im), float(dd.speed),
+                                       float(dd.phi_di), float(dd.phi_ng))
+        p_im, t_im, speed, phi_di, phi_ng = f.fuelling
         key = (egr, speed, p_im)
         key_was, eff = self._effectiveness
         if key != key_was:
             eff = (float(gx.egr_cooler_effectiveness(egr, speed, p_im)),
                    float(gx.induction_effectiveness(speed, p_im)))
             self._effectiveness = (key, eff)
-        f = self.fast
-        t_ivc = kernel._compose_cycle(p_im, float(dd.t_im), speed, float(dd.phi_di),
-                                      float(dd.phi_ng), float(egr),
+        t_ivc = kernel._compose_cycle(p_im, t_im, speed, phi_di, phi_ng, float(egr),
                                       float(airpath.x_o2_of_egr_in_manifold), self.residual_mass,
                                       self.residual_t, self.residual_o2, self.r_gas, fired,
                                       f.v_ivc, f.t_wall, eff[0], eff[1], f.comp)
@@ -499,6 +501,7 @@ class _FastCycle:
         self.traces = tuple(self.scratch[i] for i in range(4))
         self.res = np.empty(len(kernel.PLANT_RESULTS))
         self.k, self.j = theta.shape[0], sensor.angles.size
+        self.demand, self.fuelling = None, ()  # the last demand and its floats (compose_fast)
 
 
 class MultiCylinderEngine:
@@ -581,14 +584,18 @@ class MultiCylinderEngine:
         self._started = None
         self._finished: list[int] = []
         self._soi_faults = tuple(f for f in self.config.faults if f.type == "soi_loss")
+        self._fast_ready = False
 
     def _fast(self) -> bool:
         """Whether this cycle runs compiled (kernel.fused); sets the cylinders' arrays up."""
         if not kernel.fused():
             return False
+        if self._fast_ready:
+            return True
         for cyl in self.cylinders.values():
             if cyl.fast is None:
                 cyl.fast = _FastCycle(self.theta, cyl)
+        self._fast_ready = True
         return True
 
     def _new_airpath(self, x_o2_exhaust: float) -> EgrPath:
@@ -615,7 +622,7 @@ class MultiCylinderEngine:
             self.demand = demand
         d = self.demand
         fired = self.index >= self.config.motored_cycles
-        dt = float(cycle_period(d.speed))
+        dt = 120.0 / float(d.speed)  # geometry.cycle_period, the same division
         fast = self._fast()
         per_cyl = []
         for cyl in self._in_order():
@@ -719,13 +726,14 @@ class MultiCylinderEngine:
                              float(self.demand.p_im), t_ivc)
         ca50 = r[1]
         x_o2 = float(f.comp[18, 0])
+        q = f.res.tolist()
         out = CycleOutputs(
             index=self.index, time=self.time, soi=applied, soi_clamped=clamped, soc=r[0],
             ca50=ca50, ca50_measured=cyl.sensors["ca50"].read_at(ca50, dt, self.time),
             soi_lost=lost, imep=r[6], pressure=p, p_ivc_true=self.demand.p_im, t_ivc_true=t_ivc,
-            x_o2_exhaust=x_o2, pressure_measured=p_meas, **dict(zip(
-                limits.LIMIT_NAMES, f.res[9:12].tolist())))
-        cyl.residual_mass, cyl.residual_t, sensor.offset = f.res[13:16].tolist()
+            x_o2_exhaust=x_o2, pressure_measured=p_meas, p_max=q[9], dp_max=q[10],
+            ringing_intensity=q[11])
+        cyl.residual_mass, cyl.residual_t, sensor.offset = q[13], q[14], q[15]
         cyl.residual_o2 = cyl.x_o2_exhaust = x_o2
         return out
 
