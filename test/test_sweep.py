@@ -2,6 +2,7 @@
 Dask scheduler with two workers, and a worker killed during a sweep."""
 
 import json
+import math
 import os
 import signal
 import socket
@@ -221,8 +222,13 @@ def test_sweep_on_a_separately_started_scheduler_with_two_workers(tmp_path, dask
     assert len(rows) == 4 * len(CONTROLLERS) and all(r["error"] == "" for r in rows)
     # the same rows as the scenarios run here, in this process (as on a local worker)
     here = [r for s in scenarios(load_sweep(path)) for r in run_scenario(s)]
-    strip = [{k: v for k, v in r.items() if k != "scenario_wall_s"} for r in rows]
-    assert strip == [{k: r.get(k, 0.0) for k in strip[0]} for r in here]
+    strip = [{k: _nan_as_text(v) for k, v in r.items() if k != "scenario_wall_s"} for r in rows]
+    assert strip == [{k: _nan_as_text(r.get(k, 0.0)) for k in strip[0]} for r in here]
+
+
+def _nan_as_text(value):
+    """NaN (an unsettled condition's settling_cycles) compares equal to NaN after a round trip."""
+    return "nan" if isinstance(value, float) and math.isnan(value) else value
 
 
 @pytest.mark.loop
