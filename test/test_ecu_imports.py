@@ -22,10 +22,13 @@ ECU_SIDE = sorted({*(PACKAGE / "control").glob("*.py"), *(PACKAGE / "model").glo
 """The ECU's code: control laws, the analyzer's step and node, the model and its calibration."""
 
 
-def imports_of(source: str, module: str) -> set[str]:
-    """Package modules that ``source`` (of module ``module``) imports, relative ones resolved."""
+def imports_of(source: str, module: str, is_package: bool = False) -> set[str]:
+    """Package modules that ``source`` (of module ``module``) imports, relative ones resolved.
+
+    ``is_package``: the source is the package's ``__init__.py`` (``from .x`` is then inside it).
+    """
     found = set()
-    package = module.rsplit(".", 1)[0]
+    package = module if is_package else module.rsplit(".", 1)[0]
     for node in ast.walk(ast.parse(source)):
         if isinstance(node, ast.Import):
             found |= {a.name for a in node.names}

@@ -9,6 +9,7 @@ import ast
 from pathlib import Path
 
 import pytest
+from test_ecu_imports import imports_of
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -51,20 +52,15 @@ def modules() -> dict[str, Path]:
 
 
 def imported(module: str, path: Path) -> set[str]:
-    """Absolute names of the package's modules (or attributes) that ``module`` imports."""
-    names = set()
+    """Names of the package's (and tools') modules or attributes that ``module`` imports."""
+    names = imports_of(path.read_text(), module, is_package=path.name == "__init__.py")
+    tools = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
-            names |= {a.name for a in node.names}
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:
-                parts = module.split(".")
-                keep = parts if path.name == "__init__.py" else parts[:-1]
-                keep = keep[:len(keep) - (node.level - 1)]
-                base = ".".join(keep + ([base] if base else []))
-            names.add(base)
-    return {n for n in names if n == "tools" or n.startswith(("tools.", "dualfuel_ros"))}
+            tools |= {a.name for a in node.names if a.name.split(".")[0] == "tools"}
+        elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            tools |= {node.module} if node.module.split(".")[0] == "tools" else set()
+    return names | tools
 
 
 @pytest.mark.unit
@@ -83,7 +79,8 @@ def test_the_check_sees_an_upward_import(tmp_path):
     f = tmp_path / "law.py"
     f.write_text("from dualfuel_ros.ros import graph\nfrom ..engine import geometry\n")
     found = imported("dualfuel_ros.control.law", f)
-    assert found == {"dualfuel_ros.ros", "dualfuel_ros.engine"}
+    assert found == {"dualfuel_ros.ros", "dualfuel_ros.ros.graph", "dualfuel_ros.engine",
+                     "dualfuel_ros.engine.geometry"}
     assert layer_of("dualfuel_ros.ros") < layer_of("dualfuel_ros.control.law")
     assert layer_of("dualfuel_ros.engine.geometry") > layer_of("dualfuel_ros.control.law")
 
