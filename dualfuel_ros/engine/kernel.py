@@ -131,8 +131,9 @@ _KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate"
 second, which a program that never runs a cycle should not pay)."""
 
 
-_EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_compose_cycle", "_finish_cycle")
-_INLINE = ("_pcg64_next", "_next_double", "_standard_normal")
+_EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_interp_sample", "_compose_cycle",
+          "_finish_cycle")
+_INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_interp_sample")
 """Inlined into their caller by numba (a call per random draw between compiled functions costs
 more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
@@ -581,6 +582,23 @@ def _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_ma
     return t_ivc
 
 
+def _interp_sample(a, theta, j, kind, x):
+    """numpy.interp's value of ``a`` at the angle ``x`` (the same operations as its arr_interp).
+
+    ``j``, ``kind``: the sample's bracket and case from the sensor's plan; kind 0: x inside
+    [theta[j], theta[j+1]), 1: on theta[j], 2/3: left/right of the grid.
+    """
+    if kind == 0:
+        slope = (a[j + 1] - a[j]) / (theta[j + 1] - theta[j])
+        y = slope * (x - theta[j]) + a[j]
+        if np.isnan(y):
+            y = slope * (x - theta[j + 1]) + a[j + 1]
+            if np.isnan(y) and a[j] == a[j + 1]:
+                y = a[j]
+        return y
+    return a[j] if kind == 1 else a[0] if kind == 2 else a[a.shape[0] - 1]
+
+
 def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offset, speed, p_im,
                   t_ivc):
     """One cylinder's cycle after its closed cycle, compiled in one call.
@@ -634,32 +652,12 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
     xb = scratch[2]
     xb_end = max(xb[n - 1], 1e-12)
     for k in range(p_meas.shape[0]):
-        # numpy.interp's value at the sample's true angle x (the same operations as its
-        # arr_interp); kind 0: x inside [theta[j], theta[j+1]), 1: on theta[j], 2/3: left/right
         j, kind, x = plan[0, k], plan[1, k], angles[k]
-        if kind == 0:
-            slope = (p[j + 1] - p[j]) / (theta[j + 1] - theta[j])
-            y = slope * (x - theta[j]) + p[j]
-            if np.isnan(y):
-                y = slope * (x - theta[j + 1]) + p[j + 1]
-                if np.isnan(y) and p[j] == p[j + 1]:
-                    y = p[j]
-        else:
-            y = p[j] if kind == 1 else p[0] if kind == 2 else p[n - 1]
-        v = gain * y + offset
+        v = gain * _interp_sample(p, theta, j, kind, x) + offset
         if noise > 0.0:
             v = v + (0.0 + noise * (_standard_normal(st) if draw else z[k]))
         if shock > 0.0:  # the same interpolation of the burned fraction
-            if kind == 0:
-                slope = (xb[j + 1] - xb[j]) / (theta[j + 1] - theta[j])
-                y = slope * (x - theta[j]) + xb[j]
-                if np.isnan(y):
-                    y = slope * (x - theta[j + 1]) + xb[j + 1]
-                    if np.isnan(y) and xb[j] == xb[j + 1]:
-                        y = xb[j]
-            else:
-                y = xb[j] if kind == 1 else xb[0] if kind == 2 else xb[n - 1]
-            v = v + -shock * y / xb_end
+            v = v + -shock * _interp_sample(xb, theta, j, kind, x) / xb_end
         p_meas[k] = full_scale if v > full_scale else v
     # residual_state: blow-down to the exhaust back-pressure, plus the overlap backflow
     p_exh = _BACKPRESSURE * p_im
