@@ -176,7 +176,7 @@ def _cmd_echo(args) -> int:
 def _cmd_live(args) -> int:
     from dualfuel_ros.ros.live import serve
     return serve(args.namespace, port=args.port, host=args.host, duration=args.duration,
-                 nice=args.nice)
+                 nice=args.nice, forward=args.forward)
 
 
 def _cmd_record(args) -> int:
@@ -185,6 +185,18 @@ def _cmd_record(args) -> int:
         raise UserError("name the topics to record, or --all")
     return record(args.output, None if args.all else args.topics, duration=args.duration,
                   namespace=args.namespace)
+
+
+def _niceness(text: str) -> int | str:
+    if text == "idle":
+        return text
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= 19:
+        raise argparse.ArgumentTypeError(f"{text!r}: a niceness 0-19 or idle")
+    return value
 
 
 def _positive_int(text: str) -> int:
@@ -369,9 +381,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="JSON file (default out/bench/bench.json)")
     p.add_argument("--only", choices=["live", "plant"], default=None,
                    help="live: only the real-time SOI delays without and with --live and a "
-                   "subscribed Foxglove client (10 runs of 500 cycles, --quick 250, or "
-                   "--realtime-cycles); plant: only the plant's figures (cycles/s, kernel "
-                   "alone, operation-count floor, plant / kernel alone and the cycle's parts)")
+                   "subscribed Foxglove client (3 rounds of 5 arrangements and 2 runs with "
+                   "--processes, 500 cycles each, --quick 250, or --realtime-cycles); plant: "
+                   "only the plant's figures (cycles/s, kernel alone, operation-count floor, "
+                   "plant / kernel alone and the cycle's parts)")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")
@@ -400,9 +413,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="serve the graph run with dualfuel run --namespace NS (its topics "
                    "/NS/..., plus /diagnostics); default: every topic of the domain")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")
-    p.add_argument("--nice", type=int, choices=range(0, 20), metavar="N", default=0,
-                   help="lower this process's CPU priority by N (os.nice; 0-19, default 0; "
+    p.add_argument("--nice", type=_niceness, metavar="N", default=0,
+                   help="lower this process's CPU priority by N (niceness 0-19, default 0; "
+                   "idle: Linux's SCHED_IDLE, below any niceness, or 19 where not allowed; "
                    "dualfuel run --live uses 10) so that the graph's processes run first")
+    p.add_argument("--forward", choices=["after-soi", "at-once"], default="after-soi",
+                   help="when received messages go to the clients: after-soi (default) right "
+                   "after each SOI command (or every 0.5 s without one), so that the server's "
+                   "and the viewers' work stays out of the ECU's IVC -> SOI window; at-once: as "
+                   "each arrives")
     p.set_defaults(func=_cmd_live)
 
     p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")

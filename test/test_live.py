@@ -7,6 +7,7 @@ payloads are CDR: a 4-byte encapsulation header, then the little-endian double.
 """
 
 import asyncio
+import contextlib
 import json
 import math
 import struct
@@ -58,6 +59,7 @@ class Client:
     def __init__(self, ws):
         self.ws, self.info, self.channels, self.subs = ws, None, {}, {}
         self.values: dict[str, list] = {}
+        self.stamps: dict[str, list] = {}  # each message's log time, ns
         self.params: list[dict] = []
         self.status: list[dict] = []
 
@@ -90,8 +92,9 @@ class Client:
                 self.status.append(doc)
             return
         assert raw[0] == 1, f"unexpected binary opcode {raw[0]}"
-        sub_id, _stamp = struct.unpack_from("<IQ", raw, 1)
+        sub_id, stamp = struct.unpack_from("<IQ", raw, 1)
         channel = self.subs[sub_id]
+        self.stamps.setdefault(channel["topic"], []).append(stamp)
         payload = raw[13:]
         if channel["encoding"] == "json":
             value = json.loads(payload)
@@ -271,9 +274,10 @@ def test_port_in_use_is_one_line_and_status_2():
     assert "cannot serve on 127.0.0.1" in out and "Traceback" not in out
 
 
-def test_dds_reader_only_while_a_client_subscribes():
-    """No client: the graph's writer has no extra reader. A subscribed client adds one (shared by
-    a second, stalled client, which does not hold up the first); it goes when both leave."""
+@contextlib.contextmanager
+def ecu_and_bridge(publish_ca50=True):
+    """An ECU-like node (``/engine/ca50`` every 2nd spin if ``publish_ca50``, and an
+    ``/engine/soi_cmd`` publisher) and a LiveBridge, spun in a thread of this process."""
     import rclpy
     from rclpy.context import Context
     from rclpy.experimental import EventsExecutor
@@ -285,6 +289,7 @@ def test_dds_reader_only_while_a_client_subscribes():
     try:
         ecu = rclpy.create_node("ecu_like", context=ctx)
         pub = ecu.create_publisher(Float64, "/engine/ca50", 10)
+        soi = ecu.create_publisher(Float64, "/engine/soi_cmd", 10)
         bridge = live.LiveBridge("", port=0, context=ctx)
         executor = EventsExecutor(context=ctx)
         executor.add_node(ecu)
@@ -295,21 +300,38 @@ def test_dds_reader_only_while_a_client_subscribes():
             while not stop_event.is_set():
                 executor.spin_once(timeout_sec=0.02)
                 n += 1
-                if n % 2 == 0:
+                if publish_ca50 and n % 2 == 0:
                     pub.publish(Float64(data=float(n)))
 
         spinner = threading.Thread(target=spin, daemon=True)
         spinner.start()
+        assert wait_for(lambda: {"/engine/ca50", "/engine/soi_cmd"} <= set(bridge.channels))
+        yield bridge, pub, soi
+    finally:
+        stop_event.set()
+        if spinner is not None:
+            spinner.join(10)
+        if bridge is not None:
+            bridge.close()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=ctx)
 
-        def wait_for(cond, timeout=30):
-            deadline = time.monotonic() + timeout
-            while not cond() and time.monotonic() < deadline:
-                time.sleep(0.05)
-            return cond()
 
-        assert wait_for(lambda: "/engine/ca50" in bridge.channels)
+def wait_for(cond, timeout=30):
+    deadline = time.monotonic() + timeout
+    while not cond() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    return cond()
+
+
+def test_dds_reader_only_while_a_client_subscribes():
+    """No client: the graph's writer has no extra reader. A subscribed client adds one (shared by
+    a second, stalled client, which does not hold up the first); it goes when both leave."""
+    with ecu_and_bridge() as (bridge, pub, soi):
         time.sleep(1.0)  # several discovery and flush periods
         assert pub.get_subscription_count() == 0 and "/engine/ca50" not in bridge.subs
+        assert soi.get_subscription_count() == 0  # no client: not even the SOI trigger
 
         async def clients():
             first = Client(await connect(bridge.port))
@@ -317,6 +339,7 @@ def test_dds_reader_only_while_a_client_subscribes():
             await first.subscribe("/engine/ca50")
             assert await first.pump(lambda: len(first.values.get("/engine/ca50", [])) >= 3, 30)
             assert pub.get_subscription_count() == 1
+            assert soi.get_subscription_count() == 1  # the trigger of the forwarding
             stalled = Client(await connect(bridge.port, max_queue=1))
             assert await stalled.pump(lambda: "/engine/ca50" in stalled.channels, 30)
             await stalled.subscribe("/engine/ca50")  # and never reads again
@@ -327,14 +350,39 @@ def test_dds_reader_only_while_a_client_subscribes():
             stalled.ws.transport.abort()  # a client that vanishes without a close handshake
 
         asyncio.run(clients())
-        assert wait_for(lambda: pub.get_subscription_count() == 0)
+        assert wait_for(lambda: pub.get_subscription_count() == soi.get_subscription_count() == 0)
         assert "/engine/ca50" not in bridge.subs
-    finally:
-        stop_event.set()
-        if spinner is not None:
-            spinner.join(10)
-        if bridge is not None:
-            bridge.close()
-        if executor is not None:
-            executor.shutdown()
-        rclpy.try_shutdown(context=ctx)
+
+
+def test_forwarded_after_the_soi_command(monkeypatch):
+    """What the bridge receives waits in its DDS reader until the next SOI command, then goes
+    out in order with the publishers' timestamps; without SOIs it goes out every HOLD_MAX s."""
+    from std_msgs.msg import Float64
+    monkeypatch.setattr(live, "HOLD_MAX", 1e9)  # no SOI-less forwarding until told
+    with ecu_and_bridge(publish_ca50=False) as (bridge, pub, soi):
+        async def client_session():
+            c = Client(await connect(bridge.port))
+            assert await c.pump(lambda: "/engine/soi_cmd" in c.channels, 30)
+            await c.subscribe("/engine/ca50", "/engine/soi_cmd")
+            assert wait_for(lambda: pub.get_subscription_count() == 1
+                            and soi.get_subscription_count() == 1)
+            sent = []
+            for k in range(5):
+                sent.append(time.time_ns())
+                pub.publish(Float64(data=float(k)))
+            await c.pump(lambda: False, 1.5)  # several flush periods: nothing may come
+            assert "/engine/ca50" not in c.values and bridge.forwarded == 0
+            t_soi = time.time_ns()
+            soi.publish(Float64(data=-12.5))
+            assert await c.pump(lambda: len(c.values.get("/engine/ca50", [])) == 5, 30)
+            assert c.values["/engine/ca50"] == [0.0, 1.0, 2.0, 3.0, 4.0]
+            assert c.values["/engine/soi_cmd"] == [-12.5]
+            stamps = c.stamps["/engine/ca50"]
+            assert stamps == sorted(stamps) and sent[0] - 10**9 < stamps[0]
+            assert stamps[-1] < t_soi  # the publisher's time, not the moment of forwarding
+            monkeypatch.setattr(live, "HOLD_MAX", 0.0)  # now: forward without an SOI
+            pub.publish(Float64(data=7.0))
+            assert await c.pump(lambda: c.values["/engine/ca50"][-1:] == [7.0], 30)
+            await c.ws.close()
+
+        asyncio.run(client_session())

@@ -551,10 +551,14 @@ def _cpu_seconds(pid: int) -> float:
 LIVE_ARRANGEMENTS = {
     "without": "the graph alone",
     "server": "dualfuel live beside it (own process, nice 10), no client",
-    "client": "dualfuel live and a Foxglove client in its own process (the target)",
+    "client": "dualfuel live and a Foxglove client in its own process at nice 0 (the target)",
+    "client_at_once": "the same, the server forwarding at once (--forward at-once), not after "
+                      "the SOI",
     "client_in_process": "dualfuel live and the client as a thread of the graph's process",
 }
-"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph)."""
+"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph). The
+client (:mod:`dualfuel_ros.bench.watch`, subscribed to every channel) stands for a user's
+Foxglove: it runs at the benchmark's own niceness (0), as a browser would, not lowered."""
 
 
 def _live_run(case, arrangement: str, processes: bool = False) -> dict:
@@ -564,7 +568,8 @@ def _live_run(case, arrangement: str, processes: bool = False) -> dict:
         out = graph(case, realtime=True, processes=processes)
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            with LiveProcess(0, log=Path(tmp) / "live.log") as server:
+            forward = "at-once" if arrangement == "client_at_once" else "after-soi"
+            with LiveProcess(0, log=Path(tmp) / "live.log", forward=forward) as server:
                 cpu0 = _cpu_seconds(server.proc.pid)
                 client = (WatchingClient(server.port, arrangement == "client_in_process")
                           if arrangement != "server" else contextlib.nullcontext())
@@ -662,7 +667,11 @@ def six_cylinders(quick: bool, say) -> dict:
     return out
 
 
-def run_live(out_path, cycles: int, progress=None) -> dict:
+LIVE_ROUNDS = 3
+"""Rounds of ``dualfuel bench --only live`` (the full bench: 2, --quick 1)."""
+
+
+def run_live(out_path, cycles: int, progress=None, rounds: int = LIVE_ROUNDS) -> dict:
     """Measure :func:`realtime_with_live` alone (``dualfuel bench --only live``); save as JSON."""
     say = progress.say if progress else (lambda text: None)
     results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
@@ -670,7 +679,7 @@ def run_live(out_path, cycles: int, progress=None) -> dict:
                "load_average": " ".join(f"{x:.1f}" for x in os.getloadavg())}
     say(f"real time at 1500 rpm, {cycles} cycles, without and with --live and a subscribed "
         "Foxglove client")
-    results["realtime_live"] = realtime_with_live(cycles * CYCLE_MS_1500 / 1000.0)
+    results["realtime_live"] = realtime_with_live(cycles * CYCLE_MS_1500 / 1000.0, rounds)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     Path(out_path).write_text(json.dumps(results, indent=2))
     return results
@@ -1007,7 +1016,7 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     above the 10 % band means this machine's load moves the figure more than the target allows.
     """
     ratio, runs = lv["ratio"], lv["runs"]
-    need = ("server", "client", "client_in_process")
+    need = ("server", "client", "client_at_once", "client_in_process")
     if not all(len(ratio.get(a, {})) == 2 for a in need):
         return False, "no SOI delays measured in some run (too few cycles)"
     targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
@@ -1018,7 +1027,9 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     for q in ("p50", "p99"):
         alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
         parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
-                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, the client in the "
+                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, forwarding at once "
+                     f"instead of after the SOI "
+                     f"x{ratio['client_at_once'][q] / ratio['client'][q]:.2f}, the client in the "
                      f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
                      f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
                      "rounds")

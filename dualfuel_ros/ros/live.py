@@ -29,7 +29,7 @@ with it):
 
 - ``dualfuel run --live`` runs the bridge in its own process (:class:`LiveProcess`), so it never
   holds the interpreter lock of an ECU node, at a lower CPU priority (:data:`LIVE_NICE`): on a
-  busy machine the ECU's processes run first;
+  busy machine the ECU's processes run first (``dualfuel live --nice idle``: SCHED_IDLE);
 - the bridge subscribes over DDS only to the topics a client has subscribed to (and drops the
   subscription when the last client leaves or unsubscribes): with no client connected the
   graph's writers have no extra reader, with a client only the channels it shows cost the
@@ -37,13 +37,19 @@ with it):
 - its subscriptions are best-effort and volatile, so a DDS writer of the graph never waits for
   it; the server queues at most :data:`BACKLOG` messages per client and drops the oldest for a
   client that reads too slowly or stalls;
-- nothing runs in an ECU callback: the bridge forwards the CDR bytes it receives unchanged, and
-  makes the p-theta message (the only per-message work in Python) at most every
-  :data:`PLOT_PERIOD` s per trace, from every k-th sample (:data:`PLOT_POINTS`).
+- it works after the SOI, not in the IVC -> SOI window the ECU is timed in (:data:`FORWARD_MODES`,
+  default ``after-soi``): what it receives waits in its DDS readers (a node no executor spins)
+  until the cycle's SOI command (``.../engine/soi_cmd``, to which it subscribes while a client
+  subscribes to anything) has been seen, then it takes everything, sends it in order with the
+  publishers' timestamps, and looks for new topics; the clients then decode out of the window
+  too. Without an SOI it forwards every :data:`HOLD_MAX` s;
+- no per-message work beyond that: the CDR bytes go out unchanged, and the p-theta message (the
+  only per-message work in Python) is made at most every :data:`PLOT_PERIOD` s per trace, from
+  every k-th sample (:data:`PLOT_POINTS`).
 
-The subscriptions' callbacks run in the bridge's executor thread; the server's own threads
-(Rust) call :class:`LiveListener`, which queues calibration events and (un)subscriptions for
-the executor (:data:`FLUSH_PERIOD`).
+The SOI subscriptions' callbacks and the timers run in the bridge's executor thread; the
+server's own threads (Rust) call :class:`LiveListener`, which queues calibration events and
+(un)subscriptions for the executor (:data:`FLUSH_PERIOD`).
 """
 
 from __future__ import annotations
@@ -92,6 +98,21 @@ writes, refusals, clients' subscriptions)."""
 PLOT_PERIOD = 0.2
 """Least wall seconds between two p-theta messages of one trace (5 per second for a viewer;
 every trace is still forwarded on the trace's own channel)."""
+
+HOLD_MAX = 0.5
+"""Most wall seconds a received message waits in its DDS reader for the next SOI command
+(:data:`FORWARD_MODES` ``after-soi``): a graph that sends no SOI (no driving controller, a
+stopped run) is still forwarded, at least every HOLD_MAX s. Longer than an engine cycle at
+240 rpm (120 / 240 = 0.5 s), so that with SOIs flowing only an SOI triggers a forward."""
+
+FORWARD_MODES = ("after-soi", "at-once")
+"""When the bridge takes what it received and sends it to the clients: ``after-soi`` (the
+default) right after each SOI command on ``.../engine/soi_cmd`` (or every :data:`HOLD_MAX` s
+without one), so that neither the bridge's Python nor the clients' decoding runs in the IVC ->
+SOI window the ECU is timed in; ``at-once`` as each message arrives (a viewer sees it up to one
+cycle sooner; the bridge's and the clients' work then falls in the window)."""
+
+SOI_SUFFIX = "/" + T.SOI_CMD
 
 PLOT_SUFFIX = "/plot"
 PRESSURE_TOPICS = (T.CYLINDER_PRESSURE, T.CYLINDER_PRESSURE_MEASURED)
@@ -372,16 +393,25 @@ class LiveBridge(Node):
         The graph's namespace ("" = the default one; every topic of the domain is served).
     port, host : int, str
         Where the server listens (port 0: a free one, see :attr:`port`).
+    forward : str
+        When received messages go to the clients (:data:`FORWARD_MODES`).
     **kwargs
         Passed to ``rclpy.node.Node`` (e.g. ``context``).
     """
 
     def __init__(self, graph_namespace: str = "", port: int = DEFAULT_PORT,
-                 host: str = DEFAULT_HOST, **kwargs):
+                 host: str = DEFAULT_HOST, forward: str = FORWARD_MODES[0], **kwargs):
+        if forward not in FORWARD_MODES:
+            raise ValueError(f"forward: {forward!r} is not one of {', '.join(FORWARD_MODES)}")
         ns = graph_namespace.strip("/")
         super().__init__("dualfuel_live", namespace=f"/{ns}", start_parameter_services=False,
                          **kwargs)
         self.graph_namespace = ns
+        self.forward_mode = forward
+        self.last_drain = time.monotonic()
+        # the after-soi readers: a node of the same context that no executor spins
+        self.readers = Node("dualfuel_live_readers", namespace=f"/{ns}",
+                            start_parameter_services=False, **kwargs)
         self.values = {n: c.default for n, c in chars.CHARACTERISTICS.items()}
         self.events: queue.Queue = queue.Queue()
         self.refused: queue.Queue = queue.Queue()
@@ -403,6 +433,7 @@ class LiveBridge(Node):
             self.relay = SubprotocolRelay(host, port, self.server.port)
         except RuntimeError:
             self.server.stop()
+            self.readers.destroy_node()
             raise
         self.port = self.relay.port
         self.pub_calibration = self.create_publisher(String, T.CALIBRATION, CALIBRATION_QOS)
@@ -410,12 +441,20 @@ class LiveBridge(Node):
         self.create_timer(FLUSH_PERIOD, self._flush)  # the EventsExecutor has no guard conditions
         self.health = Health(self)
         self.health.set("ok", f"serving ws://{host}:{self.port}", port=self.port)
-        self.create_timer(DISCOVERY_PERIOD, self.discover)
+        self.last_discover = -math.inf
+        self.create_timer(DISCOVERY_PERIOD, self._discover_tick)
         self.discover()
 
     # -- channels -------------------------------------------------------------------------
+    def _discover_tick(self) -> None:
+        # after-soi with SOIs flowing: the drain after an SOI looks instead (out of the window)
+        if not (self.forward_mode == "after-soi"
+                and time.monotonic() - self.last_drain < HOLD_MAX):
+            self.discover()
+
     def discover(self) -> None:
         """Advertise and subscribe to every topic of the graph not yet served."""
+        self.last_discover = time.monotonic()
         for topic, types in self.get_topic_names_and_types():
             if topic in self.channels or not types or not in_graph(topic, self.graph_namespace):
                 continue
@@ -447,32 +486,80 @@ class LiveBridge(Node):
             self.plot_sent[topic] = -math.inf
         self.get_logger().info(f"advertised {topic} ({msgtype})"
                                + (f" and {topic}{PLOT_SUFFIX}" if topic in self.plots else ""))
-        if self.wanted.get(topic, 0) > 0:  # a client subscribed before the topic was served
+        if self._needed(topic):  # a client subscribed before the topic was served
             self._subscribe(topic)
 
+    def _is_soi(self, topic: str) -> bool:
+        """Whether ``topic`` is an SOI command of the graph (``.../engine/soi_cmd``)."""
+        return topic.endswith(SOI_SUFFIX) or topic == "/" + T.SOI_CMD
+
     def _subscribe(self, topic: str) -> None:
-        """Subscribe to ``topic`` over DDS, forwarding every message to its channel(s)."""
+        """Subscribe to ``topic`` over DDS for its channel(s) (raw CDR bytes).
+
+        ``after-soi``: the subscription sits on :attr:`readers`, a node no executor spins, so
+        what arrives waits in the DDS reader until :meth:`drain` takes it; an SOI command
+        topic is always spun (its message triggers the drain). ``at-once``: every message is
+        sent from its callback.
+        """
+        pytype, _ = self.types[topic]
+        if self.forward_mode == "at-once" or self._is_soi(topic):
+            def callback(data: bytes, topic=topic):
+                self._send(topic, data, None)
+                if self.forward_mode == "after-soi":
+                    self.drain()
+            self.subs[topic] = self.create_subscription(pytype, topic, callback, LIVE_QOS,
+                                                        raw=True)
+        else:
+            self.subs[topic] = self.readers.create_subscription(
+                pytype, topic, lambda data: None, LIVE_QOS, raw=True)
+
+    def _unsubscribe(self, topic: str) -> None:
+        sub = self.subs.pop(topic)
+        (self.destroy_subscription if self._is_soi(topic) or self.forward_mode == "at-once"
+         else self.readers.destroy_subscription)(sub)
+
+    def drain(self) -> None:
+        """Take every message waiting in the unspun readers; send them in order of their stamp.
+
+        Each goes out with its publisher's source timestamp as the log time, so a client's
+        time axis is the graph's, not the moment of the drain.
+        """
+        self.last_drain = time.monotonic()
+        batch = []
+        for topic, sub in self.subs.items():
+            if self._is_soi(topic) or self.forward_mode == "at-once":
+                continue
+            while True:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                batch.append((got[1].get("source_timestamp", 0), topic, got[0]))
+        batch.sort(key=lambda item: item[0])
+        for stamp, topic, data in batch:
+            self._send(topic, data, stamp or None)
+        if self.last_drain - self.last_discover >= DISCOVERY_PERIOD:
+            self.discover()
+
+    def _send(self, topic: str, data: bytes, stamp: int | None) -> None:
+        """Send one message of ``topic`` (CDR bytes) to its channel, and its p-theta view."""
         pytype, schema = self.types[topic]
         channel = self.channels[topic]
-
-        def forward(data: bytes, topic=topic, channel=channel):
+        if self.wanted.get(topic, 0) > 0:
             self.forwarded += 1
             if schema is not None:
-                channel.log(bytes(data))
+                channel.log(bytes(data), log_time=stamp)
             elif channel.has_sinks():
-                channel.log(to_plain(deserialize_message(data, pytype)))
-            plot = self.plots.get(topic)
-            if plot is not None:
-                self.plot_counts[topic] += 1
-                now = time.monotonic()
-                if plot.has_sinks() and now - self.plot_sent[topic] >= PLOT_PERIOD:
-                    out = pressure_plot(deserialize_message(data, pytype),
-                                        self.plot_counts[topic])
-                    if out is not None:
-                        plot.log(out)
-                        self.plot_sent[topic] = now
-
-        self.subs[topic] = self.create_subscription(pytype, topic, forward, LIVE_QOS, raw=True)
+                channel.log(to_plain(deserialize_message(data, pytype)), log_time=stamp)
+        plot = self.plots.get(topic)
+        if plot is not None:
+            self.plot_counts[topic] += 1
+            now = time.monotonic()
+            if plot.has_sinks() and now - self.plot_sent[topic] >= PLOT_PERIOD:
+                out = pressure_plot(deserialize_message(data, pytype), self.plot_counts[topic])
+                if out is not None:
+                    plot.log(out, log_time=stamp)
+                    self.plot_sent[topic] = now
 
     def demand(self, channel_topic: str, change: int) -> None:
         """Count a client's (un)subscription to a channel; the executor applies it (any thread).
@@ -484,14 +571,28 @@ class LiveBridge(Node):
             and channel_topic.removesuffix(PLOT_SUFFIX) in self.plots) else channel_topic
         self.demands.put((topic, change))
 
+    def _needed(self, topic: str) -> bool:
+        """Return whether ``topic`` needs a DDS reader now.
+
+        It does when a client wants it, or (``after-soi``) when it is an SOI command and a
+        client wants anything.
+        """
+        if self.wanted.get(topic, 0) > 0:
+            return True
+        return (self.forward_mode == "after-soi" and self._is_soi(topic)
+                and any(self.wanted.values()))
+
     def _apply_demands(self) -> None:
         while not self.demands.empty():
             topic, change = self.demands.get()
             self.wanted[topic] = max(self.wanted.get(topic, 0) + change, 0)
-            if self.wanted[topic] and topic not in self.subs and self.channels.get(topic):
+        for topic, channel in self.channels.items():
+            if channel is None:
+                continue
+            if self._needed(topic) and topic not in self.subs:
                 self._subscribe(topic)
-            elif not self.wanted[topic] and topic in self.subs:
-                self.destroy_subscription(self.subs.pop(topic))
+            elif not self._needed(topic) and topic in self.subs:
+                self._unsubscribe(topic)
 
     # -- calibration ----------------------------------------------------------------------
     def submit(self, event: dict) -> None:
@@ -505,6 +606,8 @@ class LiveBridge(Node):
 
     def _flush(self) -> None:
         self._apply_demands()
+        if self.forward_mode == "after-soi" and time.monotonic() - self.last_drain > HOLD_MAX:
+            self.drain()  # no SOI command for a while: forward what waits anyway
         while not self.events.empty():
             event = self.events.get()
             self.pub_calibration.publish(String(data=chars.event_text(**event)))
@@ -526,18 +629,55 @@ class LiveBridge(Node):
             self.server.publish_parameter_values([Parameter(name, value=float(value))])
 
     def close(self) -> None:
-        """Stop the server (clients are disconnected)."""
+        """Stop the server (clients are disconnected) and the unspun readers' node."""
         self.relay.stop()
         self.server.stop()
+        self.readers.destroy_node()
+
+
+def lower_priority(nice: int | str) -> str:
+    """Lower this process's CPU priority, every thread of it (and so the threads it starts).
+
+    ``nice``: a niceness increment 0-19 (``setpriority`` per thread: Linux applies a niceness to
+    one thread), or ``"idle"``: the scheduling policy SCHED_IDLE (Linux, allowed unprivileged),
+    below any niceness, so that the process runs only on a core nothing else wants; where that
+    is not allowed (another OS, a seccomp filter) niceness 19 instead. Returns what was applied
+    (e.g. ``"SCHED_IDLE"``, ``"nice +10"``).
+    """
+    def tasks():
+        try:
+            return [int(t) for t in os.listdir("/proc/self/task")]
+        except OSError:
+            return [0]
+
+    if nice == "idle":
+        try:
+            for tid in tasks():
+                os.sched_setscheduler(tid, os.SCHED_IDLE, os.sched_param(0))
+            return "SCHED_IDLE"
+        except (AttributeError, OSError):
+            nice = 19
+    nice = int(nice)
+    if not nice:
+        return "nice +0"
+    try:
+        for tid in tasks():
+            os.setpriority(os.PRIO_PROCESS, tid, os.getpriority(os.PRIO_PROCESS, tid) + nice)
+    except (AttributeError, OSError):
+        os.nice(nice)
+    return f"nice +{nice}"
 
 
 def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOST,
-          duration: float | None = None, stream=None, nice: int = 0) -> int:
+          duration: float | None = None, stream=None, nice: int | str = 0,
+          forward: str = FORWARD_MODES[0]) -> int:
     """Serve the graph under ``namespace`` until Ctrl-C, SIGTERM or ``duration`` s.
 
-    ``nice`` is added to this process's niceness first (``os.nice``; :data:`LIVE_NICE` from
-    ``dualfuel run --live``). Prints one line ``dualfuel live: serving ws://HOST:PORT ...`` once
-    the server listens (:class:`LiveProcess` waits for it). Returns the exit status: 0, or 2
+    ``forward``: when received messages go to the clients (:data:`FORWARD_MODES`).
+
+    ``nice`` lowers this process's CPU priority first (:func:`lower_priority`; :data:`LIVE_NICE`
+    from ``dualfuel run --live``). Prints one line ``dualfuel live: serving ws://HOST:PORT ...``
+    once the server listens (:class:`LiveProcess` waits for it). Returns the exit status: 0, or 2
     when the port cannot be bound.
     """
     from rclpy.experimental import EventsExecutor
@@ -545,11 +685,11 @@ def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOS
     from dualfuel_ros.ros.context import spin, tool_context
 
     stream = stream or sys.stdout
-    if nice:
-        os.nice(nice)
+    priority = lower_priority(nice)
     with tool_context() as ctx:
         try:
-            bridge = LiveBridge(namespace, port=port, host=host, context=ctx)
+            bridge = LiveBridge(namespace, port=port, host=host, forward=forward,
+                                context=ctx)
         except RuntimeError as exc:
             print(f"dualfuel live: error: cannot serve on {host}:{port}: {exc}", file=sys.stderr)
             return 2
@@ -558,6 +698,7 @@ def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOS
             executor.add_node(bridge)
             graph = f"/{namespace.strip('/')}" if namespace.strip("/") else "every topic"
             print(f"dualfuel live: serving ws://{host}:{bridge.port} (graph: {graph}; "
+                  f"{priority}, forwarding {forward}; "
                   f"open it in Foxglove with config/foxglove/dualfuel.json; Ctrl-C to stop)",
                   file=stream, flush=True)
             spin(executor, duration=duration)
@@ -587,8 +728,10 @@ class LiveProcess:
     """
 
     def __init__(self, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, namespace: str = "",
-                 log: Path | str = "live.log", nice: int = LIVE_NICE):
+                 log: Path | str = "live.log", nice: int | str = LIVE_NICE,
+                 forward: str = FORWARD_MODES[0]):
         self.requested, self.host, self.namespace, self.nice = port, host, namespace, nice
+        self.forward = forward
         self.log_path = Path(log)
         self.proc = None
         self.port = None
@@ -597,7 +740,7 @@ class LiveProcess:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(self.log_path, "w")
         cmd = [sys.executable, "-m", "dualfuel_ros.cli", "live", "--port", str(self.requested),
-               "--host", self.host, "--nice", str(self.nice)]
+               "--host", self.host, "--nice", str(self.nice), "--forward", self.forward]
         if self.namespace.strip("/"):
             cmd += ["--namespace", self.namespace.strip("/")]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
