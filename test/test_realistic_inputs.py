@@ -11,6 +11,7 @@ from dualfuel_ros.cases import CaseError, case_document, load_case, parse_case
 from dualfuel_ros.control.combined import (
     CombinedController,
     FilterSettings,
+    NOMINAL_INPUT_LAG,
     NOMINAL_INPUT_NOISE,
     InputConditioner,
     ModelErrorMap,
@@ -21,6 +22,7 @@ from dualfuel_ros.control.input_guard import InputGuard
 from dualfuel_ros.control.steps import CombinedStep, FeedforwardStep
 from dualfuel_ros.engine.sensors import DEFAULT_SENSORS, SensorSpec
 from dualfuel_ros.sim.loop import SignalError, case_coefficients, run_loop
+from dualfuel_ros.sim.metrics import run_metrics
 from dualfuel_ros.resources import config_path
 
 pytestmark = pytest.mark.loop
@@ -218,3 +220,57 @@ def test_a_revisited_condition_starts_from_what_the_map_learned_there():
     assert law.map.value(1200.0, 0.5) == 0.0
     with pytest.raises(ValueError, match="not the combined controller's"):
         law.calibrate("CA50_ref_offset", 1.0)
+
+
+def _lagged_step(noise, seed=0, a=1.0 - math.exp(-1.0)):
+    """Readings of a first-order-lagged sensor (share a per cycle) of an input stepping 0.5 ->
+    0.3 after 30 cycles, with white noise of SD ``noise``; and the true input."""
+    rng = np.random.default_rng(seed)
+    x = np.where(np.arange(45) < 30, 0.5, 0.3)
+    y, out = 0.5, []
+    for v in x:
+        y += a * (v - y)
+        out.append(y + noise * rng.normal())
+    return np.array(out), x
+
+
+def test_the_nominal_sensor_lag_is_undone_in_a_move_only_and_only_for_a_nominal_sensor():
+    """InputConditioner with the O2 sensors' nominal 0.1 s (NOMINAL_INPUT_LAG) at 1200 rpm
+    (0.1 s per cycle): a lagged step of a noisy EGR estimate is restored in its first cycle;
+    the noise at a constant input is smoothed exactly as without the lag; an exact sensor
+    (a laboratory one: no noise seen) is passed as it is."""
+    sd0, dt = NOMINAL_INPUT_NOISE["egr"], 0.1
+
+    def run(readings, lag):
+        c = InputConditioner(0.2, 4.0, 40, sd0, 10, lag=lag, bounds=(0.0, 0.95))
+        return np.array([c.update(v, dt) for v in readings]), c
+
+    y, x = _lagged_step(0.008)
+    out, c = run(y, NOMINAL_INPUT_LAG["egr"])
+    plain, _ = run(y, 0.0)
+    assert abs(y[30] - 0.3) > 0.06 and abs(out[30] - 0.3) < 0.02, (y[30], out[30])
+    assert np.array_equal(out[:30], plain[:30])  # noise alone: no compensation, no delay
+    assert np.all(np.abs(out[30:34] - 0.3) < 0.03), out[30:34]
+    exact, _ = run(_lagged_step(0.0)[0], NOMINAL_INPUT_LAG["egr"])
+    assert np.array_equal(exact, _lagged_step(0.0)[0])
+    assert FilterSettings(lag_compensation=False).lag_compensation is False
+
+
+@pytest.mark.parametrize("name,seed,before", [("egr_step_speed_step", 0, 0.570),
+                                              ("egr_step_speed_step", 1, 0.76),
+                                              ("egr_step_down", 2, 0.79)])
+def test_a_large_egr_step_down_with_default_sensors_overshoots_at_most_half_a_cad(name, seed,
+                                                                                   before):
+    """The unseen EGR steps 0.5 -> 0.1 / 0.2 with the default sensors (their `sensors: ideal`
+    pin removed): the combined controller's overshoot after the step <= 0.5 CAD (``before``:
+    without the lag compensation, where the 0.1-s O2 lag made Eqn 71 answer a lagged EGR)."""
+    doc = case_document(load_case(config_path("cases", "unseen", f"{name}.yaml")))
+    doc["plant"].pop("sensors")
+    case = dataclasses.replace(parse_case(doc), seed=seed)
+    for settings, bound in ((FilterSettings(), 0.5), (FilterSettings(lag_compensation=False),
+                                                       before - 0.01)):
+        tr = run_loop(case, "combined", step_options={"combined": {"settings": settings}}).traces
+        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
+                        np.isfinite(tr["ca50"]), case)
+        overshoot = m["conditions"][1]["overshoot"]
+        assert (overshoot <= bound) if bound == 0.5 else (overshoot > bound), (settings, overshoot)

@@ -93,6 +93,12 @@ special case K = 1 without feedforward: all of the measured error is taken each 
 The rate state's defaults (phi = 0.7, rho_s = 3) and the measurements behind them are in
 docs/controllers.md, "How the combined law's defaults were chosen".
 
+Input lag. The EGR estimate comes from three O2 sensors with a nominal 0.1-s response
+(:data:`NOMINAL_INPUT_LAG`): in a large, fast move of a noisy (production-sensor) estimate the
+conditioner undoes that lag (:class:`InputConditioner`), and the filter takes no measurement
+from a cycle whose estimate still moved beyond its noise band (its CA50 error is the
+compensation's amplified noise, not model error). ``lag_compensation`` = False: as without.
+
 The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
 and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,
 sqrt(P- + r), is not used either unless ``outlier_limit`` of them come in a row (then the
@@ -185,6 +191,9 @@ class FilterSettings:
     ``noise_window``: cycles of input changes each input's noise SD is estimated from;
     ``noise_prior``: weight, in cycles of changes, of the nominal input noise
     (:data:`NOMINAL_INPUT_NOISE`) in that estimate (0 = estimated from the changes alone).
+    ``lag_compensation``: undo the nominal response time of an input's sensor
+    (:data:`NOMINAL_INPUT_LAG`, :class:`InputConditioner`) while that input shows its nominal
+    noise (needs ``noise_prior`` > 0).
     """
 
     noise_sd: float = 0.5
@@ -203,6 +212,7 @@ class FilterSettings:
     map_gain: float = 0.2
     map_limit: float = 3.0
     map_freeze: bool = False
+    lag_compensation: bool = True
 
     def __post_init__(self):
         check_range("noise_sd", self.noise_sd, 0.0, 100.0, lo_open=True, unit="CAD")
@@ -217,8 +227,9 @@ class FilterSettings:
         check_range("map_rate", self.map_rate, 0.0, 1.0)
         check_range("map_gain", self.map_gain, 0.0, 1.0)
         check_range("map_limit", self.map_limit, 0.0, 50.0, unit="CAD")
-        if not isinstance(self.map_freeze, bool):
-            raise ValueError(f"map_freeze={self.map_freeze!r} must be true or false")
+        for name in ("map_freeze", "lag_compensation"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name}={getattr(self, name)!r} must be true or false")
         for name, lo in (("outlier_limit", 1), ("noise_window", 3), ("noise_prior", 0)):
             v = getattr(self, name)
             if isinstance(v, bool) or int(v) != v or not lo <= v <= 10000:
@@ -389,6 +400,20 @@ ECU's datasheet knowledge of its sensors, the prior of each input's noise estima
 Speed and the equivalence ratios are the ECU's own commands and set points: no prior (0)."""
 
 
+NOMINAL_INPUT_LAG = {"egr": 0.1}
+"""Nominal first-order response time of the measured inputs' sensors, s: the ECU's datasheet
+knowledge, like :data:`NOMINAL_INPUT_NOISE`, never the plant's sensor settings.
+
+- ``egr``: 0.1 s, the t63 of a wideband O2 sensor behind its protection tube (Bosch LSU 4.9:
+  of the order of 100 ms). The EGR estimate (Eqn 69) is a ratio of three such readings; with
+  equal lags on all three it follows a change of the EGR with about the same first-order lag.
+
+P_IVC (a manifold-pressure sensor, about 1 ms) and the computed T_IVC: no lag."""
+
+LAG_BOUNDS = {"egr": (0.0, 0.95)}
+"""Bounds of a lag-compensated input: Eqn 71's range of the EGR estimate (control/input_guard)."""
+
+
 class NoiseScale:
     """The noise SD of a signal, estimated from its last ``window`` cycle-to-cycle changes.
 
@@ -426,6 +451,17 @@ class NoiseScale:
         if len(c) >= 2 and not sign_flips(c) > 0.0:
             return True
         return len(c) >= 3 and mad_sd(c) < 0.25 * self.prior_sd
+
+    @property
+    def nominal(self) -> bool:
+        """Whether the changes show the nominal sensor.
+
+        True with a prior that the changes do not contradict and noise seen in them
+        (:func:`hybrid_sd` > 0); False for an exact sensor (after its first two changes) and
+        before four changes since the restart.
+        """
+        return (self.prior_sd > 0.0 and self.prior_weight > 0 and not self._contradicted()
+                and self.observed_sd > 0.0)
 
     @property
     def observed_sd(self) -> float:
@@ -480,45 +516,99 @@ class InputConditioner:
     (:attr:`NoiseScale.observed_sd`), so an exact sensor's reading is never delayed: a reading
     within the prior's band but beyond the observed one is taken as it is, without excess.
     ``gain`` = 1: no smoothing (the band still tells motion from noise).
+
+    Sensor lag. With a nominal response time ``lag`` tau (:data:`NOMINAL_INPUT_LAG`) the reading
+    is a first-order lag of the input, y(k) = y(k-1) + a (x(k) - y(k-1)) with
+    a = 1 - exp(-dt / tau) over the cycle's dt (s), so the input is
+
+        x^(k) = s(k-1) + (x(k) - s(k-1)) / a,
+
+    bounded to ``bounds``, and the excess is scaled by 1 / a (the input's motion, not the
+    reading's). It applies only in a motion episode, so that noise is not amplified: the episode
+    begins with a move beyond :attr:`EPISODE` noise bands and lasts while the readings keep
+    moving the same way (the lagged settling after a step), each reading taken as it is; at the
+    first reading that turns back, smoothing resumes. And only while the input's changes show
+    its nominal noise (:attr:`NoiseScale.nominal`): an exact sensor is a laboratory one, with no
+    lag to undo, and is passed as it is (bit for bit as without a lag).
     """
 
     def __init__(self, gain: float = 0.2, gate: float = 4.0, window: int = 40,
-                 prior_sd: float = 0.0, prior_weight: int = 0):
+                 prior_sd: float = 0.0, prior_weight: int = 0, lag: float = 0.0,
+                 bounds: tuple[float, float] = (-math.inf, math.inf)):
         self.gain = float(gain)
         self.gate = float(gate)
         self.scale = NoiseScale(window, prior_sd, prior_weight)
+        self.lag = float(check_range("lag", lag, 0.0, 10.0, unit="s"))
+        self.bounds = (float(bounds[0]), float(bounds[1]))
         self.value = math.nan
+        self.compensated = math.nan  # x^ of the last reading (= value without lag compensation)
+        self._episode = 0  # sign of a lag-compensated motion episode (0: none)
         self._last = math.nan
 
-    def peek(self, x: float) -> tuple[float, float, float]:
-        """Return (previous smoothed value, new smoothed value, excess) for ``x``; no change.
+    EPISODE = 2.0
+    """A lag-compensated motion episode begins with a move beyond this many noise bands (twice
+    the band: a noise reading just beyond the band is not amplified by 1 / a)."""
 
-        The previous value is ``x`` itself for the first reading (no motion yet).
+    def share(self, dt: float) -> float:
+        """Return the lag's share a = 1 - exp(-dt / tau) of a dt-s cycle (1: nothing to undo)."""
+        if self.lag <= 0.0 or not dt > 0.0 or not self.scale.nominal:
+            return 1.0
+        return -math.expm1(-float(dt) / self.lag)
+
+    def _look(self, x: float, dt: float):
+        """(smoothed value, compensated value, excess, episode) for the reading ``x``."""
+        nu = x - self.value
+        band = self.gate * self.scale.sd
+        excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
+        a = self.share(dt)
+        if a < 1.0 and (abs(nu) > self.EPISODE * band or self._episode * nu > 0.0):
+            episode = self._episode if self._episode * nu > 0.0 else (1 if nu > 0.0 else -1)
+            lo, hi = self.bounds
+            return x, min(hi, max(lo, self.value + nu / a)), excess / a, episode
+        if abs(nu) > self.gate * self.scale.observed_sd:
+            return x, x, excess, 0
+        smoothed = self.value + self.gain * nu
+        return smoothed, smoothed, excess, 0
+
+    def peek(self, x: float, dt: float = 0.0) -> tuple[float, float, float]:
+        """Return (previous value, new value, excess) for ``x`` after ``dt`` s; no change.
+
+        The values are the smoothed ones, lag-compensated in a motion episode (see the class
+        docstring). The previous value is ``x`` itself for the first reading (no motion yet).
         """
         x = float(x)
         if not math.isfinite(self.value):
             return x, x, 0.0
-        nu = x - self.value
-        band = self.gate * self.scale.sd
-        excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
-        if abs(nu) > self.gate * self.scale.observed_sd:
-            return self.value, x, excess
-        return self.value, self.value + self.gain * nu, excess
+        _, compensated, excess, _ = self._look(x, dt)
+        before = self.compensated if math.isfinite(self.compensated) else self.value
+        return before, compensated, excess
+
+    @property
+    def moving(self) -> bool:
+        """Whether the last reading was part of a lag-compensated motion episode."""
+        return self._episode != 0
 
     def restart(self, skip: int = 0) -> None:
         """Start afresh (no smoothed value, no noise known); ignore the next ``skip`` changes."""
         self.value = math.nan
+        self.compensated = math.nan
+        self._episode = 0
         self._last = math.nan
         self.scale.restart(skip)
 
-    def update(self, x: float) -> float:
-        """Condition the reading ``x``; return the smoothed value."""
-        _, value, _ = self.peek(x)
+    def update(self, x: float, dt: float = 0.0) -> float:
+        """Condition the reading ``x`` after ``dt`` s; return the (compensated) value."""
+        x = float(x)
+        if math.isfinite(self.value):
+            value, compensated, _, self._episode = self._look(x, dt)
+        else:
+            value, compensated, self._episode = x, x, 0
         if math.isfinite(self._last):
-            self.scale.add(float(x) - self._last)
-        self._last = float(x)
+            self.scale.add(x - self._last)
+        self._last = x
         self.value = value
-        return value
+        self.compensated = compensated
+        return compensated
 
 
 MAP_SPEEDS = (1000.0, 1200.0, 1350.0, 1500.0, 1800.0, 2100.0)
@@ -624,9 +714,12 @@ class CombinedController:
         self.geometry = geometry
         self.filter = ModelErrorFilter(settings)
         st = self.filter.settings
-        self.inputs = {name: InputConditioner(st.input_gain, st.input_gate, st.noise_window,
-                                              NOMINAL_INPUT_NOISE.get(name, 0.0), st.noise_prior)
-                       for name in CONDITIONED}
+        self.inputs = {
+            name: InputConditioner(st.input_gain, st.input_gate, st.noise_window,
+                                   NOMINAL_INPUT_NOISE.get(name, 0.0), st.noise_prior,
+                                   NOMINAL_INPUT_LAG.get(name, 0.0) if st.lag_compensation
+                                   else 0.0, LAG_BOUNDS.get(name, (-math.inf, math.inf)))
+            for name in CONDITIONED}
         self.soi_prev = float(check_range("soi_initial", soi_initial, geometry.theta_ivc,
                                           geometry.theta_evo, lo_open=True, hi_open=True))
         self.feedforward = math.nan
@@ -636,6 +729,7 @@ class CombinedController:
         st = self.filter.settings
         self.map = ModelErrorMap(st.map_rate, st.map_limit, st.map_freeze)
         self._map_point = None  # (speed, egr) of the last command
+        self._moving = False  # the last command was made in a motion episode of a lagged input
 
     @property
     def offset(self) -> float:
@@ -656,7 +750,8 @@ class CombinedController:
         ValueError (from Eqn 71's input checks) leaves the state unchanged.
         """
         raw = (n, phi_ng, phi_di, egr, p_ivc, t_ivc)
-        looks = [self.inputs[k].peek(v) for k, v in zip(CONDITIONED, raw)]
+        dt = 120.0 / float(n) if float(n) > 0.0 else 0.0  # s per four-stroke cycle
+        looks = [self.inputs[k].peek(v, dt) for k, v in zip(CONDITIONED, raw)]
         point = tuple(v for _, v, _ in looks)
         u_ff = float(feedforward_soi(ca50_ref, *point, self.soi_prev, self.coeffs, self.geometry))
         h = float(ca50_ref) - u_ff
@@ -669,10 +764,12 @@ class CombinedController:
                       - float(feedforward_soi(ca50_ref, *moved, self.soi_prev, self.coeffs,
                                               self.geometry)))
         for k, v in zip(CONDITIONED, raw):
-            self.inputs[k].update(v)
+            self.inputs[k].update(v, dt)
         self.filter.predict(change)
         self.feedforward = u_ff
         self._map_point = (point[0], point[3])
+        self._moving = any(self.inputs[k].moving and excess
+                           for k, (_, _, excess) in zip(CONDITIONED, looks))
         soi, saturated = self.actuator.apply(u_ff - self.offset)
         self.soi_prev = soi
         self._pending = (h, soi)
@@ -730,6 +827,8 @@ class CombinedController:
             return False
         if self._warmup > 0:
             self._warmup -= 1
+            return False
+        if self._moving:  # a lagged input was still moving: see :data:`NOMINAL_INPUT_LAG`
             return False
         gain = self.filter.update(float(y) - (u + h + self.offset))
         if 0.0 < gain <= self.filter.settings.map_gain and self._map_point is not None:

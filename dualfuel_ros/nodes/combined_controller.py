@@ -82,7 +82,11 @@ class CombinedNode(SoiControllerNode):
                                   "model-error map", 0.0, 50.0, "CAD"),
             map_freeze=bool_param(self, "map_freeze", d.map_freeze, "apply the model-error map "
                                   "but learn nothing (also the characteristic "
-                                  "combined_map_freeze)"))
+                                  "combined_map_freeze)"),
+            lag_compensation=bool_param(self, "lag_compensation", d.lag_compensation,
+                                        "undo the nominal O2-sensor response time "
+                                        "(NOMINAL_INPUT_LAG) in the EGR estimate while it shows "
+                                        "the sensors' nominal noise"))
         loss = int_param(self, "feedback_loss_cycles", 3, "cycles without a valid CA50 after "
                          "which the feedback counts as lost (the feedforward part stays in "
                          "charge)", 1, 1000)

@@ -3,10 +3,12 @@
 docs/controllers.md, "How the combined law's defaults were chosen", quotes this command:
 
     python -m dualfuel_ros.studies.combined_tuning [--decay 0.5 0.7] [--prior 0 10 40]
-        [--drift 0.01 0.02] [--seeds 8] [--workers 2] [--variability] [--sensors]
+        [--drift 0.01 0.02] [--lag 0 1] [--seeds 8] [--workers 2] [--variability] [--sensors]
+        [--unseen-default 3]
 
 For each combination of drift-rate decay phi (``FilterSettings.rate_decay``), nominal input-noise
-prior weight (``noise_prior``) and steady drift (``drift_sd``), everything else at its default,
+prior weight (``noise_prior``), steady drift (``drift_sd``) and O2-lag compensation
+(``lag_compensation``), everything else at its default,
 through the graph's loop without ROS (``sim/loop.py``, the graph bit for bit):
 
 - every condition of Table A's cases 1-6 and of ``config/cases/unseen/`` (exact sensors) against
@@ -19,7 +21,10 @@ through the graph's loop without ROS (``sim/loop.py``, the graph bit for bit):
   the same run (each driving alone);
 - with ``--variability``: the variability tests' SD ratios to the feedforward's (20-s runs);
 - with ``--sensors``: ``unseen/egr_step_speed_step`` with the default sensors (its ``sensors:
-  ideal`` pin removed) and with exact sensors but the O2 sensors' default 0.1-s lag alone.
+  ideal`` pin removed) and with exact sensors but the O2 sensors' default 0.1-s lag alone;
+- with ``--unseen-default N``: every unseen case with the default sensors (its pin removed),
+  seeds 0 .. N - 1: per condition its overshoot (CAD) and settling cycles after the ramp
+  (``X``: a target missed), and the conditions after a change that miss.
 """
 
 from __future__ import annotations
@@ -71,6 +76,16 @@ def _late(tr: dict) -> np.ndarray:
 
 def _job(job):
     kind, name, decay, seed = job
+    if kind == "unseen_default":
+        case = _case(name, {}, seed=seed)
+        tr = _run(case, "combined", decay)
+        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
+                        np.isfinite(tr["ca50"]), case)
+        cells = []
+        for i, cond in enumerate(m["conditions"]):
+            v = cr.condition_targets(i, cond, case, tr)
+            cells.append((v["met"], cond["overshoot"], v["after"]))
+        return kind, (name, seed), cells
     if kind == "targets":
         case = _case(name, SENSOR_VARIANTS.get(seed))
         tr = _run(case, "combined", decay)
@@ -99,7 +114,8 @@ def _job(job):
     return kind, name, sd["combined"] / sd["feedforward"]
 
 
-def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False) -> list:
+def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False,
+         unseen_default: int = 0) -> list:
     """Return the runs of one setting: (kind, case name, decay, seed or sensor variant)."""
     names = [f"case{i}" for i in range(1, 7)] + [f"{cr.UNSEEN_FOLDER}/{c.name}"
                                                  for c in cr.unseen_cases()]
@@ -110,7 +126,28 @@ def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False) -> l
     if sensors:
         out += [("targets", f"{cr.UNSEEN_FOLDER}/egr_step_speed_step", decay, v)
                 for v in SENSOR_VARIANTS]
+    out += [("unseen_default", f"{cr.UNSEEN_FOLDER}/{c.name}", decay, seed)
+            for c in cr.unseen_cases() for seed in range(unseen_default)]
     return out
+
+
+def _print_unseen_default(rows) -> None:
+    """Print the ``--unseen-default`` runs: one line per case and seed, then a summary."""
+    if not rows:
+        return
+    print("  unseen cases, default sensors (per condition: overshoot CAD / settled cycles "
+          "after the ramp, X = a target missed):")
+    for (name, seed), cells in rows:
+        print(f"    {name.split('/')[-1]:20s} seed {seed}: " + "  ".join(
+            f"{'' if met else 'X'}{o:.2f}/{'-' if after is None else after}"
+            for met, o, after in cells))
+    starts = [cells[0] for _, cells in rows]
+    later = [c for _, cells in rows for c in cells[1:]]
+    for label, group in (("starts", starts), ("conditions after a change", later)):
+        missed = [c for c in group if not c[0]]
+        print(f"    {label}: {len(missed)} of {len(group)} miss; largest overshoot "
+              f"{max(c[1] for c in group):.3f}; over 0.5: {sum(c[1] > 0.5 for c in group)}; "
+              f"settled > 5 or never: {sum(c[2] is None or c[2] > 5 for c in group)}")
 
 
 def main(argv=None) -> int:
@@ -121,16 +158,26 @@ def main(argv=None) -> int:
                    help="noise_prior: weight of the nominal input noise, cycles (0 = none)")
     p.add_argument("--drift", type=float, nargs="+", default=[FilterSettings().drift_sd],
                    help="drift_sd: the model error's steady drift per cycle, CAD")
+    p.add_argument("--lag", type=int, nargs="+", choices=(0, 1),
+                   default=[int(FilterSettings().lag_compensation)],
+                   help="lag_compensation: 1 undoes the O2 sensors' nominal lag, 0 does not")
     p.add_argument("--seeds", type=int, default=8)
+    p.add_argument("--unseen-default", type=int, default=0, metavar="N",
+                   help="also every unseen case with the default sensors, seeds 0 .. N-1")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--variability", action="store_true")
     p.add_argument("--sensors", action="store_true")
     a = p.parse_args(argv)
     with multiprocessing.Pool(a.workers) as pool:
-        for decay, prior, drift in itertools.product(a.decay, a.prior, a.drift):
-            changes = {"rate_decay": decay, "noise_prior": prior, "drift_sd": drift}
-            res = pool.map(_job, jobs(changes, a.seeds, a.variability, a.sensors))
-            print(f"== rate_decay {decay:g}, noise_prior {prior}, drift_sd {drift:g}")
+        for decay, prior, drift, lag in itertools.product(a.decay, a.prior, a.drift, a.lag):
+            changes = {"rate_decay": decay, "noise_prior": prior, "drift_sd": drift,
+                       "lag_compensation": bool(lag)}
+            res = pool.map(_job, jobs(changes, a.seeds, a.variability, a.sensors,
+                                      a.unseen_default))
+            print(f"== rate_decay {decay:g}, noise_prior {prior}, drift_sd {drift:g}, "
+                  f"lag_compensation {bool(lag)}")
+            _print_unseen_default([(key, r) for kind, key, r in res
+                                   if kind == "unseen_default"])
             misses = [m for kind, _, r in res if kind == "targets" for m in r]
             print(f"  conditions missing a target: {len(misses)}")
             for m in misses:
