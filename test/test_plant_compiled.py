@@ -162,7 +162,7 @@ def test_finish_cycle_equals_limits_sensor_and_residual_references():
     expected = b.measure(p, xb)
     grid = kernel.plant_grid(theta, TABLE1)
     par = kernel.plant_constants(theta, TABLE1, 450.0, 1.0, a)
-    scratch = np.stack([res.temperature[0], res.p_motored[0], xb, xb])
+    scratch = np.stack([res.temperature[0], res.p_motored[0], xb, xb, np.zeros_like(xb)])
     p_meas, out = np.empty(a.angles.size), np.empty(len(kernel.PLANT_RESULTS))
     t_ivc = float(comp.charge.t_ivc[0])
     kernel._finish_cycle(grid, par, a.plan, a.true_angles, a._z, a.pcg_state(), scratch,
@@ -232,3 +232,9 @@ def test_compiled_normals_are_numpys_and_hand_the_stream_back():
     assert np.abs(got).max() > kernel._ZIG_R  # the tail beyond the ziggurat's base was drawn
     assert a.rng.standard_normal() == b.rng.standard_normal()
     assert a.pcg_state() is not st  # taken again from numpy's generator, where it was left
+    # the buffer fill of the plant's cycle (state in registers): the same draws, and the state
+    filled = np.empty(n)
+    kernel._fill_normals(a.pcg_state(), filled)
+    assert np.array_equal(filled, b.rng.standard_normal(n))
+    assert np.abs(filled).max() > kernel._ZIG_R
+    assert a.rng.standard_normal() == b.rng.standard_normal()

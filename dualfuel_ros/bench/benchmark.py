@@ -128,14 +128,17 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
 
     Interleaved, so that the ratio plant / kernel alone is measured under the same load, in
     many short blocks (best block of each, us per cycle: on a loaded machine a short block is
-    more often one that no other process interrupted). The parts of the compiled cycle, each
-    timed alone on the same engine: the kernel's march called as the plant calls it
-    (``march_us``, without :func:`closed_cycle`'s Python wrapper), the pressure sensor's random
-    draws (its offset step and one standard normal per sample: numpy's PCG64 stream and
-    ziggurat, compiled into the call after the march: ``sensor_draws_us``), the compiled work
-    after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and at IVC
-    (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
-    argument passing).
+    more often one that no other process interrupted; ``plant_over_kernel_median`` is the
+    median of the blocks' ratios, each plant block over the kernel block right after it). The
+    parts of the compiled cycle, each timed alone on the same engine and called as the plant
+    calls it (the compiled functions' entry points for its argument types): the kernel's march
+    (``march_us``, without :func:`closed_cycle`'s Python wrapper); the plant's one compiled
+    call after the SOI (:func:`kernel._plant_cycle`: the march, then the limits, the pressure
+    sensor's reading and the residual gas) without and with the sensor's random draws (its
+    offset step and one standard normal per sample: numpy's PCG64 stream and ziggurat,
+    compiled); their differences are the compiled work after the march (``after_march_us``)
+    and the draws (``sensor_draws_us``); ``compose_us`` is the compiled work at IVC and
+    ``python_us`` the rest of the cycle (objects, sensors, air path, argument passing).
     """
     engine = Engine(Demand())
     for _ in range(5):
@@ -154,12 +157,15 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
 
     run = lambda: engine.run_cycle(-4.0)  # noqa: E731
     closed = lambda: closed_cycle(charge, -4.0, alone.geometry, alone.theta)  # noqa: E731
-    plant_us = kernel_us = math.inf
+    plant_blocks, kernel_blocks = [], []
     for _ in range(blocks):
-        plant_us = min(plant_us, block(run))
-        kernel_us = min(kernel_us, block(closed))
+        plant_blocks.append(block(run))
+        kernel_blocks.append(block(closed))
+    plant_us, kernel_us = min(plant_blocks), min(kernel_blocks)
     out = {"plant_us": plant_us, "kernel_alone_us": kernel_us,
-           "plant_over_kernel": plant_us / kernel_us, "fused": kernel.fused()}
+           "plant_over_kernel": plant_us / kernel_us,
+           "plant_over_kernel_median": float(np.median(np.divide(plant_blocks, kernel_blocks))),
+           "fused": kernel.fused()}
     if not kernel.fused():
         return out
     from dualfuel_ros.engine import gas_exchange as gx
@@ -174,26 +180,31 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
            float(gx.induction_effectiveness(1200.0, 3.0)))
     comp = np.empty((20, 1))
     empty = np.zeros(0, dtype=np.uint64)
+    march_args = (*f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall,
+                  f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
+    march = kernel.compiled_entry(kernel._march, march_args)
+    cycle, compose = f.cycle, f.compose
+
+    def after_soi(st):
+        return lambda: cycle(f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, st(),
+                             f.scratch, p, p_meas, f.res, f.comp, -4.0, 1.0, 1.0,
+                             kernel.CORRECTIONS, 0.0, 1200.0, 3.0, 380.0)
+
     parts = {
-        "march_us": lambda: kernel._march(
-            *f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall, f.wall_scale,
-            kernel.CORRECTIONS, p, *f.traces),
-        "sensor_draws_us": lambda: kernel._finish_cycle(
-            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, sensor.pcg_state(),
-            f.scratch, p, p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
-        "after_march_us": lambda: kernel._finish_cycle(
-            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, empty, f.scratch, p,
-            p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
-        "compose_us": lambda: kernel._compose_cycle(
+        "march_us": lambda: march(*march_args),
+        "cycle_us": after_soi(sensor.pcg_state),
+        "cycle_without_draws_us": after_soi(lambda: empty),
+        "compose_us": lambda: compose(
             3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
             f.t_wall, *eff, comp),
     }
-    for name, fn in parts.items():
-        out[name] = min(block(fn) for _ in range(blocks))
-    # the draws are taken inside the compiled call after the march: their share is the difference
-    out["sensor_draws_us"] = max(out["sensor_draws_us"] - out["after_march_us"], 0.0)
+    t = {name: min(block(fn) for _ in range(blocks)) for name, fn in parts.items()}
     engine.finish_cycle(-4.0)
-    out["python_us"] = plant_us - sum(out[k] for k in parts)
+    out["march_us"] = t["march_us"]
+    out["sensor_draws_us"] = max(t["cycle_us"] - t["cycle_without_draws_us"], 0.0)
+    out["after_march_us"] = max(t["cycle_without_draws_us"] - t["march_us"], 0.0)
+    out["compose_us"] = t["compose_us"]
+    out["python_us"] = plant_us - t["cycle_us"] - t["compose_us"]
     return out
 
 

@@ -105,6 +105,7 @@ class EgrPath:
         self.egr = float(egr_cmd)
         self.x_o2_egr = float(x_o2_exhaust)
         self.x_o2_intake = (1.0 - self.egr) * X_O2_AIR + self.egr * self.x_o2_egr
+        self._mixing = (None, 1.0)  # ((dt, time constant), the mixing share over dt): kept
 
     def advance(self, t: float, dt: float, egr_cmd: float, x_o2_exhaust: float) -> None:
         """Move the manifold state from time t - dt to t.
@@ -125,7 +126,11 @@ class EgrPath:
         egr_in = self._cmd.value_at(t)
         self.x_o2_egr = self._exh.value_at(t)
         x_in = (1.0 - egr_in) * X_O2_AIR + egr_in * self.x_o2_egr
-        a = 1.0 - math.exp(-dt / self.time_constant) if self.time_constant > 0 else 1.0
+        key = (dt, self.time_constant)
+        key_was, a = self._mixing
+        if key != key_was:
+            a = 1.0 - math.exp(-dt / self.time_constant) if self.time_constant > 0 else 1.0
+            self._mixing = (key, a)
         self.egr += a * (egr_in - self.egr)
         self.x_o2_intake += a * (x_in - self.x_o2_intake)
 

@@ -131,9 +131,9 @@ _KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate"
 second, which a program that never runs a cycle should not pay)."""
 
 
-_EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_interp_sample", "_compose_cycle",
-          "_finish_cycle")
-_INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_interp_sample")
+_EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_fill_normals",
+          "_compose_cycle", "_finish_cycle", "_plant_cycle")
+_INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr")
 """Inlined into their caller by numba (a call per random draw between compiled functions costs
 more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
@@ -520,9 +520,7 @@ def _pcg64_next(st):
     hi, lo = _pcg64_step(st[0], st[1], st[2], st[3])
     st[0] = hi
     st[1] = lo
-    x = hi ^ lo
-    rot = hi >> _U58
-    return (x >> rot) | (x << ((_U64 - rot) & _U63))
+    return _xsl_rr(hi, lo)
 
 
 def _next_double(st):
@@ -582,21 +580,52 @@ def _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_ma
     return t_ivc
 
 
-def _interp_sample(a, theta, j, kind, x):
-    """numpy.interp's value of ``a`` at the angle ``x`` (the same operations as its arr_interp).
+def _xsl_rr(hi, lo):
+    """PCG64's output function (XSL-RR) of the 128-bit state (hi, lo): next_uint64's value."""
+    x = hi ^ lo
+    rot = hi >> _U58
+    return (x >> rot) | (x << ((_U64 - rot) & _U63))
 
-    ``j``, ``kind``: the sample's bracket and case from the sensor's plan; kind 0: x inside
-    [theta[j], theta[j+1]), 1: on theta[j], 2/3: left/right of the grid.
+
+def _fill_normals(st, out):
+    """Fill ``out`` with ``Generator.standard_normal`` draws from the PCG64 state ``st``.
+
+    The draws of :func:`_standard_normal`, one after the other (the same ziggurat, tail and
+    wedge tests, the same order of the generator's steps), with the state in local variables
+    for the whole buffer and written back to ``st`` (4,) uint64 at the end.
     """
-    if kind == 0:
-        slope = (a[j + 1] - a[j]) / (theta[j + 1] - theta[j])
-        y = slope * (x - theta[j]) + a[j]
-        if np.isnan(y):
-            y = slope * (x - theta[j + 1]) + a[j + 1]
-            if np.isnan(y) and a[j] == a[j + 1]:
-                y = a[j]
-        return y
-    return a[j] if kind == 1 else a[0] if kind == 2 else a[a.shape[0] - 1]
+    hi, lo, inc_hi, inc_lo = st[0], st[1], st[2], st[3]
+    for k in range(out.shape[0]):
+        while True:
+            hi, lo = _pcg64_step(hi, lo, inc_hi, inc_lo)
+            r = _xsl_rr(hi, lo)
+            idx = r & _UFF
+            r >>= _U8
+            rabs = (r >> _U1) & _M52
+            x = np.float64(rabs) * _ZIG_WI[idx]
+            if r & _U1:
+                x = -x
+            if rabs < _ZIG_KI[idx]:
+                break
+            if idx == 0:
+                while True:
+                    hi, lo = _pcg64_step(hi, lo, inc_hi, inc_lo)
+                    u = np.float64(_xsl_rr(hi, lo) >> _U11) * (1.0 / 9007199254740992.0)
+                    xx = -_ZIG_INV_R * np.log1p(-u)
+                    hi, lo = _pcg64_step(hi, lo, inc_hi, inc_lo)
+                    u = np.float64(_xsl_rr(hi, lo) >> _U11) * (1.0 / 9007199254740992.0)
+                    yy = -np.log1p(-u)
+                    if yy + yy > xx * xx:
+                        x = -(_ZIG_R + xx) if (rabs >> _U8) & _U1 else _ZIG_R + xx
+                        break
+                break
+            hi, lo = _pcg64_step(hi, lo, inc_hi, inc_lo)
+            u = np.float64(_xsl_rr(hi, lo) >> _U11) * (1.0 / 9007199254740992.0)
+            if (_ZIG_FI[idx - 1] - _ZIG_FI[idx]) * u + _ZIG_FI[idx] < np.exp(-0.5 * x * x):
+                break
+        out[k] = x
+    st[0] = hi
+    st[1] = lo
 
 
 def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offset, speed, p_im,
@@ -605,13 +634,15 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
 
     The plant calls :func:`_march` first, exactly as :func:`closed_cycle` does (from Python,
     so that it is the same compiled code: inlined into a caller, LLVM may contract its
-    multiply-adds differently), into ``p`` (K,) and ``scratch`` (4, K: temperature, motored
-    pressure, burned fraction, motored temperature). ``grid`` (10, K): :func:`plant_grid`;
+    multiply-adds differently), into ``p`` (K,) and ``scratch`` (5, K: temperature, motored
+    pressure, burned fraction, motored temperature, and a row for the grid's pressure slopes).
+    ``grid`` (10, K): :func:`plant_grid`;
     ``par``: :data:`PLANT_PAR`; ``plan`` (2, J) int and ``angles`` (J,): the pressure sensor's
     samples (bracket, case, true angle). The sensor's random steps, in :meth:`PressureSensor.
     measure`'s order (the offset's drift step, then one standard normal per sample): from its
-    PCG64 state ``st`` (4,) uint64 (:func:`_standard_normal`, advanced here), or, if ``st`` is
-    empty, from ``z`` (J,) (the offset step then taken by the caller). Fills
+    PCG64 state ``st`` (4,) uint64 (advanced here; the samples' normals go to ``z`` first,
+    :func:`_fill_normals`), or, if ``st`` is empty, from ``z`` (J,) (the offset step then taken
+    by the caller). Fills
     ``p_meas`` (J,): the sensor's reading (gain p + offset + noise + thermal shock, clipped at
     full scale), and ``res[9:]`` of :data:`PLANT_RESULTS`: limits.trace_quantities of the true
     trace and residual_state (blow-down residual plus the overlap backflow).
@@ -622,9 +653,11 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
     # T_max = max(T_IVC p_i V_i) / (p_0 V_0): rounding is monotonic, so max(a_i) / d is
     # max(a_i / d) bit for bit, with one division instead of K
     vol = grid[9]
+    slope_p = scratch[4]  # (p[i+1] - p[i]) / (theta[i+1] - theta[i]): numpy.interp's slope too
     p_max = p[0]
     pv_max = t_ivc * p[0] * vol[0]
     dp_max = (p[1] - p[0]) / (theta[1] - theta[0])
+    slope_p[0] = dp_max
     for i in range(1, n):
         v = p[i]
         if v > p_max or v != v:
@@ -634,6 +667,7 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
             pv_max = v
         if i < n - 1:
             v = (p[i + 1] - p[i]) / (theta[i + 1] - theta[i])
+            slope_p[i] = v
             if v > dp_max or v != v:
                 dp_max = v
     t_max = pv_max / (p[0] * vol[0])
@@ -644,20 +678,42 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
         _RING_GAMMA * _RING_R * t_max) * 1e-6
     # the pressure sensor's reading of the true trace
     gain, noise, shock, full_scale = par[8], par[9], par[10], par[11]
-    draw = st.shape[0] == 4
-    if draw and par[12] > 0.0:
-        step = 0.0 + par[12] * _standard_normal(st)
-        offset = min(max(offset + step, -par[13]), par[13])
+    if st.shape[0] == 4:  # the random steps: the offset's, then the samples' normals into z
+        if par[12] > 0.0:
+            step = 0.0 + par[12] * _standard_normal(st)
+            offset = min(max(offset + step, -par[13]), par[13])
+        if noise > 0.0:
+            _fill_normals(st, z)
     res[15] = offset
     xb = scratch[2]
     xb_end = max(xb[n - 1], 1e-12)
     for k in range(p_meas.shape[0]):
+        # numpy.interp's value at the sample's true angle x (the same operations as its
+        # arr_interp); kind 0: x inside [theta[j], theta[j+1]), 1: on theta[j], 2/3: left/right
         j, kind, x = plan[0, k], plan[1, k], angles[k]
-        v = gain * _interp_sample(p, theta, j, kind, x) + offset
+        if kind == 0:
+            slope = slope_p[j]
+            y = slope * (x - theta[j]) + p[j]
+            if np.isnan(y):
+                y = slope * (x - theta[j + 1]) + p[j + 1]
+                if np.isnan(y) and p[j] == p[j + 1]:
+                    y = p[j]
+        else:
+            y = p[j] if kind == 1 else p[0] if kind == 2 else p[n - 1]
+        v = gain * y + offset
         if noise > 0.0:
-            v = v + (0.0 + noise * (_standard_normal(st) if draw else z[k]))
+            v = v + (0.0 + noise * z[k])
         if shock > 0.0:  # the same interpolation of the burned fraction
-            v = v + -shock * _interp_sample(xb, theta, j, kind, x) / xb_end
+            if kind == 0:
+                slope = (xb[j + 1] - xb[j]) / (theta[j + 1] - theta[j])
+                y = slope * (x - theta[j]) + xb[j]
+                if np.isnan(y):
+                    y = slope * (x - theta[j + 1]) + xb[j + 1]
+                    if np.isnan(y) and xb[j] == xb[j + 1]:
+                        y = xb[j]
+            else:
+                y = xb[j] if kind == 1 else xb[0] if kind == 2 else xb[n - 1]
+            v = v + -shock * y / xb_end
         p_meas[k] = full_scale if v > full_scale else v
     # residual_state: blow-down to the exhaust back-pressure, plus the overlap backflow
     p_exh = _BACKPRESSURE * p_im
@@ -668,6 +724,30 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
         rho = p_exh * 1e5 / (_R_BURNED * t_r)
         m_bf = par[6] * math.sqrt(2.0 * rho * dp) * par[7] / (6.0 * speed)
     res[13], res[14] = m_r + m_bf, t_r
+
+
+def _plant_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, comp, soi, delay_scale,
+                 burn_scale, corrections, offset, speed, p_im, t_ivc):
+    """Run one cylinder's closed cycle and the rest: :func:`_march`, :func:`_finish_cycle`.
+
+    One call from the plant instead of two (each call from Python unpacks every argument).
+    :func:`_march` gets the arguments :func:`closed_cycle` gives it, in the same types: the
+    charge of :func:`_compose_cycle`'s ``comp`` (20, 1) (its ``mass * r_gas`` the same one
+    product), the grid rows 0-8 of ``grid``, bore, displacement and V_IVC from ``par``
+    (:data:`PLANT_PAR`), ``corrections`` as a run-time argument (not a constant compiled in, so
+    that the compiled march is the one closed_cycle calls: test_plant_compiled checks the plant
+    against closed_cycle bit for bit). Its results go to ``res[:9]`` (:data:`PLANT_RESULTS`),
+    the traces to ``p`` and ``scratch[:4]``; the rest as :func:`_finish_cycle`.
+    """
+    r = _march(grid[0], grid[1], grid[2], grid[3], grid[4], grid[5], grid[6], grid[7], grid[8],
+               par[0], par[1], par[2], comp[0, 0], comp[1, 0], comp[2, 0] * comp[3, 0],
+               comp[4, 0], comp[5, 0], comp[6, 0], comp[7, 0], comp[8, 0], comp[9, 0], soi,
+               delay_scale, burn_scale, par[3], par[4], corrections, p, scratch[0], scratch[1],
+               scratch[2], scratch[3])
+    for k in range(9):
+        res[k] = r[k]
+    _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offset, speed, p_im,
+                  t_ivc)
 
 
 # -- the Python interface ------------------------------------------------------------------------
@@ -869,10 +949,10 @@ def _compile_plant_cycle() -> None:
     comp = np.empty((20, 1))
     t_ivc = _compose_cycle(3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True,
                            ivc_volume(TABLE1), 450.0, 0.9, 0.3, comp)
-    scratch, p = np.empty((4, k)), np.empty(k)
+    scratch, p = np.empty((5, k)), np.empty(k)
     _march(*grid[:9], TABLE1.bore, TABLE1.displacement, ivc_volume(TABLE1),
            *comp[:2, 0].tolist(), comp[2, 0] * comp[3, 0], *comp[4:10, 0].tolist(), -5.0, 1.0,
-           1.0, 450.0, 1.0, CORRECTIONS, p, *scratch)
+           1.0, 450.0, 1.0, CORRECTIONS, p, *scratch[:4])
     par = np.array([TABLE1.bore, TABLE1.displacement, ivc_volume(TABLE1), 450.0,
                     1.0, TABLE1.clearance_volume, 1e-4, 20.0, 1.0, 0.05, 0.5, 600.0, 0.05, 0.3])
     angles = np.ascontiguousarray(theta[1:-1])
@@ -883,6 +963,25 @@ def _compile_plant_cycle() -> None:
         _finish_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), st, scratch, p,
                       np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), 0.0, 1200.0, 3.0,
                       t_ivc)
+        _plant_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), st, scratch, p,
+                     np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), comp, -5.0, 1.0, 1.0,
+                     CORRECTIONS, 0.0, 1200.0, 3.0, t_ivc)
+
+
+def compiled_entry(fn, args: tuple):
+    """Return the compiled ``fn`` for the types of ``args``, called without its dispatcher.
+
+    numba's entry point of that overload (:meth:`numba.core.dispatcher.Dispatcher.compile`,
+    compiled or loaded from the cache): the same machine code as a call through the
+    dispatcher, without the dispatcher's type resolution of every argument on every call
+    (about 0.2 us per array argument). The caller must pass arguments of exactly these types on
+    every call (the plant's per-cylinder arrays and Python floats). ``fn`` itself if it is not
+    compiled.
+    """
+    if not hasattr(fn, "compile"):
+        return fn
+    from numba import typeof
+    return fn.compile(tuple(typeof(a) for a in args))
 
 
 def fused() -> bool:

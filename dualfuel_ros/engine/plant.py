@@ -167,6 +167,18 @@ def limit_quantities(theta, pressure, speed: float, t_ivc: float,
     return {name: float(q[name][0]) for name in limits.LIMIT_NAMES}
 
 
+def _applied_soi(steps: int) -> float:
+    """Return the SOI the injector applies for ``steps`` x :data:`SOI_RESOLUTION`, CAD aTDC."""
+    lo, hi = SOI_WINDOW
+    return round(min(max(steps * SOI_RESOLUTION, lo), hi), 6)
+
+
+_APPLIED_SOI = {k: _applied_soi(k) for k in range(round(SOI_WINDOW[0] / SOI_RESOLUTION) - 1,
+                                                  round(SOI_WINDOW[1] / SOI_RESOLUTION) + 2)}
+""":func:`_applied_soi` of every step count inside the window (Python's round to 6 digits costs
+a microsecond; the same values, computed once)."""
+
+
 def injector_soi(soi: float) -> tuple[float, bool]:
     """Return the SOI the injector applies for command ``soi`` and whether it was clamped.
 
@@ -174,8 +186,9 @@ def injector_soi(soi: float) -> tuple[float, bool]:
     :data:`SOI_WINDOW`.
     """
     lo, hi = SOI_WINDOW
-    applied = min(max(round(soi / SOI_RESOLUTION) * SOI_RESOLUTION, lo), hi)
-    return round(applied, 6), not lo <= soi <= hi
+    steps = round(soi / SOI_RESOLUTION)
+    applied = _APPLIED_SOI.get(steps)
+    return (_applied_soi(steps) if applied is None else applied), not lo <= soi <= hi
 
 
 def variability_scales(rng: np.random.Generator, config: "EngineConfig") -> tuple[float, float]:
@@ -464,10 +477,13 @@ class _Cylinder:
             eff = (float(gx.egr_cooler_effectiveness(egr, speed, p_im)),
                    float(gx.induction_effectiveness(speed, p_im)))
             self._effectiveness = (key, eff)
-        t_ivc = kernel._compose_cycle(p_im, t_im, speed, phi_di, phi_ng, float(egr),
-                                      float(airpath.x_o2_of_egr_in_manifold), self.residual_mass,
-                                      self.residual_t, self.residual_o2, self.r_gas, fired,
-                                      f.v_ivc, f.t_wall, eff[0], eff[1], f.comp)
+        args = (p_im, t_im, speed, phi_di, phi_ng, float(egr),
+                float(airpath.x_o2_of_egr_in_manifold), float(self.residual_mass),
+                float(self.residual_t), float(self.residual_o2), float(self.r_gas), bool(fired),
+                f.v_ivc, f.t_wall, eff[0], eff[1], f.comp)
+        if f.compose is None:
+            f.compose = kernel.compiled_entry(kernel._compose_cycle, args)
+        t_ivc = f.compose(*args)
         self.r_gas = float(f.comp[3, 0])
         return t_ivc, egr
 
@@ -497,11 +513,14 @@ class _FastCycle:
         # the kernel's arguments as closed_cycle passes them: grid rows, bore, displacement, V_IVC
         self.rows = (*(self.grid[i] for i in range(9)), *self.par[:3].tolist())
         self.comp = np.empty((20, 1))
-        self.scratch = np.empty((4, theta.shape[0]))
+        self.scratch = np.empty((5, theta.shape[0]))
         self.traces = tuple(self.scratch[i] for i in range(4))
         self.res = np.empty(len(kernel.PLANT_RESULTS))
         self.k, self.j = theta.shape[0], sensor.angles.size
         self.demand, self.fuelling = None, ()  # the last demand and its floats (compose_fast)
+        # the compiled functions' entry points for this cylinder's argument types (set on the
+        # first call: kernel.compiled_entry)
+        self.compose = self.cycle = None
 
 
 class MultiCylinderEngine:
@@ -551,6 +570,7 @@ class MultiCylinderEngine:
         self.time = 0.0
         self.cylinders = {c: _Cylinder(c, deviations[c - 1], self.config)
                           for c in range(1, cylinders + 1)}
+        self._ordered = self._in_order()  # the cylinders in firing order
         # a warm engine: air path and residuals converged for fired operation at the first
         # demand and ``initial_soi``; the first cycles of the run are then motored
         self.airpath = self._new_airpath(X_O2_AIR)
@@ -606,8 +626,10 @@ class MultiCylinderEngine:
         return [self.cylinders[c] for c in self.order]
 
     def _exhaust_o2(self) -> float:
-        xs = [cyl.x_o2_exhaust for cyl in self._in_order()]
-        return xs[0] if len(xs) == 1 else math.fsum(xs) / len(xs)
+        if self.n == 1:
+            return self._ordered[0].x_o2_exhaust
+        xs = [cyl.x_o2_exhaust for cyl in self._ordered]
+        return math.fsum(xs) / len(xs)
 
     @property
     def soi(self) -> dict[int, float]:
@@ -616,6 +638,17 @@ class MultiCylinderEngine:
 
     def start_cycle(self, demand: Demand | None = None) -> EngineCycleInputs:
         """Advance to engine cycle k's IVCs with ``demand`` (default: the previous one)."""
+        cylinders, wide = self._start(demand)
+        return EngineCycleInputs(self.index, self.time, self.demand.speed, cylinders[0].phi_di,
+                                 cylinders[0].phi_ng, *wide, self.airpath.egr,
+                                 cylinders[0].fired, cylinders)
+
+    def _start(self, demand: Demand | None) -> tuple[list, tuple]:
+        """Start engine cycle k: every cylinder's charge and IVC readings in firing order.
+
+        Returns the cylinders' :class:`CycleInputs` (index 0 = cylinder 1) and the engine-wide
+        O2 readings (ambient, intake, exhaust), read after the cylinders' own sensors.
+        """
         if self._started is not None:
             raise RuntimeError("start_cycle called twice: finish every cylinder first")
         if demand is not None:
@@ -623,38 +656,33 @@ class MultiCylinderEngine:
         d = self.demand
         fired = self.index >= self.config.motored_cycles
         dt = 120.0 / float(d.speed)  # geometry.cycle_period, the same division
+        t = self.time
         fast = self._fast()
-        per_cyl = []
-        for cyl in self._in_order():
+        airpath = self.airpath
+        read = []
+        for cyl in self._ordered:
             if fast:
-                t_ivc, egr = cyl.compose_fast(d, fired, self.airpath)
+                t_ivc, egr = cyl.compose_fast(d, fired, airpath)
                 comp, x_r = None, float(cyl.fast.comp[15, 0])
             else:
-                comp, t_ivc, egr = cyl.compose(d, fired, self.airpath)
+                comp, t_ivc, egr = cyl.compose(d, fired, airpath)
                 x_r = float(comp.x_r[0])
             s = cyl.sensors
             cyl.pending = (comp, t_ivc)
-            per_cyl.append((cyl.number, CycleInputs(
-                index=self.index, time=self.time, speed=d.speed,
-                phi_di=d.phi_di if fired else 0.0, phi_ng=d.phi_ng if fired else 0.0,
-                p_ivc=s["p_ivc"].read_at(d.p_im, dt, self.time),
-                t_ivc=s["t_ivc"].read_at(t_ivc, dt, self.time),
-                o2_ambient=math.nan, o2_intake=math.nan, o2_exhaust=math.nan,
-                egr=egr, x_r=x_r, fired=fired)))
+            read.append((cyl.number, s["p_ivc"].read_at(d.p_im, dt, t),
+                         s["t_ivc"].read_at(t_ivc, dt, t), egr, x_r))
         s = self.sensors
-        wide = dict(o2_ambient=s["o2_ambient"].read_at(X_O2_AIR, dt, self.time),
-                    o2_intake=s["o2_intake"].read_at(self.airpath.x_o2_intake, dt, self.time),
-                    o2_exhaust=s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, self.time))
-        cylinders = []
-        for _, i in sorted(per_cyl):
-            i.o2_ambient, i.o2_intake = wide["o2_ambient"], wide["o2_intake"]
-            i.o2_exhaust = wide["o2_exhaust"]
-            cylinders.append(i)
+        wide = (s["o2_ambient"].read_at(X_O2_AIR, dt, t),
+                s["o2_intake"].read_at(airpath.x_o2_intake, dt, t),
+                s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, t))
+        phi_di, phi_ng = (d.phi_di, d.phi_ng) if fired else (0.0, 0.0)
+        cylinders = [None] * self.n
+        for number, p_ivc, t_ivc, egr, x_r in read:
+            cylinders[number - 1] = CycleInputs(self.index, t, d.speed, phi_di, phi_ng, p_ivc,
+                                                t_ivc, *wide, egr, x_r, fired)
         self._started = dt
         self._finished = []
-        return EngineCycleInputs(index=self.index, time=self.time, speed=d.speed,
-                                 phi_di=cylinders[0].phi_di, phi_ng=cylinders[0].phi_ng,
-                                 egr=self.airpath.egr, fired=fired, cylinders=cylinders, **wide)
+        return cylinders, wide
 
     @property
     def next_time(self) -> float:
@@ -677,7 +705,7 @@ class MultiCylinderEngine:
         """
         if self._started is None:
             raise RuntimeError("finish_cylinder called before start_cycle")
-        if cylinder != self.next_cylinder:
+        if cylinder != self.order[len(self._finished)]:
             raise RuntimeError(f"cylinder {cylinder} finished out of firing order "
                                f"(next: {self.next_cylinder})")
         if not math.isfinite(soi):
@@ -709,30 +737,31 @@ class MultiCylinderEngine:
     def _finish_fast(self, cyl, t_ivc, dt, applied, clamped, lost, scale_ign, scale_burn):
         """Run the closed cycle, then the pressure sensor, limits and residual, compiled.
 
-        :func:`kernel._march` as :func:`kernel.closed_cycle` calls it, then
-        :func:`kernel._finish_cycle`; only the published traces are new arrays.
+        :func:`kernel._plant_cycle`: :func:`kernel._march` as :func:`kernel.closed_cycle` calls
+        it, then :func:`kernel._finish_cycle`; only the published traces are new arrays.
         """
         f = cyl.fast
         sensor = cyl.pressure_sensor
         st = sensor.pcg_state()  # the sensor's draws are taken in the compiled call
         z = sensor._z if st.shape[0] else sensor.draw()
         p, p_meas = np.empty(f.k), np.empty(f.j)
-        c = f.comp[:10, 0].tolist()
-        r = kernel._march(*f.rows, c[0], c[1], c[2] * c[3], c[4], c[5], c[6], c[7], c[8], c[9],
-                          applied + cyl.deviation.injector_timing, scale_ign, scale_burn,
-                          f.t_wall, f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
-        kernel._finish_cycle(f.grid, f.par, sensor.plan, sensor.true_angles, z, st, f.scratch, p,
-                             p_meas, f.res, sensor.offset, float(self.demand.speed),
-                             float(self.demand.p_im), t_ivc)
-        ca50 = r[1]
-        x_o2 = float(f.comp[18, 0])
+        args = (f.grid, f.par, sensor.plan, sensor.true_angles, z, st, f.scratch, p, p_meas,
+                f.res, f.comp, float(applied + cyl.deviation.injector_timing), float(scale_ign),
+                float(scale_burn), kernel.CORRECTIONS, float(sensor.offset),
+                float(self.demand.speed), float(self.demand.p_im), t_ivc)
+        if f.cycle is None:
+            f.cycle = kernel.compiled_entry(kernel._plant_cycle, args)
+        f.cycle(*args)
         q = f.res.tolist()
-        out = CycleOutputs(
-            index=self.index, time=self.time, soi=applied, soi_clamped=clamped, soc=r[0],
-            ca50=ca50, ca50_measured=cyl.sensors["ca50"].read_at(ca50, dt, self.time),
-            soi_lost=lost, imep=r[6], pressure=p, p_ivc_true=self.demand.p_im, t_ivc_true=t_ivc,
-            x_o2_exhaust=x_o2, pressure_measured=p_meas, p_max=q[9], dp_max=q[10],
-            ringing_intensity=q[11])
+        ca50 = q[1]
+        x_o2 = float(f.comp[18, 0])
+        # positional, in the field order (binding 17 keywords costs more than the rest here):
+        # index, time, soi, soi_clamped, soi_lost, soc, ca50, ca50_measured, imep, pressure,
+        # p_ivc_true, t_ivc_true, x_o2_exhaust, pressure_measured, p_max, dp_max,
+        # ringing_intensity
+        out = CycleOutputs(self.index, self.time, applied, clamped, lost, q[0], ca50,
+                           cyl.sensors["ca50"].read_at(ca50, dt, self.time), q[6], p,
+                           self.demand.p_im, t_ivc, x_o2, p_meas, q[9], q[10], q[11])
         cyl.residual_mass, cyl.residual_t, sensor.offset = q[13], q[14], q[15]
         cyl.residual_o2 = cyl.x_o2_exhaust = x_o2
         return out
@@ -802,7 +831,7 @@ class Engine(MultiCylinderEngine):
         Returns what the ECU can measure before injection; RuntimeError if the previous cycle
         was not finished.
         """
-        return super().start_cycle(demand).cylinders[0]
+        return self._start(demand)[0][0]
 
     def finish_cycle(self, soi: float) -> CycleOutputs:
         """Run the started cycle with SOI command ``soi`` (CAD aTDC; clamped and rounded).
