@@ -416,7 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--nice", type=_niceness, metavar="N", default=0,
                    help="lower this process's CPU priority by N (niceness 0-19, default 0; "
                    "idle: Linux's SCHED_IDLE, below any niceness, or 19 where not allowed; "
-                   "dualfuel run --live uses 10) so that the graph's processes run first")
+                   "dualfuel run --live uses idle) so that the graph's processes run first")
     p.add_argument("--forward", choices=["after-soi", "at-once"], default="after-soi",
                    help="when received messages go to the clients: after-soi (default) right "
                    "after each SOI command (or every 0.5 s without one), so that the server's "

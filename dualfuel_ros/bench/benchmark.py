@@ -561,8 +561,9 @@ def _cpu_seconds(pid: int) -> float:
 
 LIVE_ARRANGEMENTS = {
     "without": "the graph alone",
-    "server": "dualfuel live beside it (own process, nice 10), no client",
+    "server": "dualfuel live beside it (own process, SCHED_IDLE), no client",
     "client": "dualfuel live and a Foxglove client in its own process at nice 0 (the target)",
+    "client_nice10": "the same, the server at nice 10 instead of SCHED_IDLE",
     "client_at_once": "the same, the server forwarding at once (--forward at-once), not after "
                       "the SOI",
     "client_in_process": "dualfuel live and the client as a thread of the graph's process",
@@ -573,14 +574,16 @@ Foxglove: it runs at the benchmark's own niceness (0), as a browser would, not l
 
 
 def _live_run(case, arrangement: str, processes: bool = False) -> dict:
-    from dualfuel_ros.ros.live import LiveProcess
+    from dualfuel_ros.ros.live import LIVE_NICE, LiveProcess
     load = os.getloadavg()[0]
     if arrangement == "without":
         out = graph(case, realtime=True, processes=processes)
     else:
         with tempfile.TemporaryDirectory() as tmp:
             forward = "at-once" if arrangement == "client_at_once" else "after-soi"
-            with LiveProcess(0, log=Path(tmp) / "live.log", forward=forward) as server:
+            nice = 10 if arrangement == "client_nice10" else LIVE_NICE
+            with LiveProcess(0, log=Path(tmp) / "live.log", forward=forward,
+                             nice=nice) as server:
                 cpu0 = _cpu_seconds(server.proc.pid)
                 client = (WatchingClient(server.port, arrangement == "client_in_process")
                           if arrangement != "server" else contextlib.nullcontext())
@@ -1027,7 +1030,7 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     above the 10 % band means this machine's load moves the figure more than the target allows.
     """
     ratio, runs = lv["ratio"], lv["runs"]
-    need = ("server", "client", "client_at_once", "client_in_process")
+    need = ("server", "client", "client_nice10", "client_at_once", "client_in_process")
     if not all(len(ratio.get(a, {})) == 2 for a in need):
         return False, "no SOI delays measured in some run (too few cycles)"
     targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
@@ -1040,7 +1043,9 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
         parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
                      f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, forwarding at once "
                      f"instead of after the SOI "
-                     f"x{ratio['client_at_once'][q] / ratio['client'][q]:.2f}, the client in the "
+                     f"x{ratio['client_at_once'][q] / ratio['client'][q]:.2f}, the server at "
+                     f"nice 10 x{ratio['client_nice10'][q] / ratio['client'][q]:.2f}, the "
+                     f"client in the "
                      f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
                      f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
                      "rounds")

@@ -28,8 +28,8 @@ It never slows the ECU (``dualfuel bench --only live`` measures the SOI delays w
 with it):
 
 - ``dualfuel run --live`` runs the bridge in its own process (:class:`LiveProcess`), so it never
-  holds the interpreter lock of an ECU node, at a lower CPU priority (:data:`LIVE_NICE`): on a
-  busy machine the ECU's processes run first (``dualfuel live --nice idle``: SCHED_IDLE);
+  holds the interpreter lock of an ECU node, at the lowest CPU priority (:data:`LIVE_NICE`,
+  SCHED_IDLE): on a busy machine the ECU's processes run first;
 - the bridge subscribes over DDS only to the topics a client has subscribed to (and drops the
   subscription when the last client leaves or unsubscribes): with no client connected the
   graph's writers have no extra reader, with a client only the channels it shows cost the
@@ -40,9 +40,9 @@ with it):
 - it works after the SOI, not in the IVC -> SOI window the ECU is timed in (:data:`FORWARD_MODES`,
   default ``after-soi``): what it receives waits in its DDS readers (a node no executor spins)
   until the cycle's SOI command (``.../engine/soi_cmd``, to which it subscribes while a client
-  subscribes to anything) has been seen, then it takes everything, sends it in order with the
-  publishers' timestamps, and looks for new topics; the clients then decode out of the window
-  too. Without an SOI it forwards every :data:`HOLD_MAX` s;
+  subscribes to anything) has been seen and :data:`DRAIN_DELAY` has passed; then it takes
+  everything, sends it in order with the publishers' timestamps, and looks for new topics; the
+  clients then decode out of the window too. Without an SOI it forwards every :data:`HOLD_MAX` s;
 - no per-message work beyond that: the CDR bytes go out unchanged, and the p-theta message (the
   only per-message work in Python) is made at most every :data:`PLOT_PERIOD` s per trace, from
   every k-th sample (:data:`PLOT_POINTS`).
@@ -87,9 +87,11 @@ DISCOVERY_PERIOD = 0.5
 BACKLOG = 256
 """Messages queued per client before the server drops the oldest (a slow reader)."""
 
-LIVE_NICE = 10
-"""Niceness ``dualfuel run --live`` gives the bridge process (``dualfuel live --nice``): under
-contention for the CPU the graph's processes (niceness 0) get about 9 times its share."""
+LIVE_NICE = "idle"
+"""CPU priority ``dualfuel run --live`` gives the bridge process (``dualfuel live --nice``):
+SCHED_IDLE (:func:`lower_priority`; niceness 19 where not allowed), so it runs on what the
+graph's processes leave. Measured against niceness 10 with ``dualfuel bench --only live``
+(arrangement ``client_nice10``): lower SOI delays, the client receiving as many messages."""
 
 FLUSH_PERIOD = 0.05
 """Seconds between two looks of the executor at what the server's threads queued (calibration
@@ -111,6 +113,11 @@ default) right after each SOI command on ``.../engine/soi_cmd`` (or every :data:
 without one), so that neither the bridge's Python nor the clients' decoding runs in the IVC ->
 SOI window the ECU is timed in; ``at-once`` as each message arrives (a viewer sees it up to one
 cycle sooner; the bridge's and the clients' work then falls in the window)."""
+
+DRAIN_DELAY = 0.003
+"""Seconds the bridge waits after seeing an SOI command before it forwards (``after-soi``): the
+plant receives the same message at the same moment, and its arrival there ends the window the
+ECU is timed in; the bridge's work then starts after it, not beside it."""
 
 SOI_SUFFIX = "/" + T.SOI_CMD
 
@@ -504,6 +511,8 @@ class LiveBridge(Node):
         pytype, _ = self.types[topic]
         if self.forward_mode == "at-once" or self._is_soi(topic):
             def callback(data: bytes, topic=topic):
+                if self.forward_mode == "after-soi":
+                    time.sleep(DRAIN_DELAY)  # nothing else waits on this thread
                 self._send(topic, data, None)
                 if self.forward_mode == "after-soi":
                     self.drain()
@@ -716,7 +725,7 @@ READY_TIMEOUT = 60.0
 class LiveProcess:
     """``dualfuel live`` in its own process, for ``dualfuel run --live``: a context manager.
 
-    Entering starts it at niceness +``nice`` (:data:`LIVE_NICE`) and waits until its server
+    Entering starts it at CPU priority ``nice`` (:data:`LIVE_NICE`) and waits until its server
     listens (:attr:`port` is then the port
     bound, also for port 0); leaving stops it with SIGINT. Its output goes to ``log``.
 
