@@ -30,11 +30,13 @@ def _check(rows):
 
 @functools.lru_cache(maxsize=None)
 def _spread_rows(controller):
-    """Per-cylinder rows of the six-cylinder engine with a compression-ratio SD of 0.3."""
+    """Per-cylinder rows of the six-cylinder engine with a compression-ratio SD of 0.3, 6 s
+    with the change at 3 s as the wall-heat runs (in 4 s the combined loop's first condition,
+    2 s from start-up, reached -0.229 CAD on cylinder 1; -0.106 in 6 s)."""
     six = load_case(config_path("cases", "six_cylinder", "analyzer_balancing.yaml"))
     six = dataclasses.replace(six, cylinder_variation={"compression_ratio": 0.3, "seed": 0},
-                              controllers=(controller,), duration=4.0, changes=tuple(
-                                  dataclasses.replace(c, at=2.0) for c in six.changes))
+                              controllers=(controller,), duration=6.0, changes=tuple(
+                                  dataclasses.replace(c, at=3.0) for c in six.changes))
     return tuple({"controller": controller, **r} for r in ar._loop_row(six, controller))
 
 

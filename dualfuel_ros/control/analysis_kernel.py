@@ -9,9 +9,9 @@ passes over about 1200 samples instead of some hundred small numpy calls:
   polytropic index of the pegged compression;
 - :func:`smooth`: the centred moving average of the pegged trace
   (:func:`~combustion_analysis.smooth_window`);
-- :func:`release`: the gross (or net) apparent heat release with Hohenberg's wall heat, the
-  combustion term fitted to a flat end of combustion and gamma's composition from the first
-  pass, then the normalised burned fraction (``analyse_cycle``'s passes).
+- :func:`release`: the gross (or net) apparent heat release with Hohenberg's wall heat and its
+  combustion term, gamma's composition from the first pass, then the normalised burned
+  fraction (``analyse_cycle``'s passes).
 
 The results equal the numpy reference's to rounding (test/test_combustion_analysis.py checks
 CA50 to 1e-9 CAD). numba compiles on first use and caches on disk (``cache=True``); if numba
@@ -83,18 +83,17 @@ def smooth(p, start, stop, width, offset, out):
         out[i] = s - offset
 
 
-def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, tail, mass_r, lam, keep, cp_air,
-            cp_products, r_gas, t_wall, gamma_offset, gross, combustion_loss, weight, q, xb,
-            pm04, hohenberg_v):
+def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass_r, lam, keep,
+            cp_air, cp_products, r_gas, t_wall, gamma_offset, gross, q, xb, pm04, hohenberg_v):
     """Apparent heat release and burned fraction of a pegged, filtered trace (``analyse_cycle``).
 
-    ``heat_factor`` is heat_scale (S_p + 1.4)^0.8 / N; ``gross`` False gives the net release
-    (one pass). Fills ``q`` (cumulative release, J) and ``xb`` (burned fraction on ``keep``
-    samples). Returns (start index, end index, total release J, combustion term's k).
-    ``pm04`` is the mid-step pressure to the power 0.4 (numpy's vectorised exp and log are
-    faster than these loops') and ``hohenberg_v`` the grid's Hohenberg factor times
-    (V_m 1e5)^-0.4: Hohenberg's p^0.8 T^-0.4 through the ideal gas, T = p V / (m R), is
-    p^0.4 (V / (m R))^-0.4.
+    ``heat_factor`` is heat_scale (S_p + 1.4)^0.8 / N, ``k_comb`` the combustion term's k and
+    ``inv_p_ref`` 1 / MAP (``combustion_rise``); ``gross`` False gives the net release (one
+    pass). Fills ``q`` (cumulative release, J) and ``xb`` (burned fraction on ``keep``
+    samples). Returns (start index, end index, total release J). ``pm04`` is the mid-step
+    pressure to the power 0.4 (numpy's vectorised exp and log are faster than these loops')
+    and ``hohenberg_v`` the grid's Hohenberg factor times (V_m 1e5)^-0.4: Hohenberg's
+    p^0.8 T^-0.4 through the ideal gas, T = p V / (m R), is p^0.4 (V / (m R))^-0.4.
     """
     mr04 = mass_r ** 0.4
     n = p.size - 1
@@ -103,9 +102,7 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, tail, mass_r, lam, keep
     t = np.empty(n)
     work = np.empty(n)
     base = np.empty(n)
-    comb = np.empty(n)
     f = np.zeros(n)
-    denom = base_tail = 0.0
     for i in range(n):
         pm = (p[i + 1] + p[i]) * 0.5
         ti = pm * vm5[i] * (1.0 / mass_r)
@@ -120,38 +117,21 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, tail, mass_r, lam, keep
                 tw = max(ti, 50.0)
                 wall = math.exp(0.8 * math.log(pw) - 0.4 * math.log(tw)) * hohenberg[i] \
                     * heat_factor * (tw - t_wall)
-            base[i] = pdv + wall
-            rise = max((p[i + 1] + p[i]) / (pm_mot[i + 1] + pm_mot[i]) - 1.0, 0.0)
-            comb[i] = wall * rise
-            if tail[i]:
-                denom += comb[i]
-                base_tail += base[i]
+            mot = (pm_mot[i + 1] + pm_mot[i]) * 0.5
+            rise = max(pm - mot, 0.0) / math.sqrt(mot * inv_p_ref) * inv_p_ref
+            base[i] = pdv + wall * (1.0 + k_comb * rise)
         else:
             base[i] = pdv
-            comb[i] = 0.0
     passes = 2 if gross else 1
-    k_comb = 0.0
     j0 = j_end = 0
     total = 0.0
-    dq = np.empty(n)
     for _ in range(passes):
-        net_tail = 0.0
-        for i in range(n):
-            ti = t[i]
-            cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0)
-            net = work[i] / (r_gas / (cp - r_gas) + gamma_offset)
-            if gross and tail[i]:
-                net_tail += net
-            dq[i] = net + base[i]
-        if gross:
-            k_fit = -(net_tail + base_tail) / denom if denom > 0.0 else 0.0
-            k_fit = min(max(k_fit, 0.0), 20.0)
-            k_comb = k_fit if math.isnan(combustion_loss) else (
-                combustion_loss + weight * (k_fit - combustion_loss))
         q[0] = 0.0
         acc = 0.0
         for i in range(n):
-            acc += dq[i] + k_comb * comb[i]
+            ti = t[i]
+            cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0)
+            acc += work[i] / (r_gas / (cp - r_gas) + gamma_offset) + base[i]
             q[i + 1] = acc
         j_end = 0
         for i in range(keep):
@@ -173,7 +153,7 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, tail, mass_r, lam, keep
         for i in range(n):
             fi = 0.5 * (xb[i + 1] + xb[i]) if i < keep - 1 else 1.0
             f[i] = min(fi * (1.0 / lam), 1.0)
-    return j0, j_end, total, k_comb
+    return j0, j_end, total
 
 
 def trace_stats(p, trapezoid):

@@ -14,8 +14,6 @@ Per-cylinder estimation from the compression curve (Klein and Eriksson 2005; Tun
   (:func:`~dualfuel_ros.control.combustion_analysis.fit_motored`), re-fitted at every motored
   cycle; the first estimate is made when :attr:`AnalyzerStep.tdc_cycles` motored cycles came, or
   at the first fired cycle if fewer came;
-- from every **fired** cycle: the combustion heat-loss term's k, fitted to a flat end of
-  combustion, followed by an exponentially weighted mean (memory :data:`COMBUSTION_MEMORY`);
 - from **every** cycle, motored and fired: the pegging offset and the polytropic index of the
   compression (:func:`~dualfuel_ros.control.combustion_analysis.fit_polytropic`); the published
   index is their exponentially weighted mean (memory :data:`INDEX_MEMORY` cycles).
@@ -47,10 +45,6 @@ MOTORED_MEMORY = 4
 
 INDEX_MEMORY = 10.0
 """Cycles of the exponentially weighted mean of the polytropic index."""
-
-COMBUSTION_MEMORY = 5.0
-"""Cycles of the exponentially weighted mean of the combustion heat-loss term's k (its
-per-cycle fit on the end of combustion is noisy)."""
 
 TDC_LIMIT = 2.0
 """|TDC offset| above this, CAD, is refused as implausible."""
@@ -111,12 +105,15 @@ class AnalyzerStep:
     estimate_gamma : bool
         Fit the gamma offset with the other three (False: it stays 0, the correlation alone,
         and the compression ratio takes the correlation's error).
+    combustion_loss : float
+        Coefficient of the combustion heat-loss term, m/s
+        (``combustion_analysis.COMBUSTION_LOSS``).
     """
 
     def __init__(self, method: str = "gross", peg: str = "polytropic", tdc_offset: float = 0.0,
                  estimate_tdc: bool = True, tdc_cycles: int = 2,
                  full_scale: float = ca.FULL_SCALE, geometry: EngineGeometry = TABLE1,
-                 estimate_gamma: bool = True):
+                 estimate_gamma: bool = True, combustion_loss: float = ca.COMBUSTION_LOSS):
         if method not in ca.METHODS:
             raise ValueError(f"method={method!r} must be one of {', '.join(ca.METHODS)}")
         if peg not in ca.PEG_METHODS:
@@ -127,8 +124,8 @@ class AnalyzerStep:
         self.heat_scale = 0.55
         self.gamma_offset = 0.0
         self.estimate_gamma = bool(estimate_gamma)
+        self.combustion_loss = float(combustion_loss)
         self.polytropic_index = ca.PEG_EXPONENT
-        self.combustion_loss = math.nan
         self.estimate_tdc = bool(estimate_tdc)
         self.tdc_cycles = int(tdc_cycles)
         self.full_scale = float(full_scale)
@@ -229,10 +226,7 @@ class AnalyzerStep:
         result = ca.analyse_cycle(trace, grid, p_ivc, t_ivc, speed, self.method, fired=fired,
                                   full_scale=self.full_scale, peg=self.peg, lam=lam,
                                   heat_scale=self.heat_scale,
-                                  combustion_loss=self.combustion_loss,
-                                  combustion_weight=1.0 / COMBUSTION_MEMORY)
-        if result.valid:
-            self.combustion_loss = result.combustion_loss
+                                  combustion_loss=self.combustion_loss)
         n = result.polytropic_index
         if math.isfinite(n):
             self.polytropic_index += (n - self.polytropic_index) / INDEX_MEMORY

@@ -18,10 +18,16 @@ ratios. Its thermodynamics are its own, on purpose not those of the plant:
 2. **heat loss** (:func:`hohenberg_heat`): Hohenberg's correlation (Hohenberg 1979, SAE 790825)
    h = 130 V^-0.06 p^0.8 T^-0.4 (S_p + 1.4)^0.8 with a wall temperature the ECU assumes
    (:data:`T_WALL_ECU`), times a multiplier fitted on the motored cycles (the first law closes
-   on them), plus a combustion term, Hohenberg's flux times k (p / p_mot - 1), whose k is fitted
-   on each fired cycle so that the cumulative release is flat over :data:`TAIL_WINDOW` (the
-   end-of-combustion energy balance; Woschni 1967 attributes the extra heat flux of combustion
-   to the pressure rise over the motored pressure).
+   on them), times 1 + k (p - p_mot) / sqrt(p_mot MAP) during combustion: Woschni's (1967)
+   extra flux of combustion, which grows with the pressure rise over the motored pressure
+   and, relative to the motored flux, as 1 / S_p (his combustion velocity term over C1 S_p),
+   so k = :data:`COMBUSTION_LOSS` / S_p. The rise is taken relative to the geometric mean of
+   the motored and the manifold pressure, between Woschni's (p - p_mot) / p_IVC and the
+   relative rise p / p_mot - 1. k is a calibration constant of the analyzer, not a per-cycle
+   fit: a fit of k to a flat end of combustion cannot tell the combustion's heat loss from an
+   error in the burned gas's gamma (on this testbed the flat-tail fit gave k 3-9 times what the
+   end of combustion's own wall heat needs, and a CA50 bias that followed EGR and the wall heat,
+   -0.39..+0.06 CAD; ``python -m dualfuel_ros.studies.analyzer`` shows the bias per mismatch).
 3. **trapped mass** m R = MAP V_IVC / T_est from the nominal geometry (with the estimated
    compression ratio), the manifold pressure and the charge-temperature estimate: it sets only the
    temperature level the gamma and heat-loss correlations see.
@@ -103,9 +109,13 @@ RW_EXPONENT = 1.33
 HR_WINDOW = (-40.0, 120.0)
 """Crank range of the heat-release integration, CAD aTDC."""
 
-TAIL_WINDOW = (90.0, 120.0)
-"""Late-expansion window over which the combustion heat-loss term is fitted so that the
-cumulative gross release is flat there, CAD aTDC."""
+COMBUSTION_LOSS = 1.76
+"""Coefficient of the combustion heat-loss term, m/s: k = COMBUSTION_LOSS / S_p (module
+docstring, item 2). Calibrated once, as a production analyzer's heat-transfer calibration is
+set against a reference measurement: the median over 40 Table 2 points of the k that makes the
+gross release of the engine's noise-free trace give its reference CA50 (spread 16 %, which
+moves CA50 by under 0.1 CAD). It multiplies the motored-fitted Hohenberg flux, so it follows a
+plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
 
 SMOOTH_CAD = 1.0
 """Width of the moving-average filter, CAD."""
@@ -243,15 +253,13 @@ class AnalysisGrid:
         n = max(int(round(SMOOTH_CAD / step)) | 1, 1)  # odd number of samples
         set_(self, "kernel", np.full(n, 1.0 / n))
         h = n // 2
-        lo, hi = np.searchsorted(theta, (HR_WINDOW[0], max(HR_WINDOW[1], TAIL_WINDOW[1])))
+        lo, hi = np.searchsorted(theta, HR_WINDOW)
         lo, hi = max(int(lo), h), min(int(hi), theta.size - h)
         set_(self, "hr", slice(lo, hi))
         th = theta[lo:hi]
         set_(self, "hr_keep", int(np.searchsorted(th, HR_WINDOW[1], side="right")))
         set_(self, "theta_hr", th[:self.hr_keep].copy())
         set_(self, "volume_hr", v[lo:hi][:self.hr_keep].copy())
-        mid = 0.5 * (th[1:] + th[:-1])
-        set_(self, "tail", (mid >= TAIL_WINDOW[0]) & (mid <= TAIL_WINDOW[1]))
         comp = slice(self.peg.start, hi)  # pegging fit and motored reference
         set_(self, "comp", comp)
         set_(self, "comp_ratio", (self.v_ivc / v[comp]) ** 0.35)
@@ -437,6 +445,18 @@ def apparent_heat_release(p, grid: AnalysisGrid, mass_r: float, speed: float, sl
     return dq + wall, wall
 
 
+def combustion_rise(pm, pm_mot, p_map: float):
+    """Return the combustion term's pressure rise (p - p_mot) / sqrt(p_mot MAP) per step, -.
+
+    ``pm`` are the mid-step pressures of the pegged, filtered trace (bar), ``pm_mot`` the
+    pegging fit's motored pressure on the same samples as the trace (bar, one more than
+    ``pm``), ``p_map`` the manifold pressure (bar); 0 where the trace is below the motored
+    pressure (module docstring, item 2; Woschni 1967).
+    """
+    mot = (pm_mot[1:] + pm_mot[:-1]) * 0.5
+    return np.maximum(pm - mot, 0.0) / np.sqrt(mot * p_map)
+
+
 def crossing_angles(theta, xb, levels):
     """First angles at which a burned-fraction curve reaches each level (linear interpolation).
 
@@ -463,7 +483,7 @@ class CycleAnalysis:
 
     ``valid`` is False when no CA50 can be given; ``reason`` then says why. ``offset`` is the
     pegging offset (bar), ``polytropic_index`` the fitted compression exponent,
-    ``combustion_loss`` the fitted k of the combustion heat-loss term. ``theta`` /
+    ``combustion_loss`` the k used in the combustion heat-loss term. ``theta`` /
     ``burned_fraction`` / ``heat_release`` (J, cumulative) are the curves over
     :data:`HR_WINDOW`.
     """
@@ -511,8 +531,7 @@ def _burned_fraction(q):
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,
                   method: str = "gross", fired: bool = True, full_scale: float = FULL_SCALE,
                   peg: str = "polytropic", lam: float = 1.25, heat_scale: float = 0.55,
-                  combustion_loss: float = math.nan,
-                  combustion_weight: float = 1.0) -> CycleAnalysis:
+                  combustion_loss: float = COMBUSTION_LOSS) -> CycleAnalysis:
     """Analyse one measured cycle: peg, filter, heat release, burn angles, IMEP, peaks, checks.
 
     Parameters
@@ -537,10 +556,9 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         Air excess ratio lambda of the charge (1 / (phi_DI + phi_NG)).
     heat_scale : float
         Multiplier on the Hohenberg heat loss (fitted on the motored cycles).
-    combustion_loss, combustion_weight : float
-        The combustion term's k used is ``combustion_loss`` + ``combustion_weight`` times
-        (this cycle's fit - ``combustion_loss``): an exponentially weighted mean over cycles
-        (``combustion_loss`` NaN, or weight 1: this cycle's fit alone).
+    combustion_loss : float
+        Coefficient of the combustion heat-loss term, m/s (:data:`COMBUSTION_LOSS`; 0: the
+        motored-fitted Hohenberg flux alone).
 
     Returns
     -------
@@ -601,20 +619,18 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     q = np.empty(p.size)
     q[0] = 0.0
     f = 0.0
-    k_comb = 0.0
-    tail = grid.tail
-    # p / p_mot - 1, p_mot the pegging fit's compression continued: Woschni's pressure rise
+    # p - p_mot, p_mot the pegging fit's compression continued: Woschni's pressure rise
     pm_mot = p_mot[grid.hr_in_comp]
+    sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
+    k_comb = combustion_loss / sp if method == "gross" else 0.0
     if kern is not None and method in ("gross", "net"):  # the passes below compiled
         steps = slice(hr.start, hr.stop - 1)
-        sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
         xb = np.empty(keep)
-        j0, j_end, q_total, k_comb = kern["release"](
+        j0, j_end, q_total = kern["release"](
             p, pm_mot, grid.vm5[steps], grid.dv5[steps], grid.hohenberg[steps],
-            heat_scale * (sp + 1.4) ** 0.8 / speed, tail, mass_r, lam, keep,
+            heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, 1.0 / p_map, mass_r, lam, keep,
             _CP_ARRAYS[0], _CP_ARRAYS[1], R_CHARGE, T_WALL_ECU, grid.gamma_offset,
-            method == "gross", combustion_loss, combustion_weight, q, xb,
-            _power(p, 0.4), grid.hohenberg_v[steps])
+            method == "gross", q, xb, _power(p, 0.4), grid.hohenberg_v[steps])
         passes = ()
     elif method == "rassweiler_withrow":
         dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
@@ -639,11 +655,7 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         if method == "gross":
             wall = hohenberg_heat(np.maximum(pm, 1e-3), np.maximum(t, 50.0), grid, speed, steps)
             wall *= heat_scale
-            base = pdv + wall
-            rise = np.maximum((p[1:] + p[:-1]) / (pm_mot[1:] + pm_mot[:-1]) - 1.0, 0.0)
-            comb = wall * rise
-            denom = float(comb[tail].sum())
-            base_tail = float(base[tail].sum())
+            base = pdv + wall * (1.0 + k_comb * combustion_rise(pm, pm_mot, p_map))
         else:
             base = pdv
         passes = range(2 if method == "gross" else 1)  # gamma's composition from pass 1
@@ -651,12 +663,6 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     for _ in passes:
         net = work_terms / (gamma_minus_one(t, f) + grid.gamma_offset)
         dq = net + base
-        if method == "gross":
-            k_fit = -(float(net[tail].sum()) + base_tail) / denom if denom > 0.0 else 0.0
-            k_fit = min(max(k_fit, 0.0), 20.0)
-            k_comb = k_fit if math.isnan(combustion_loss) else (
-                combustion_loss + combustion_weight * (k_fit - combustion_loss))
-            dq += k_comb * comb
         np.add.accumulate(dq, out=q[1:])
         xb, j0, j_end, q_total = _burned_fraction(q[:keep].copy())
         f = np.ones(dq.size)

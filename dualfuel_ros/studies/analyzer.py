@@ -95,6 +95,41 @@ def analysed_errors(cycles: dict, spec: PressureSensorSpec, **options) -> np.nda
     return np.array(errors)
 
 
+def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
+                                bounds: tuple = (0.0, 10.0)) -> np.ndarray:
+    """Return per Table 2 point the combustion heat-loss coefficient (m/s) of its true CA50.
+
+    The calibration of ``combustion_analysis.COMBUSTION_LOSS`` (its median): the noise-free
+    traces of :func:`table2_cycles` through an ideal sensor, a fresh :class:`AnalyzerStep` fed
+    the two motored cycles (its TDC, compression-ratio, heat-loss and gamma estimates), then
+    the coefficient for which the fired cycle's analysed CA50 equals the engine's (Brent's
+    method within ``bounds``; NaN where it is not bracketed).
+    """
+    from scipy.optimize import brentq
+
+    from dualfuel_ros.control import combustion_analysis as ca
+    cycles = table2_cycles(n_points, seed)
+    out = np.full(n_points, np.nan)
+    for k in range(n_points):
+        sensor = PressureSensor(IDEAL, cycles["theta"], seed=k)
+        state = (cycles["p_ivc"][k], cycles["t_ivc"][k], cycles["speed"][k])
+        step = AnalyzerStep()
+        for j in range(2):
+            step.step(j, sensor.label, sensor.measure(cycles["motored"][k]), *state, 0.0, 0.0)
+        trace = sensor.measure(cycles["fired"][k], cycles["burned"][k])
+        lam = 1.0 / (cycles["phi_di"][k] + cycles["phi_ng"][k])
+
+        def error(coeff, trace=trace, state=state, lam=lam, step=step, k=k):
+            r = ca.analyse_cycle(trace, step.grid, *state, lam=lam, heat_scale=step.heat_scale,
+                                 combustion_loss=coeff)
+            return r.ca50 - cycles["ca50"][k]
+
+        lo, hi = error(bounds[0]), error(bounds[1])
+        if np.isfinite(lo) and np.isfinite(hi) and lo * hi < 0.0:
+            out[k] = brentq(error, *bounds, xtol=1e-4)
+    return out
+
+
 def _stats(e: np.ndarray) -> dict:
     ok = np.isfinite(e)
     return {"mean": float(np.mean(e[ok])), "rms": float(np.sqrt(np.mean(e[ok] ** 2))),
@@ -235,7 +270,8 @@ INTRO = (
     "least-squares pegging on the compression stroke, TDC offset, compression ratio and "
     "heat-loss multiplier from the motored cycles' first-law closure, 1-CAD moving average, "
     "gross apparent heat release with gamma(T, lambda) and Hohenberg's wall heat plus a "
-    "combustion term fitted to a flat end of combustion, trapped mass from MAP and the "
+    "combustion term (the pressure rise over the motored pressure, its coefficient calibrated "
+    "once), trapped mass from MAP and the "
     "charge-temperature estimate (`dualfuel_ros/control/combustion_analysis.py`). The adaptive "
     "controller closes its loop on that CA50.")
 
