@@ -25,25 +25,28 @@ def shortened(case, duration=3.0, **fields):
 def analyzer_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("analyzer")
     # the Table 2 coefficients: with the default (operating) set the adaptive law's start-up
-    # transient reaches into the first condition's steady-state window of this 3-s run
-    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), calibration="table2")
+    # transient reaches into the first condition's steady-state window; 4 s, as in 3 s the
+    # start-up's first cycles (+0.32, +0.24, +0.26 CAD true - reference with an analysis
+    # biased +0.04 from its first fired cycle) still fall into that window
+    case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), duration=4.0,
+                     calibration="table2")
     return out, run_case(case, out)
 
 
 def test_analyzer_case_records_the_measured_trace_and_an_analysed_ca50(analyzer_run):
     out, results = analyzer_run
     m = results["runs"]["adaptive"]
-    assert m["cycles"] == 30 and m["late_soi"] == 0
+    assert m["cycles"] == 40 and m["late_soi"] == 0
     data = read_bag(out / "bag" / "adaptive")
     for topic in map(T.resolve, (*T.PER_CYCLE, *T.ANALYZER_OUTPUTS)):
-        assert len(data[topic]) == 30, f"{topic}: {len(data[topic])} messages for 30 cycles"
+        assert len(data[topic]) == 40, f"{topic}: {len(data[topic])} messages for 40 cycles"
     trace = data[T.resolve(T.CYLINDER_PRESSURE_MEASURED)][5][1]
     angles = grid_from_label(trace.layout.dim[0].label)
     assert len(trace.data) == angles.size == trace.layout.dim[0].size
     assert abs(angles[1] - angles[0] - 0.2) < 1e-9 and angles[0] > -148.5 and angles[-1] < 137.0
     tr = traces_from_bag(out / "bag" / "adaptive")
     fired = np.isfinite(tr["ca50"])
-    assert fired.sum() == 28 and np.all(np.isnan(tr["ca50_measured"][:2]))
+    assert fired.sum() == 38 and np.all(np.isnan(tr["ca50_measured"][:2]))
     # the only CA50 measurement is the analyser's (the plant's CA50 sensor is silent)
     np.testing.assert_array_equal(tr["ca50_measured"][fired], tr["analysed_ca50"][fired])
     e = (tr["analysed_ca50"] - tr["ca50"])[fired]
