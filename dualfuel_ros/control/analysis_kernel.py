@@ -35,10 +35,13 @@ def peg_fit(p, comp_start, peg_len, comp_ratio, comp_dlv, t_est, a2, a1, a0, gam
             r_gas, span, log_v_ratio, p_mot):
     """Pegging fit on the compression, as ``fit_polytropic``; fills ``p_mot`` (K F), bar.
 
+    F is the product of each step's exp(x) (a Taylor series, no exp call), the reference's
+    exp of the cumulative sum to about 1e-12.
+
     Returns (offset bar, K bar, polytropic index).
     """
     m = comp_ratio.size
-    log_f = 0.0
+    f = 1.0
     t = t_est * comp_ratio[0]
     n_prev = 1.0 + r_gas / ((a2 * t + a1) * t + a0 - r_gas) + gamma_offset
     sx = sy = sxx = sxy = 0.0
@@ -47,9 +50,12 @@ def peg_fit(p, comp_start, peg_len, comp_ratio, comp_dlv, t_est, a2, a1, a0, gam
         if i > 0:
             t = t_est * comp_ratio[i]
             n_i = 1.0 + r_gas / ((a2 * t + a1) * t + a0 - r_gas) + gamma_offset
-            log_f -= 0.5 * (n_i + n_prev) * comp_dlv[i - 1]
+            # F_i = F_(i-1) exp(x): exp of the small step x by its Taylor series to x^5
+            # (|x| < 0.03 on encoder steps up to 1 CAD: relative error under 1e-12 a step)
+            x = -0.5 * (n_i + n_prev) * comp_dlv[i - 1]
+            f *= 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x / 120.0))))
             n_prev = n_i
-            p_mot[i] = math.exp(log_f)
+            p_mot[i] = f
         if i < peg_len:
             x = p_mot[i]
             y = p[comp_start + i]
