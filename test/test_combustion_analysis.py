@@ -144,6 +144,39 @@ def test_tdc_shift_is_estimated_from_motored_traces(tdc_error):
     assert out.estimates["tdc_offset_estimate"] == step.tdc_offset and step.fits == 1
 
 
+def test_fired_cycles_refine_the_compression_ratio():
+    """The compression before combustion of the fired cycles (every FIRED_CR_EVERY-th, an
+    exponentially weighted mean from the motored estimate, bounded memory: floats): a plant at
+    CR 17.6 whose two motored cycles give 17.557 ends within 0.03 after 100 cycles; a stale
+    ratio (17.0 forced after the motored fit) moves more than halfway towards the plant's."""
+    from dataclasses import replace
+
+    from dualfuel_ros.control import analyzer as an
+    from dualfuel_ros.engine.description import load_engine
+    nominal = load_engine()
+    described = replace(nominal, geometry=replace(nominal.geometry, compression_ratio=17.6))
+    for stale in (False, True):
+        engine = Engine(Demand(egr=0.25), EngineConfig(engine=described, seed=2))
+        step = AnalyzerStep()
+        for k in range(100):
+            i, o = engine.run_cycle(-4.0)
+            out = step.step(k, engine.pressure_sensor.label, o.pressure_measured, i.p_ivc,
+                            i.t_ivc, i.speed, i.phi_di, i.phi_ng)
+            if k == 1:
+                motored = step.compression_ratio
+                if stale:
+                    step.compression_ratio = step.fired_compression_ratio = 17.0
+                    step._rebuild()
+        cr = out.estimates["compression_ratio_estimate"]
+        assert cr == step.fired_compression_ratio and isinstance(cr, float)
+        assert abs(step.compression_ratio - cr) <= an.CR_REBUILD  # the grid's follows it
+        if stale:
+            assert abs(cr - 17.6) < 0.3, cr
+        else:
+            assert abs(cr - 17.6) < min(0.03, abs(motored - 17.6)), (motored, cr)
+    assert step.fired_cycles == 98
+
+
 @pytest.mark.parametrize("compression_ratio,wall_heat_scale", [(16.4, 1.0), (17.0, 0.7),
                                                                (17.6, 1.3)])
 def test_compression_ratio_is_estimated_from_motored_traces(compression_ratio, wall_heat_scale):
@@ -196,7 +229,7 @@ def test_default_chain_is_unbiased_over_table2():
 def test_combustion_loss_is_its_calibration():
     """COMBUSTION_LOSS is the median of studies.analyzer.combustion_loss_calibration (the
     coefficient that gives each Table 2 point's reference CA50 through an ideal sensor): within
-    10 % on the first 10 points (1.78 m/s measured; 1.76 over all 40); Hohenberg's flux alone
+    10 % on the first 10 points (1.76 m/s measured; 1.73 over all 40); Hohenberg's flux alone
     (0) is never enough."""
     from dualfuel_ros.studies import analyzer as ar
     k = ar.combustion_loss_calibration(10, 0)

@@ -14,6 +14,12 @@ Per-cylinder estimation from the compression curve (Klein and Eriksson 2005; Tun
   (:func:`~dualfuel_ros.control.combustion_analysis.fit_motored`), re-fitted at every motored
   cycle; the first estimate is made when :attr:`AnalyzerStep.tdc_cycles` motored cycles came, or
   at the first fired cycle if fewer came;
+- from the **fired** cycles, every :data:`FIRED_CR_EVERY`-th: the compression ratio from the
+  compression before combustion
+  (:func:`~dualfuel_ros.control.combustion_analysis.fired_compression_ratio`), an
+  exponentially weighted mean over :data:`FIRED_CR_MEMORY` estimates that starts from the
+  motored cycles' estimate (each motored fit restarts it) and is the published estimate; the
+  analysis' grid follows it when it moves by more than :data:`CR_REBUILD` from the grid's;
 - from **every** cycle, motored and fired: the pegging offset and the polytropic index of the
   compression (:func:`~dualfuel_ros.control.combustion_analysis.fit_polytropic`); the published
   index is their exponentially weighted mean (memory :data:`INDEX_MEMORY` cycles).
@@ -52,6 +58,16 @@ TDC_LIMIT = 2.0
 GAMMA_OFFSET_LIMIT = 0.03
 """|gamma offset| above this is refused as implausible (the correlation's own error is under
 0.01 over 300-2500 K; EGR and fuel vapour in the charge move it by a few thousandths)."""
+
+FIRED_CR_EVERY = 10
+"""Fired cycles per fired-cycle compression-ratio estimate (its cost is spread over them)."""
+
+FIRED_CR_MEMORY = 10.0
+"""Estimates of the exponentially weighted mean of the fired-cycle compression ratio (one
+estimate scatters by 0.05-0.1 on the default sensor)."""
+
+CR_REBUILD = 0.02
+"""Change of the compression ratio in use after which the analysis' grid is rebuilt."""
 
 CR_LIMITS = (0.85, 1.15)
 """Plausible compression ratio, relative to the nominal one."""
@@ -121,6 +137,8 @@ class AnalyzerStep:
         self.method, self.peg = method, peg
         self.tdc_offset = float(tdc_offset)
         self.compression_ratio = float(geometry.compression_ratio)
+        self.fired_compression_ratio = self.compression_ratio
+        self.fired_cycles = 0
         self.heat_scale = 0.55
         self.gamma_offset = 0.0
         self.estimate_gamma = bool(estimate_gamma)
@@ -170,6 +188,7 @@ class AnalyzerStep:
                            f"{self.tdc_offset:+.3f} CAD, CR {self.compression_ratio:.3f}", {}))
             return
         self.tdc_offset, self.compression_ratio, self.heat_scale = tdc, cr, scale
+        self.fired_compression_ratio = cr
         self.gamma_offset = dgam
         self.fits += 1
         self._rebuild()
@@ -227,15 +246,37 @@ class AnalyzerStep:
                                   full_scale=self.full_scale, peg=self.peg, lam=lam,
                                   heat_scale=self.heat_scale,
                                   combustion_loss=self.combustion_loss)
+        if self.estimate_tdc and fired and result.valid:
+            self._fired_estimate(trace, p_ivc, t_ivc, speed, result)
         n = result.polytropic_index
         if math.isfinite(n):
             self.polytropic_index += (n - self.polytropic_index) / INDEX_MEMORY
         problem = "" if result.valid or not fired else f"cycle {k}: {result.reason}"
         return AnalyzerCycle(result, problem, fired, self._estimates(result), events)
 
+    def _fired_estimate(self, trace, p_ivc: float, t_ivc: float, speed: float,
+                        result: ca.CycleAnalysis) -> None:
+        """Update the compression ratio from a fired cycle's compression.
+
+        Every :data:`FIRED_CR_EVERY`-th valid fired cycle.
+        """
+        self.fired_cycles += 1
+        if self.fired_cycles % FIRED_CR_EVERY:
+            return
+        end = min(ca.FIRED_CR_WINDOW[1], result.ca10 - ca.FIRED_CR_MARGIN)
+        cr = ca.fired_compression_ratio(trace, self.grid, p_ivc, t_ivc, speed, self.heat_scale,
+                                        result.offset, end)
+        lo, hi = (self.geometry.compression_ratio * c for c in CR_LIMITS)
+        if not lo <= cr <= hi:  # NaN fails too
+            return
+        self.fired_compression_ratio += (cr - self.fired_compression_ratio) / FIRED_CR_MEMORY
+        if abs(self.fired_compression_ratio - self.compression_ratio) > CR_REBUILD:
+            self.compression_ratio = self.fired_compression_ratio
+            self._rebuild()
+
     def _estimates(self, result) -> dict:
         nan = math.nan
-        return {"compression_ratio_estimate": self.compression_ratio,
+        return {"compression_ratio_estimate": self.fired_compression_ratio,
                 "tdc_offset_estimate": self.tdc_offset, "heat_loss_scale": self.heat_scale,
                 "gamma_offset": self.gamma_offset,
                 "polytropic_index": self.polytropic_index,

@@ -109,13 +109,15 @@ RW_EXPONENT = 1.33
 HR_WINDOW = (-40.0, 120.0)
 """Crank range of the heat-release integration, CAD aTDC."""
 
-COMBUSTION_LOSS = 1.76
+COMBUSTION_LOSS = 1.73
 """Coefficient of the combustion heat-loss term, m/s: k = COMBUSTION_LOSS / S_p (module
 docstring, item 2). Calibrated once, as a production analyzer's heat-transfer calibration is
-set against a reference measurement: the median over 40 Table 2 points of the k that makes the
-gross release of the engine's noise-free trace give its reference CA50 (spread 16 %, which
-moves CA50 by under 0.1 CAD). It multiplies the motored-fitted Hohenberg flux, so it follows a
-plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
+set against a reference measurement: the median over 40 Table 2 points of the coefficient that
+makes the gross release of the engine's noise-free trace give its reference CA50, with the
+motored and the converged fired-cycle estimates
+(``studies.analyzer.combustion_loss_calibration``: 1.73, spread 16 %, which moves CA50
+by under 0.1 CAD; 1.69 through the default sensor). It multiplies the motored-fitted
+Hohenberg flux, so it follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
 
 SMOOTH_CAD = 1.0
 """Width of the moving-average filter, CAD."""
@@ -147,6 +149,16 @@ _LEVELS = np.array([0.1, 0.5, 0.9])
 POLYTROPIC_CHECK = (1.2, 1.5)
 """Plausible range of the pegging fit's polytropic exponent (Brunt and Pond 1997): outside it
 the pegging or the TDC is wrong."""
+
+FIRED_CR_WINDOW = (-90.0, -10.0)
+"""Compression window of :func:`fired_compression_ratio`, CAD aTDC (its end moves earlier to
+the start of the analysed release less :data:`FIRED_CR_MARGIN`)."""
+
+FIRED_CR_MARGIN = 5.0
+"""CAD between the end of that window and the start of the analysed release."""
+
+FIRED_CR_MIN = 30.0
+"""CAD: a shorter compression window gives no fired-cycle estimate."""
 
 MIN_RELEASE = 500.0
 """J: a fired cycle releasing less (gross apparent heat over the window) is a misfire (a fired
@@ -708,6 +720,61 @@ def motored_residual(p_raw, grid: AnalysisGrid, p_map: float, t_est: float, spee
     mass_r = p_map * 1e5 * grid.v_ivc / t_est
     dq, _ = apparent_heat_release(p, grid, mass_r, speed, sl, 0.0, "gross", heat_scale)
     return np.cumsum(dq)[::every]
+
+
+def fired_compression_ratio(p_raw, grid: AnalysisGrid, p_map: float, t_est: float,
+                            speed: float, heat_scale: float, offset: float,
+                            theta_end: float) -> float:
+    """Estimate the compression ratio from a fired cycle's compression before combustion.
+
+    The first law closes on the compression as on a motored cycle (:func:`motored_residual`),
+    up to ``theta_end`` (the start of the analysed release less :data:`FIRED_CR_MARGIN`), from
+    :data:`FIRED_CR_WINDOW`'s start. A clearance volume changed by dV_c adds
+    dV_c dp / (gamma - 1) to each step's release (Heywood 1988, Eqn 9.27, with every volume
+    shifted by dV_c), so one Gauss-Newton step on the cumulative release S(theta) gives
+    dV_c = -sum(Q S) / sum(S^2), Q the cumulative release at the grid's compression ratio
+    (Klein and Eriksson 2005 fit the clearance volume to the compression curve in the same
+    way). TDC offset, heat-loss multiplier and gamma offset stay at the grid's (the motored
+    cycles' estimates).
+
+    Parameters
+    ----------
+    p_raw : (J,) array
+        Measured trace, bar.
+    grid : AnalysisGrid
+        Grid in use.
+    p_map, t_est, speed : float
+        Manifold pressure (bar), charge-temperature estimate (K), speed (rpm).
+    heat_scale : float
+        Multiplier on the Hohenberg heat loss.
+    offset : float
+        Pegging offset of this trace, bar.
+    theta_end : float
+        Last angle of the compression window, CAD aTDC.
+
+    Returns
+    -------
+    float
+        The estimate; NaN when the window is shorter than :data:`FIRED_CR_MIN` or the
+        estimate is not finite.
+    """
+    lo, hi = (int(i) for i in np.searchsorted(grid.theta, (FIRED_CR_WINDOW[0], theta_end)))
+    if hi - lo < 2 or grid.theta[hi - 1] - grid.theta[lo] < FIRED_CR_MIN:
+        return math.nan
+    sl = slice(lo, hi)
+    p = smooth_window(p_raw, grid, sl, offset)
+    mass_r = p_map * 1e5 * grid.v_ivc / t_est
+    dq, _ = apparent_heat_release(p, grid, mass_r, speed, sl, 0.0, "gross", heat_scale)
+    pm = (p[1:] + p[:-1]) * 0.5
+    t = pm * grid.vm5[lo:hi - 1] * (1.0 / mass_r)
+    q = np.cumsum(dq)
+    sens = np.cumsum((p[1:] - p[:-1]) * 1e5 / (gamma_minus_one(t) + grid.gamma_offset))
+    den = float(sens @ sens)
+    if not den > 0.0:
+        return math.nan
+    vc = grid.engine.clearance_volume - float(q @ sens) / den
+    cr = 1.0 + grid.engine.displacement / vc if vc > 0.0 else math.nan
+    return cr if math.isfinite(cr) else math.nan
 
 
 def fit_motored(angles, traces, p_map, t_est, speed, geometry: EngineGeometry = TABLE1,

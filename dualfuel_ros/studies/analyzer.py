@@ -96,14 +96,16 @@ def analysed_errors(cycles: dict, spec: PressureSensorSpec, **options) -> np.nda
 
 
 def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
-                                bounds: tuple = (0.0, 10.0)) -> np.ndarray:
+                                bounds: tuple = (0.0, 10.0), fired: int = 160,
+                                spec: PressureSensorSpec = IDEAL) -> np.ndarray:
     """Return per Table 2 point the combustion heat-loss coefficient (m/s) of its true CA50.
 
     The calibration of ``combustion_analysis.COMBUSTION_LOSS`` (its median): the noise-free
     traces of :func:`table2_cycles` through an ideal sensor, a fresh :class:`AnalyzerStep` fed
-    the two motored cycles (its TDC, compression-ratio, heat-loss and gamma estimates), then
-    the coefficient for which the fired cycle's analysed CA50 equals the engine's (Brent's
-    method within ``bounds``; NaN where it is not bracketed).
+    the two motored cycles (its TDC, compression-ratio, heat-loss and gamma estimates) and
+    ``fired`` times the fired cycle (its fired-cycle compression-ratio estimate, converged as
+    in a run), then the coefficient for which the fired cycle's analysed CA50 equals the
+    engine's (Brent's method within ``bounds``; NaN where it is not bracketed).
     """
     from scipy.optimize import brentq
 
@@ -111,13 +113,16 @@ def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
     cycles = table2_cycles(n_points, seed)
     out = np.full(n_points, np.nan)
     for k in range(n_points):
-        sensor = PressureSensor(IDEAL, cycles["theta"], seed=k)
+        sensor = PressureSensor(spec, cycles["theta"], seed=k)
         state = (cycles["p_ivc"][k], cycles["t_ivc"][k], cycles["speed"][k])
         step = AnalyzerStep()
         for j in range(2):
             step.step(j, sensor.label, sensor.measure(cycles["motored"][k]), *state, 0.0, 0.0)
         trace = sensor.measure(cycles["fired"][k], cycles["burned"][k])
         lam = 1.0 / (cycles["phi_di"][k] + cycles["phi_ng"][k])
+        for j in range(fired):
+            step.step(2 + j, sensor.label, trace, *state, cycles["phi_di"][k],
+                      cycles["phi_ng"][k])
 
         def error(coeff, trace=trace, state=state, lam=lam, step=step, k=k):
             r = ca.analyse_cycle(trace, step.grid, *state, lam=lam, heat_scale=step.heat_scale,
