@@ -81,10 +81,15 @@ def test_the_guard_clips_small_excursions_and_rejects_only_gross_or_non_finite_v
     assert not InputGuard().check("p_ivc", 0.1).ok
 
 
-def _egr_bias_errors(controller, bias):
+def _egr_bias_errors(controller, bias, sensors="ideal"):
     """Case 4 (EGR 0, then a ramp to 0.5) driven by ``controller`` alone with an EGR-estimate
-    bias: the true CA50 error (CAD) in the steady-state windows 4-5 s and 9-10 s."""
+    bias: the true CA50 error (CAD) in the steady-state windows 4-5 s and 9-10 s. ``sensors``
+    "default": its `sensors: ideal` pin removed (the default sensors)."""
     case = _case("case4")
+    if sensors == "default":
+        doc = case_document(case)
+        doc["plant"].pop("sensors")
+        case = parse_case(doc, case.path)
     alone = dataclasses.replace(case, controllers=(controller,), shadow=False)
     tr = run_loop(alone, controller, signal_errors={"egr": SignalError(bias=bias)}).traces
     for start, end in ((4.0, 5.0), (9.0, 10.0)):
@@ -92,19 +97,22 @@ def _egr_bias_errors(controller, bias):
         yield start, tr["ca50"][w] - tr["ca50_ref"][w]
 
 
+@pytest.mark.parametrize("sensors", ["ideal", "default"])
 @pytest.mark.parametrize("bias", [-0.05, -0.02, 0.05])
-def test_egr_estimate_errors_at_zero_egr_no_stall(bias):
-    """Case 4 with an EGR-estimate bias: nothing holds its SOI; the feedback controllers within
-    +-0.1 CAD at steady state (the feedforward's +-1.5 CAD: the next test)."""
+def test_egr_estimate_errors_at_zero_egr_no_stall(bias, sensors):
+    """Case 4 with an EGR-estimate bias, with its ideal sensors and with the default ones:
+    nothing holds its SOI; the feedback controllers within +-0.1 CAD at steady state (the
+    feedforward's +-1.5 CAD: the next test)."""
     for controller in ("combined", "adaptive"):
-        for start, e in _egr_bias_errors(controller, bias):
+        for start, e in _egr_bias_errors(controller, bias, sensors):
             assert np.max(np.abs(e)) <= 0.1, (controller, bias, start, e)
 
 
+@pytest.mark.parametrize("sensors", ["ideal", "default"])
 @pytest.mark.parametrize("bias", [-0.05, -0.02, 0.05])
-def test_egr_estimate_errors_at_zero_egr_feedforward_band(bias):
+def test_egr_estimate_errors_at_zero_egr_feedforward_band(bias, sensors):
     """Case 4 with an EGR-estimate bias: the feedforward (open loop) within +-1.5 CAD."""
-    for start, e in _egr_bias_errors("feedforward", bias):
+    for start, e in _egr_bias_errors("feedforward", bias, sensors):
         assert np.max(np.abs(e)) <= 1.5, ("feedforward", bias, start, e)
 
 

@@ -4,7 +4,7 @@ docs/controllers.md, "How the combined law's defaults were chosen", quotes this 
 
     python -m dualfuel_ros.studies.combined_tuning [--decay 0.5 0.7] [--prior 0 10 40]
         [--drift 0.01 0.02] [--lag 0 1] [--seeds 8] [--workers 2] [--variability] [--sensors]
-        [--unseen-default 3]
+        [--unseen-default 3]  (--sensors [N]: seeds 0 .. N-1)
 
 For each combination of drift-rate decay phi (``FilterSettings.rate_decay``), nominal input-noise
 prior weight (``noise_prior``), steady drift (``drift_sd``) and O2-lag compensation
@@ -20,8 +20,10 @@ through the graph's loop without ROS (``sim/loop.py``, the graph bit for bit):
   0 .. ``--seeds`` - 1: the combined law's SD and mean, and its SD over the adaptive law's in
   the same run (each driving alone);
 - with ``--variability``: the variability tests' SD ratios to the feedforward's (20-s runs);
-- with ``--sensors``: ``unseen/egr_step_speed_step`` with the default sensors (its ``sensors:
-  ideal`` pin removed) and with exact sensors but the O2 sensors' default 0.1-s lag alone;
+- with ``--sensors [N]``: ``unseen/egr_step_speed_step`` (seeds 0 .. N - 1, N = 1 by default)
+  with the sensors of :data:`SENSOR_VARIANTS`: the defaults (its ``sensors: ideal`` pin removed),
+  exact sensors but the O2 sensors' 0.1-s lag, the defaults with exact O2 sensors, the defaults
+  with O2 sensors without lag (each condition that misses is listed);
 - with ``--unseen-default N``: every unseen case with the default sensors (its pin removed),
   seeds 0 .. N - 1: per condition its overshoot (CAD) and settling cycles after the ramp
   (``X``: a target missed), and the conditions after a change that miss.
@@ -43,12 +45,15 @@ from dualfuel_ros.sim.loop import run_loop
 from dualfuel_ros.sim.metrics import run_metrics
 from dualfuel_ros.studies import combined as cr
 
+_O2 = ("o2_ambient", "o2_intake", "o2_exhaust")
 SENSOR_VARIANTS = {
     "default": {},
-    "o2_lag": {"default": "ideal", **{s: {"lag": 0.1} for s in ("o2_ambient", "o2_intake",
-                                                                "o2_exhaust")}},
+    "o2_lag": {"default": "ideal", **{s: {"lag": 0.1} for s in _O2}},
+    "exact_o2": {s: {} for s in _O2},
+    "o2_no_lag": {s: {"noise": 0.001, "resolution": 0.0001} for s in _O2},
 }
-"""``plant.sensors`` of the ``--sensors`` runs."""
+"""``plant.sensors`` of the ``--sensors`` runs: the defaults; exact sensors but the O2 sensors'
+0.1-s lag; the defaults but exact O2 sensors; the defaults but O2 sensors without lag."""
 
 
 def _case(name: str, sensors=None, **changes):
@@ -87,7 +92,8 @@ def _job(job):
             cells.append((v["met"], cond["overshoot"], v["after"]))
         return kind, (name, seed), cells
     if kind == "targets":
-        case = _case(name, SENSOR_VARIANTS.get(seed))
+        variant, seed = seed if isinstance(seed, tuple) else (seed, 0)
+        case = _case(name, SENSOR_VARIANTS.get(variant), seed=seed) if variant else _case(name)
         tr = _run(case, "combined", decay)
         m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
                         np.isfinite(tr["ca50"]), case)
@@ -96,7 +102,7 @@ def _job(job):
             v = cr.condition_targets(i, cond, case, tr)
             if not v["met"]:
                 sse = cond["steady_state_error"]
-                label = name if seed is None else f"{name} ({seed} sensors)"
+                label = name if variant is None else f"{name} ({variant} sensors, seed {seed})"
                 misses.append(f"{label} condition {i + 1}: error {sse['min']:+.3f} .. "
                               f"{sse['max']:+.3f}, settled {v['after']} after the ramp, "
                               f"overshoot {cond['overshoot']:.3f}")
@@ -114,7 +120,7 @@ def _job(job):
     return kind, name, sd["combined"] / sd["feedforward"]
 
 
-def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False,
+def jobs(decay: dict, seeds: int, variability: bool, sensors: int = 0,
          unseen_default: int = 0) -> list:
     """Return the runs of one setting: (kind, case name, decay, seed or sensor variant)."""
     names = [f"case{i}" for i in range(1, 7)] + [f"{cr.UNSEEN_FOLDER}/{c.name}"
@@ -123,9 +129,8 @@ def jobs(decay: dict, seeds: int, variability: bool, sensors: bool = False,
     out += [("realistic", "noise_realistic", decay, s) for s in range(seeds)]
     if variability:
         out += [("variability", n, decay, None) for n in cr.VARIABILITY_CASES]
-    if sensors:
-        out += [("targets", f"{cr.UNSEEN_FOLDER}/egr_step_speed_step", decay, v)
-                for v in SENSOR_VARIANTS]
+    out += [("targets", f"{cr.UNSEEN_FOLDER}/egr_step_speed_step", decay, (v, seed))
+            for v in SENSOR_VARIANTS for seed in range(sensors)]
     out += [("unseen_default", f"{cr.UNSEEN_FOLDER}/{c.name}", decay, seed)
             for c in cr.unseen_cases() for seed in range(unseen_default)]
     return out
@@ -166,7 +171,9 @@ def main(argv=None) -> int:
                    help="also every unseen case with the default sensors, seeds 0 .. N-1")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--variability", action="store_true")
-    p.add_argument("--sensors", action="store_true")
+    p.add_argument("--sensors", type=int, nargs="?", const=1, default=0, metavar="N",
+                   help="egr_step_speed_step with each SENSOR_VARIANTS entry, seeds 0 .. N-1 "
+                        "(N = 1 without a number)")
     a = p.parse_args(argv)
     with multiprocessing.Pool(a.workers) as pool:
         for decay, prior, drift, lag in itertools.product(a.decay, a.prior, a.drift, a.lag):
