@@ -1,6 +1,6 @@
 """The nodes' serialised messages (issue 24: no message object per value) are the messages rclpy
 would send, the cycle assembly is unchanged by its fast path, and garbage collection is owned
-by one node per process."""
+by one node per process; work held back while a SOI is in flight runs after its booking."""
 
 import gc
 import itertools
@@ -15,6 +15,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension
 
 from dualfuel_ros.nodes.common import (
+    AfterSoi,
     ArrayBytes,
     CycleGc,
     clock_bytes,
@@ -111,3 +112,23 @@ def test_only_the_owner_collects_and_release_restores_automatic_collection():
     finally:
         CycleGc.release(owner)
     assert gc.isenabled() and gc.get_freeze_count() == 0 and CycleGc.owner is None
+
+
+def test_work_waits_while_a_soi_is_in_flight_and_runs_in_order_after_its_booking():
+    done = []
+    try:
+        AfterSoi.run(lambda: done.append("now"))       # nothing in flight: at once
+        assert done == ["now"]
+        AfterSoi.in_flight = True
+        AfterSoi.run(lambda: done.append(1))
+        AfterSoi.run(lambda: done.append(2))
+        assert done == ["now"]
+        AfterSoi.flush()                               # the plant booked the SOI
+        assert done == ["now", 1, 2] and AfterSoi.pending == []
+        AfterSoi.run(lambda: done.append(3))
+        owner = object()
+        CycleGc.take(owner)
+        CycleGc.release(owner)                         # the end of a run: nothing left behind
+        assert done == ["now", 1, 2, 3] and not AfterSoi.in_flight
+    finally:
+        AfterSoi.reset()

@@ -11,6 +11,7 @@ from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.ros.graph import graph_nodes, run_graph
 from dualfuel_ros.ros.bag import read_bag
 from dualfuel_ros.ros.run import run_case, traces_from_bag
+from dualfuel_ros.sim.loop import run_loop
 
 from graph_helpers import write_case
 from loop_helpers import run_case_loop
@@ -114,6 +115,11 @@ def test_six_cylinder_realtime_steps_once_per_firing(tmp_path):
     late = int(run.plant_status.get("late_soi", 0))
     per_cyl = sum(int(run.plant_status.get(f"late_soi_cyl{c}", 0)) for c in range(1, 7))
     assert late == per_cyl
+    if late == 0:  # every SOI in time: the cycles run after the bookings are the loop's
+        loop = run_loop(case, "feedforward").traces
+        for c in range(1, 7):
+            for key in ("ca50", "soi", "soi_applied"):
+                np.testing.assert_array_equal(tr["cylinders"][c][key], loop["cylinders"][c][key])
 
 
 @pytest.mark.graph

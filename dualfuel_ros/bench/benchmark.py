@@ -932,7 +932,7 @@ def table(r: dict) -> str:
                  f"{rt.get('soi_delay_max_ms', float('nan')):.3f}",
                  f"p99 <= {TARGETS['realtime_p99_ms']:.2f} (25 % of the "
                  f"{FIRING_INTERVAL_MS:.1f}-ms firing interval; cycle {CYCLE_MS_1500:.0f})",
-                 verdict(p99, TARGETS["realtime_p99_ms"], higher=False)))
+                 verdict(p99, TARGETS["realtime_p99_ms"], higher=False) + _p99_cause(rt)))
     rows.append(("real time: late SOIs", f"{rt['late_soi']} of {rt['cycles']}", "0",
                  _late_verdict(rt, CYCLE_MS_1500)))
     if "realtime_live" in r:
@@ -982,6 +982,21 @@ def _six_cause(r: dict, x_rt: float) -> str:
             f"{loop6 * CYCLE_MS_1500 / 1e3:.1f}x real time; the graph adds "
             f"{six_ms - 1e3 / loop6:.1f} ms; the target allows "
             f"{CYCLE_MS_1500 / TARGETS['six_cylinder_lockstep_x_realtime']:.1f} ms)")
+
+
+def _p99_cause(rt: dict) -> str:
+    """Return the measured cause of a missed p99 SOI-delay target: the path itself, or its tail."""
+    p50 = rt.get("soi_delay_p50_ms", math.nan)
+    p99 = rt.get("soi_delay_p99_ms", math.nan)
+    target = TARGETS["realtime_p99_ms"]
+    if not p99 > target:
+        return ""
+    if p50 > target:
+        return (f" (the median delay, {p50:.2f} ms, is itself above it: the IVC -> SOI path's own "
+                f"work, plant -> EGR estimator -> controller -> plant, is too slow here)")
+    return (f" (the median delay, {p50:.2f} ms, is within it; the 1 % tail waited "
+            f"{p99 - p50:.2f} ms more for other work: other processes on the machine or "
+            f"callbacks queued before the path's)")
 
 
 def _late_verdict(rt: dict, window_ms: float) -> str:

@@ -257,6 +257,7 @@ class CycleGc:
         """Give collection back to Python (when ``owner`` still holds it)."""
         if cls.owner is owner:
             cls.owner = None
+            AfterSoi.reset()
             gc.unfreeze()
             gc.enable()
 
@@ -268,6 +269,46 @@ class CycleGc:
         cls.calls += 1
         gc.collect(2 if cls.calls % cls.FULL_EVERY == 0 else
                    1 if cls.calls % cls.MIDDLE_EVERY == 0 else 0)
+
+
+class AfterSoi:
+    """Work that waits, in one process, until the plant has booked the SOI command in flight.
+
+    In one process every callback runs on one executor thread, in the order its event came in,
+    so everything a callback does between a cycle's IVC publication and the plant's booking of
+    its SOI command lengthens that SOI's delay. Work that no SOI of this cycle needs (a driving
+    controller's ``control/<name>/soi`` and traces after its command, the diagnostics, the
+    one-second heartbeats) goes through :meth:`run`: while the process's plant has a SOI in
+    flight (:attr:`in_flight`, set by the plant when it publishes IVC data and cleared when the
+    commands it waits for are booked) it is queued, and the plant runs the queue
+    (:meth:`flush`) right after each booking, in the order it was queued. Otherwise, and in
+    every process without a plant (``--processes``), :meth:`run` calls it at once. Only the
+    time of these publications moves, never a value or the order of one topic's messages.
+    """
+
+    in_flight = False
+    pending: list = []
+
+    @classmethod
+    def run(cls, fn: Callable[[], None]) -> None:
+        """Call ``fn()`` now, or after the booking of the SOI in flight (see the class)."""
+        if cls.in_flight:
+            cls.pending.append(fn)
+        else:
+            fn()
+
+    @classmethod
+    def flush(cls) -> None:
+        """Run the queued work (the plant, after booking a SOI; at a tick; at the end)."""
+        todo, cls.pending = cls.pending, []
+        for fn in todo:
+            fn()
+
+    @classmethod
+    def reset(cls) -> None:
+        """Run what is queued and stop holding (the end of a run)."""
+        cls.in_flight = False
+        cls.flush()
 
 
 DIAGNOSTICS_PERIOD = 1.0
@@ -409,7 +450,11 @@ class Health:
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.level, self.message = "ok", "starting"
         self.values: dict[str, str] = {}
-        self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self.publish, clock=steady_clock())
+        self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self._beat, clock=steady_clock())
+
+    def _beat(self) -> None:
+        """Publish the heartbeat now, or after the booking of a SOI in flight (AfterSoi)."""
+        AfterSoi.run(self.publish)
 
     def set(self, level: str, message: str, **values) -> None:
         """Set the health and add key values; publish at once when level or message changed.

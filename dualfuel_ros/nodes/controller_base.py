@@ -17,6 +17,7 @@ from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
+    AfterSoi,
     CycleGc,
     CycleSubscription,
     Health,
@@ -140,12 +141,27 @@ class SoiControllerNode(Node):
         for k, values in self.cycles.add(topic, value):
             soi, level, message = self.step.step(k, {name: values[t] for name, t in self._names})
             command = float_bytes(soi)
+            traces = [trace.value(self.step) for trace, _ in self.pub_traces]
+            limit = self.step.limit_supervisor.limit if self.pub_limit is not None else None
             if self.pub_cmd is not None:  # the injector's command first: it is on the SOI path
                 self.pub_cmd.publish(command)
-            self.pub_soi.publish(command)
-            for trace, pub in self.pub_traces:
-                pub.publish(float_bytes(trace.value(self.step)))
-            if self.pub_limit is not None:
-                self.pub_limit.publish(float_bytes(self.step.limit_supervisor.limit))
-            self.health.set(level, message, cycle=k, soi=f"{soi:.1f}")
-            CycleGc.between_cycles(self)
+                # what no SOI of this cycle needs: after the plant's booking (AfterSoi)
+                AfterSoi.run(lambda k=k, command=command, soi=soi, traces=traces, limit=limit,
+                             level=level, message=message:
+                             self._publish_rest(k, command, soi, traces, limit, level, message))
+            else:
+                self._publish_rest(k, command, soi, traces, limit, level, message)
+
+    def _publish_rest(self, k: int, command: bytes, soi: float, traces: list, limit,
+                      level: str, message: str) -> None:
+        """Publish cycle ``k``'s SOI topic, traces, limit bound and health; collect garbage.
+
+        The trace values and the bound were taken from the step when it ran.
+        """
+        self.pub_soi.publish(command)
+        for (_, pub), value in zip(self.pub_traces, traces):
+            pub.publish(float_bytes(value))
+        if limit is not None:
+            self.pub_limit.publish(float_bytes(limit))
+        self.health.set(level, message, cycle=k, soi=f"{soi:.1f}")
+        CycleGc.between_cycles(self)

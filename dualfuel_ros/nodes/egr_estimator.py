@@ -15,6 +15,7 @@ from dualfuel_ros.control.steps import EgrStep
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     CYCLE_PUB_QOS,
+    AfterSoi,
     CycleGc,
     CycleSubscription,
     Health,
@@ -57,8 +58,13 @@ class EgrEstimatorNode(Node):
         for k, v in self.cycles.add(topic, value):
             egr, level, message = self.step.step(k, *(v[t] for t in INPUTS))
             self.pub.publish(float_bytes(egr))
-            self.health.set(level, message, cycle=k, egr=f"{egr:.4f}")
-            CycleGc.between_cycles(self)
+            # its diagnostics: after the plant has booked the SOI this estimate leads to
+            AfterSoi.run(lambda k=k, egr=egr, level=level, message=message:
+                         self._report(k, egr, level, message))
+
+    def _report(self, k: int, egr: float, level: str, message: str) -> None:
+        self.health.set(level, message, cycle=k, egr=f"{egr:.4f}")
+        CycleGc.between_cycles(self)
 
 
 def main(args=None):

@@ -40,6 +40,7 @@ from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
     COMMAND_SUB_QOS,
     CYCLE_PUB_QOS,
+    AfterSoi,
     ArrayBytes,
     CycleGc,
     CycleSubscription,
@@ -145,6 +146,8 @@ class PlantNode(Node):
             Float64, cyl(topics.SOI_CMD, c), lambda m, c=c: self._on_soi(c, float_value(m)),
             COMMAND_SUB_QOS, raw=True) for c in range(1, n + 1)}
         self.slot = 0                      # real time: the firing (0..N-1) of the next tick
+        self._due = None                   # real time: (cylinder, SOI) closed, cycle not run yet
+        self._awaited = None               # real time: the cylinder whose IVC data went out last
         self.clock_cycle = -1              # the engine cycle whose /clock went out last
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
@@ -237,10 +240,12 @@ class PlantNode(Node):
         """
         w = self.engine.start_cycle(demand)
         self.inputs = w
-        for topic, value in ((topics.SPEED, w.speed), (topics.PHI_NG, w.phi_ng),
-                             (topics.PHI_DI, w.phi_di),
-                             (topics.O2_AMBIENT, w.o2_ambient), (topics.O2_INTAKE, w.o2_intake),
-                             (topics.O2_EXHAUST, w.o2_exhaust), (topics.EGR, w.egr)):
+        # the O2 sensors first: the EGR estimator (another process with --processes) starts on
+        # its estimate while the rest goes out
+        for topic, value in ((topics.O2_AMBIENT, w.o2_ambient), (topics.O2_INTAKE, w.o2_intake),
+                             (topics.O2_EXHAUST, w.o2_exhaust), (topics.SPEED, w.speed),
+                             (topics.PHI_NG, w.phi_ng), (topics.PHI_DI, w.phi_di),
+                             (topics.EGR, w.egr)):
             self.pub[topic].publish(float_bytes(value))
         self.state, self.since = "need_soi", time.monotonic()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
@@ -253,6 +258,9 @@ class PlantNode(Node):
                              (topics.X_R, i.x_r)):
             pub[topic].publish(float_bytes(value))
         self.book.ivc_published(c, time.perf_counter())
+        self._awaited = c
+        if CycleGc.owner is self:  # this process's work that no SOI needs waits (AfterSoi)
+            AfterSoi.in_flight = True
 
     def _on_soi(self, c: int, value: float) -> None:
         """Book cylinder ``c``'s command (:class:`SoiBook`: the k-th is for its k-th injection).
@@ -262,6 +270,11 @@ class PlantNode(Node):
         the cycle's commands are all in.
         """
         kind, problem = self.book.command(c, value, time.perf_counter())
+        if CycleGc.owner is self:  # booked: the work held back while it was in flight
+            AfterSoi.in_flight = any(not self.book.has_command(o) for o in self.book.open)
+            AfterSoi.flush()
+        if self._due is not None and c == self._awaited:
+            self._finish(*self._take_due())  # real time: the cycle closed at this firing
         if self.mode != "lockstep":
             CycleGc.between_cycles(self)
         if kind == REJECTED:
@@ -285,8 +298,13 @@ class PlantNode(Node):
                             f"holding SOI {soi:.1f} CAD", **self.book.counts(), **extra)
         return soi
 
+    def _take_due(self) -> tuple[int, float]:
+        due, self._due = self._due, None
+        return due
+
     def _finish_all(self, why: str = "") -> None:
         """Lockstep: every cylinder in firing order, then the next cycle."""
+        AfterSoi.flush()
         for c in self.engine.order:
             self._finish(c, self._close(c, why))
 
@@ -331,6 +349,8 @@ class PlantNode(Node):
         if self.duration > 0.0 and self.engine.time >= self.duration - 1e-9:
             self.state = "finished"
             self.timer.cancel()
+            if CycleGc.owner is self:
+                AfterSoi.reset()
             wall = time.perf_counter() - self._started_at
             self.health.set("ok",
                             f"finished: {self.engine.index} cycles, {self.engine.time:.3f} s",
@@ -351,12 +371,18 @@ class PlantNode(Node):
 
         The injection of the cylinder that fired one period ago closes (with its SOI, or its
         held SOI if the command missed it). At the other firings the firing cylinder's IVC data
-        go out first and the closed one's cycle is computed after, so that its SOI window is
-        not spent on that; at the last firing the next cycle's /clock goes out (the test bench
-        answers it with the next cycle's demand); at the first firing of a cycle the last
-        cylinder's cycle (whose residual gas the next cycle's charge takes) is computed and the
-        cycle starts.
+        go out first and the closed one's cycle is computed once the firing cylinder's SOI
+        command is booked (at the next tick at the latest), so that its SOI window is not spent
+        on that (in one process the executor runs one callback at a time); at the last firing
+        the next cycle's /clock goes out (the test bench answers it with the next cycle's
+        demand); at the first firing of a cycle the last cylinder's cycle (whose residual gas
+        the next cycle's charge takes) is computed and the cycle starts.
         """
+        if CycleGc.owner is self:
+            AfterSoi.in_flight = False
+            AfterSoi.flush()
+        if self._due is not None:  # the firing cylinder's SOI did not come: run it now
+            self._finish(*self._take_due())
         if self.state == "need_demand":  # the bench did not answer in time: hold its last demand
             self._start_cycle(self.engine.demand)
         if self.state != "need_soi":
@@ -367,7 +393,7 @@ class PlantNode(Node):
         if slot != 0:
             self._publish_ivc(self.engine.order[slot])
             if soi is not None:
-                self._finish(prev, soi)
+                self._due = (prev, soi)
             t_next = self.engine.next_time
             if slot == self.n - 1 and (self.duration == 0.0 or t_next < self.duration - 1e-9):
                 # the next cycle's clock one firing ahead: the test bench's demand for it is
