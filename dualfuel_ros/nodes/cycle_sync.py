@@ -24,6 +24,9 @@ class CycleAssembler:
         self.lags = {t: 0 for t in topics}
         self.lags.update(lags or {})
         self._queues = {t: deque() for t in self.lags}
+        self._order = tuple((t, self._queues[t], self.lags[t]) for t in self.lags)
+        self._empty = len(self._queues)   # how many queues hold no value
+        self._max_lag = max(self.lags.values(), default=0)
         self.next_cycle = 0
 
     @property
@@ -35,19 +38,29 @@ class CycleAssembler:
         """Queue a value; return the cycles completed by it as (index, {topic: value}).
 
         Only a value that fills an empty queue can complete a cycle: into a queue that already
-        holds values it is queued at once.
+        holds values it is queued at once. Once past the lagged topics' first cycles, a cycle
+        is complete when no queue is empty (a count kept as values come and go).
         """
         queue = self._queues[topic]
         queue.append(value)
         if len(queue) > 1:
             return []
+        self._empty -= 1
         done = []
         while True:
             k = self.next_cycle
-            if any(k >= lag and not q
-                   for (t, lag), q in zip(self.lags.items(), self._queues.values())):
+            if k >= self._max_lag:
+                if self._empty:
+                    return done
+            elif any(k >= lag and not q for _, q, lag in self._order):
                 return done
-            values = {t: (q.popleft() if k >= self.lags[t] else None)
-                      for t, q in self._queues.items()}
+            values = {}
+            for t, q, lag in self._order:
+                if k >= lag:
+                    values[t] = q.popleft()
+                    if not q:
+                        self._empty += 1
+                else:
+                    values[t] = None
             self.next_cycle += 1
             done.append((k, values))

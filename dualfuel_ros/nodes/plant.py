@@ -123,6 +123,12 @@ class PlantNode(Node):
             per_cyl += (topics.CA50_MEASURED,)
         self.pub_cyl = {c: {t: self.create_publisher(Float64, cyl(t, c), CYCLE_PUB_QOS)
                             for t in per_cyl} for c in range(1, n + 1)}
+        # each cylinder's results: (publisher, field of CycleOutputs), in publication order
+        fields = (("ca50", topics.CA50), ("ca50_measured", topics.CA50_MEASURED),
+                  ("soc", topics.SOC), ("imep", topics.IMEP), ("soi", topics.SOI_APPLIED),
+                  *topics.LIMIT_TOPICS.items())
+        self._results = {c: tuple((self.pub_cyl[c][t], f) for f, t in fields
+                                  if t in self.pub_cyl[c]) for c in range(1, n + 1)}
         self.pub_pressure = {c: self.create_publisher(
             Float64MultiArray, cyl(topics.CYLINDER_PRESSURE, c), CYCLE_PUB_QOS)
             for c in range(1, n + 1)}
@@ -311,13 +317,8 @@ class PlantNode(Node):
     def _finish(self, c: int, soi: float) -> None:
         out = self.engine.finish_cylinder(c, soi)
         self.book.applied(c, out.soi)
-        pub = self.pub_cyl[c]
-        for topic, value in ((topics.CA50, out.ca50), (topics.CA50_MEASURED, out.ca50_measured),
-                             (topics.SOC, out.soc), (topics.IMEP, out.imep),
-                             (topics.SOI_APPLIED, out.soi),
-                             *((t, getattr(out, n)) for n, t in topics.LIMIT_TOPICS.items())):
-            if topic in pub:
-                pub[topic].publish(float_bytes(value))
+        for pub, field in self._results[c]:
+            pub.publish(float_bytes(getattr(out, field)))
         self.pub_pressure[c].publish(self._pressure_bytes.serialise(out.pressure))
         self.pub_measured[c].publish(self._measured_bytes[c].serialise(out.pressure_measured))
         name = self._name(c)
