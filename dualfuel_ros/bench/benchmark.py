@@ -128,14 +128,17 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
 
     Interleaved, so that the ratio plant / kernel alone is measured under the same load, in
     many short blocks (best block of each, us per cycle: on a loaded machine a short block is
-    more often one that no other process interrupted). The parts of the compiled cycle, each
-    timed alone on the same engine: the kernel's march called as the plant calls it
-    (``march_us``, without :func:`closed_cycle`'s Python wrapper), the pressure sensor's random
-    draws (its offset step and one standard normal per sample: numpy's PCG64 stream and
-    ziggurat, compiled into the call after the march: ``sensor_draws_us``), the compiled work
-    after the march (limits, the sensor's reading, residual gas: ``after_march_us``) and at IVC
-    (``compose_us``); ``python_us`` is the rest of the cycle (objects, sensors, air path,
-    argument passing).
+    more often one that no other process interrupted; ``plant_over_kernel_median`` is the
+    median of the blocks' ratios, each plant block over the kernel block right after it). The
+    parts of the compiled cycle, each timed alone on the same engine and called as the plant
+    calls it (the compiled functions' entry points for its argument types): the kernel's march
+    (``march_us``, without :func:`closed_cycle`'s Python wrapper); the plant's one compiled
+    call after the SOI (:func:`kernel._plant_cycle`: the march, then the limits, the pressure
+    sensor's reading and the residual gas) without and with the sensor's random draws (its
+    offset step and one standard normal per sample: numpy's PCG64 stream and ziggurat,
+    compiled); their differences are the compiled work after the march (``after_march_us``)
+    and the draws (``sensor_draws_us``); ``compose_us`` is the compiled work at IVC and
+    ``python_us`` the rest of the cycle (objects, sensors, air path, argument passing).
     """
     engine = Engine(Demand())
     for _ in range(5):
@@ -154,12 +157,15 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
 
     run = lambda: engine.run_cycle(-4.0)  # noqa: E731
     closed = lambda: closed_cycle(charge, -4.0, alone.geometry, alone.theta)  # noqa: E731
-    plant_us = kernel_us = math.inf
+    plant_blocks, kernel_blocks = [], []
     for _ in range(blocks):
-        plant_us = min(plant_us, block(run))
-        kernel_us = min(kernel_us, block(closed))
+        plant_blocks.append(block(run))
+        kernel_blocks.append(block(closed))
+    plant_us, kernel_us = min(plant_blocks), min(kernel_blocks)
     out = {"plant_us": plant_us, "kernel_alone_us": kernel_us,
-           "plant_over_kernel": plant_us / kernel_us, "fused": kernel.fused()}
+           "plant_over_kernel": plant_us / kernel_us,
+           "plant_over_kernel_median": float(np.median(np.divide(plant_blocks, kernel_blocks))),
+           "fused": kernel.fused()}
     if not kernel.fused():
         return out
     from dualfuel_ros.engine import gas_exchange as gx
@@ -174,26 +180,31 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
            float(gx.induction_effectiveness(1200.0, 3.0)))
     comp = np.empty((20, 1))
     empty = np.zeros(0, dtype=np.uint64)
+    march_args = (*f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall,
+                  f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
+    march = kernel.compiled_entry(kernel._march, march_args)
+    cycle, compose = f.cycle, f.compose
+
+    def after_soi(st):
+        return lambda: cycle(f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, st(),
+                             f.scratch, p, p_meas, f.res, f.comp, -4.0, 1.0, 1.0,
+                             kernel.CORRECTIONS, 0.0, 1200.0, 3.0, 380.0)
+
     parts = {
-        "march_us": lambda: kernel._march(
-            *f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall, f.wall_scale,
-            kernel.CORRECTIONS, p, *f.traces),
-        "sensor_draws_us": lambda: kernel._finish_cycle(
-            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, sensor.pcg_state(),
-            f.scratch, p, p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
-        "after_march_us": lambda: kernel._finish_cycle(
-            f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, empty, f.scratch, p,
-            p_meas, f.res, 0.0, 1200.0, 3.0, 380.0),
-        "compose_us": lambda: kernel._compose_cycle(
+        "march_us": lambda: march(*march_args),
+        "cycle_us": after_soi(sensor.pcg_state),
+        "cycle_without_draws_us": after_soi(lambda: empty),
+        "compose_us": lambda: compose(
             3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
             f.t_wall, *eff, comp),
     }
-    for name, fn in parts.items():
-        out[name] = min(block(fn) for _ in range(blocks))
-    # the draws are taken inside the compiled call after the march: their share is the difference
-    out["sensor_draws_us"] = max(out["sensor_draws_us"] - out["after_march_us"], 0.0)
+    t = {name: min(block(fn) for _ in range(blocks)) for name, fn in parts.items()}
     engine.finish_cycle(-4.0)
-    out["python_us"] = plant_us - sum(out[k] for k in parts)
+    out["march_us"] = t["march_us"]
+    out["sensor_draws_us"] = max(t["cycle_us"] - t["cycle_without_draws_us"], 0.0)
+    out["after_march_us"] = max(t["cycle_without_draws_us"] - t["march_us"], 0.0)
+    out["compose_us"] = t["compose_us"]
+    out["python_us"] = plant_us - t["cycle_us"] - t["compose_us"]
     return out
 
 
@@ -551,10 +562,14 @@ def _cpu_seconds(pid: int) -> float:
 LIVE_ARRANGEMENTS = {
     "without": "the graph alone",
     "server": "dualfuel live beside it (own process, nice 10), no client",
-    "client": "dualfuel live and a Foxglove client in its own process (the target)",
+    "client": "dualfuel live and a Foxglove client in its own process at nice 0 (the target)",
+    "client_at_once": "the same, the server forwarding at once (--forward at-once), not after "
+                      "the SOI",
     "client_in_process": "dualfuel live and the client as a thread of the graph's process",
 }
-"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph)."""
+"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph). The
+client (:mod:`dualfuel_ros.bench.watch`, subscribed to every channel) stands for a user's
+Foxglove: it runs at the benchmark's own niceness (0), as a browser would, not lowered."""
 
 
 def _live_run(case, arrangement: str, processes: bool = False) -> dict:
@@ -564,7 +579,8 @@ def _live_run(case, arrangement: str, processes: bool = False) -> dict:
         out = graph(case, realtime=True, processes=processes)
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            with LiveProcess(0, log=Path(tmp) / "live.log") as server:
+            forward = "at-once" if arrangement == "client_at_once" else "after-soi"
+            with LiveProcess(0, log=Path(tmp) / "live.log", forward=forward) as server:
                 cpu0 = _cpu_seconds(server.proc.pid)
                 client = (WatchingClient(server.port, arrangement == "client_in_process")
                           if arrangement != "server" else contextlib.nullcontext())
@@ -662,7 +678,11 @@ def six_cylinders(quick: bool, say) -> dict:
     return out
 
 
-def run_live(out_path, cycles: int, progress=None) -> dict:
+LIVE_ROUNDS = 3
+"""Rounds of ``dualfuel bench --only live`` (the full bench: 2, --quick 1)."""
+
+
+def run_live(out_path, cycles: int, progress=None, rounds: int = LIVE_ROUNDS) -> dict:
     """Measure :func:`realtime_with_live` alone (``dualfuel bench --only live``); save as JSON."""
     say = progress.say if progress else (lambda text: None)
     results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
@@ -670,7 +690,7 @@ def run_live(out_path, cycles: int, progress=None) -> dict:
                "load_average": " ".join(f"{x:.1f}" for x in os.getloadavg())}
     say(f"real time at 1500 rpm, {cycles} cycles, without and with --live and a subscribed "
         "Foxglove client")
-    results["realtime_live"] = realtime_with_live(cycles * CYCLE_MS_1500 / 1000.0)
+    results["realtime_live"] = realtime_with_live(cycles * CYCLE_MS_1500 / 1000.0, rounds)
     Path(out_path).parent.mkdir(parents=True, exist_ok=True)
     Path(out_path).write_text(json.dumps(results, indent=2))
     return results
@@ -932,7 +952,7 @@ def table(r: dict) -> str:
                  f"{rt.get('soi_delay_max_ms', float('nan')):.3f}",
                  f"p99 <= {TARGETS['realtime_p99_ms']:.2f} (25 % of the "
                  f"{FIRING_INTERVAL_MS:.1f}-ms firing interval; cycle {CYCLE_MS_1500:.0f})",
-                 verdict(p99, TARGETS["realtime_p99_ms"], higher=False)))
+                 verdict(p99, TARGETS["realtime_p99_ms"], higher=False) + _p99_cause(rt)))
     rows.append(("real time: late SOIs", f"{rt['late_soi']} of {rt['cycles']}", "0",
                  _late_verdict(rt, CYCLE_MS_1500)))
     if "realtime_live" in r:
@@ -984,6 +1004,21 @@ def _six_cause(r: dict, x_rt: float) -> str:
             f"{CYCLE_MS_1500 / TARGETS['six_cylinder_lockstep_x_realtime']:.1f} ms)")
 
 
+def _p99_cause(rt: dict) -> str:
+    """Return the measured cause of a missed p99 SOI-delay target: the path itself, or its tail."""
+    p50 = rt.get("soi_delay_p50_ms", math.nan)
+    p99 = rt.get("soi_delay_p99_ms", math.nan)
+    target = TARGETS["realtime_p99_ms"]
+    if not p99 > target:
+        return ""
+    if p50 > target:
+        return (f" (the median delay, {p50:.2f} ms, is itself above it: the IVC -> SOI path's own "
+                f"work, plant -> EGR estimator -> controller -> plant, is too slow here)")
+    return (f" (the median delay, {p50:.2f} ms, is within it; the 1 % tail waited "
+            f"{p99 - p50:.2f} ms more for other work: other processes on the machine or "
+            f"callbacks queued before the path's)")
+
+
 def _late_verdict(rt: dict, window_ms: float) -> str:
     """"met", or "missed" with its measured cause: the delays against the SOI's window."""
     if rt["late_soi"] == 0:
@@ -1007,7 +1042,7 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     above the 10 % band means this machine's load moves the figure more than the target allows.
     """
     ratio, runs = lv["ratio"], lv["runs"]
-    need = ("server", "client", "client_in_process")
+    need = ("server", "client", "client_at_once", "client_in_process")
     if not all(len(ratio.get(a, {})) == 2 for a in need):
         return False, "no SOI delays measured in some run (too few cycles)"
     targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
@@ -1018,7 +1053,9 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     for q in ("p50", "p99"):
         alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
         parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
-                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, the client in the "
+                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, forwarding at once "
+                     f"instead of after the SOI "
+                     f"x{ratio['client_at_once'][q] / ratio['client'][q]:.2f}, the client in the "
                      f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
                      f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
                      "rounds")
