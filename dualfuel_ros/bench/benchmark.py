@@ -130,8 +130,9 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
     many short blocks (best block of each, us per cycle: on a loaded machine a short block is
     more often one that no other process interrupted; ``plant_over_kernel_median`` is the
     median of the blocks' ratios, each plant block over the kernel block right after it). The
-    parts of the compiled cycle, each timed alone on the same engine and called as the plant
-    calls it (the compiled functions' entry points for its argument types): the kernel's march
+    parts of the compiled cycle, each timed alone in the same rounds (:func:`_plant_parts`) and
+    called as the plant calls it (the compiled functions' entry points for its argument types):
+    the kernel's march
     (``march_us``, without :func:`closed_cycle`'s Python wrapper); the plant's one compiled
     call after the SOI (:func:`kernel._plant_cycle`: the march, then the limits, the pressure
     sensor's reading and the residual gas) without and with the sensor's random draws (its
@@ -157,25 +158,49 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
 
     run = lambda: engine.run_cycle(-4.0)  # noqa: E731
     closed = lambda: closed_cycle(charge, -4.0, alone.geometry, alone.theta)  # noqa: E731
-    plant_blocks, kernel_blocks = [], []
-    for _ in range(blocks):
-        plant_blocks.append(block(run))
-        kernel_blocks.append(block(closed))
-    plant_us, kernel_us = min(plant_blocks), min(kernel_blocks)
+    parts = _plant_parts() if kernel.fused() else {}
+    blocks_of = {name: [] for name in ("plant", "kernel", *parts)}
+    for _ in range(blocks):  # every block of a round under the same load
+        blocks_of["plant"].append(block(run))
+        blocks_of["kernel"].append(block(closed))
+        for name, fn in parts.items():
+            blocks_of[name].append(block(fn))
+    plant_us, kernel_us = min(blocks_of["plant"]), min(blocks_of["kernel"])
     out = {"plant_us": plant_us, "kernel_alone_us": kernel_us,
            "plant_over_kernel": plant_us / kernel_us,
-           "plant_over_kernel_median": float(np.median(np.divide(plant_blocks, kernel_blocks))),
+           "plant_over_kernel_median": float(np.median(np.divide(blocks_of["plant"],
+                                                                 blocks_of["kernel"]))),
            "fused": kernel.fused()}
-    if not kernel.fused():
+    if not parts:
         return out
+    t = {name: min(blocks_of[name]) for name in parts}
+    out["march_us"] = t["march_us"]
+    out["sensor_draws_us"] = max(t["cycle_us"] - t["cycle_without_draws_us"], 0.0)
+    out["after_march_us"] = max(t["cycle_without_draws_us"] - t["march_us"], 0.0)
+    out["compose_us"] = t["compose_us"]
+    out["python_us"] = plant_us - t["cycle_us"] - t["compose_us"]
+    return out
+
+
+def _plant_parts() -> dict:
+    """Return the compiled parts of the plant's cycle as :func:`plant_breakdown` times them.
+
+    Called as the plant calls them (their entry points for its argument types) on a started
+    cycle of an engine of their own: the march alone, the plant's compiled call after the SOI
+    with and without the pressure sensor's draws (a sensor with its own stream), the compiled
+    work at IVC.
+    """
     from dualfuel_ros.engine import gas_exchange as gx
     from dualfuel_ros.engine.pressure_sensor import PressureSensor
+    engine = Engine(Demand())
+    for _ in range(3):
+        engine.run_cycle(-4.0)
+    engine.start_cycle()
     cyl = engine.cylinders[1]
     f = cyl.fast
-    engine.start_cycle()
     c = f.comp[:10, 0].tolist()
     p, p_meas = np.empty(f.k), np.empty(f.j)
-    sensor = PressureSensor(cyl.pressure_sensor.spec, engine.theta, 99)  # its own stream
+    sensor = PressureSensor(cyl.pressure_sensor.spec, engine.theta, 99)
     eff = (float(gx.egr_cooler_effectiveness(0.25, 1200.0, 3.0)),
            float(gx.induction_effectiveness(1200.0, 3.0)))
     comp = np.empty((20, 1))
@@ -190,7 +215,7 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
                              f.scratch, p, p_meas, f.res, f.comp, -4.0, 1.0, 1.0,
                              kernel.CORRECTIONS, 0.0, 1200.0, 3.0, 380.0)
 
-    parts = {
+    return {
         "march_us": lambda: march(*march_args),
         "cycle_us": after_soi(sensor.pcg_state),
         "cycle_without_draws_us": after_soi(lambda: empty),
@@ -198,14 +223,6 @@ def plant_breakdown(blocks: int = 200, cycles: int = 5) -> dict:
             3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
             f.t_wall, *eff, comp),
     }
-    t = {name: min(block(fn) for _ in range(blocks)) for name, fn in parts.items()}
-    engine.finish_cycle(-4.0)
-    out["march_us"] = t["march_us"]
-    out["sensor_draws_us"] = max(t["cycle_us"] - t["cycle_without_draws_us"], 0.0)
-    out["after_march_us"] = max(t["cycle_without_draws_us"] - t["march_us"], 0.0)
-    out["compose_us"] = t["compose_us"]
-    out["python_us"] = plant_us - t["cycle_us"] - t["compose_us"]
-    return out
 
 
 def _op_loops():
@@ -718,8 +735,10 @@ def plant_rows(r: dict) -> list[tuple]:
     b = r.get("plant_breakdown")
     if not b:
         return []
+    median = b.get("plant_over_kernel_median")
     rows = [("plant's time per cycle / kernel alone (interleaved, us)",
-             f"{b['plant_over_kernel']:.2f} ({b['plant_us']:.0f} / {b['kernel_alone_us']:.0f})",
+             f"{b['plant_over_kernel']:.2f} ({b['plant_us']:.0f} / {b['kernel_alone_us']:.0f})"
+             + (f", median of blocks {median:.2f}" if median is not None else ""),
              f"<= {TARGETS['plant_over_kernel']:g}",
              "met" if b["plant_over_kernel"] <= TARGETS["plant_over_kernel"] else
              f"missed: {TARGETS['plant_over_kernel'] / b['plant_over_kernel']:.2f} of target")]
@@ -1115,13 +1134,13 @@ def _plant_reason(r: dict) -> str:
         text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle, "
                 f"{b['plant_over_kernel']:.2f}x the kernel alone ({alone:.0f} us through "
                 f"closed_cycle, interleaved blocks): the march {b['march_us']:.0f} us "
-                f"(called as the plant calls it, without closed_cycle's wrapper), the pressure "
+                f"(without closed_cycle's Python wrapper), the pressure "
                 f"sensor's random draws {b['sensor_draws_us']:.0f} us (one standard normal per "
                 f"encoder sample, numpy's PCG64 and ziggurat compiled), the compiled work after "
                 f"the march {b['after_march_us']:.0f} us (limits, the sensor's reading, "
-                f"residual gas) and at IVC {b['compose_us']:.0f} us, and "
-                f"{b['python_us']:.0f} us of Python (result objects, 6 sensors, air path, "
-                f"argument passing)")
+                f"residual gas; one compiled call with the march) and at IVC "
+                f"{b['compose_us']:.0f} us, and {b['python_us']:.0f} us of Python (result "
+                f"objects, 6 sensors, air path, two calls into compiled code)")
         if b["plant_over_kernel"] > TARGETS["plant_over_kernel"]:
             room = (TARGETS["plant_over_kernel"] - 1.0) * alone
             text += (f"; the target leaves {room:.0f} us around the kernel, the sensor's draws "
