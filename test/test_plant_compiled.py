@@ -176,6 +176,15 @@ def test_finish_cycle_equals_limits_sensor_and_residual_references():
         assert got[name] == float(q[name][0]), name
     m_r, t_r = residual_state(res, engine.demand.p_im, TABLE1, 1200.0)
     assert (got["residual_mass"], got["residual_t"]) == (m_r, t_r)
+    # a trace with a NaN (a diverged cycle): the limits are NaN, as numpy's max makes them
+    p_nan = np.ascontiguousarray(p)
+    p_nan[700] = math.nan
+    kernel._finish_cycle(grid, par, a.plan, a.true_angles, a._z, a.pcg_state(), scratch, p_nan,
+                         p_meas, out, a.offset, 1200.0, engine.demand.p_im, t_ivc)
+    q = limits.trace_quantities(theta, p_nan, 1200.0, t_ivc, TABLE1)
+    for name in ("p_max", "dp_max", "t_max"):
+        assert math.isnan(out[kernel.PLANT_RESULTS.index(name)]), name
+        assert math.isnan(float(q[name][0])), name
 
 
 def test_compiled_cycle_allocates_only_the_published_traces():

@@ -654,22 +654,37 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
     # max(a_i / d) bit for bit, with one division instead of K
     vol = grid[9]
     slope_p = scratch[4]  # (p[i+1] - p[i]) / (theta[i+1] - theta[i]): numpy.interp's slope too
+    for i in range(n - 1):
+        slope_p[i] = (p[i + 1] - p[i]) / (theta[i + 1] - theta[i])
+    # the maxima by selects (no branch per point); a NaN anywhere: the loop below, which gives
+    # the reference's NaN (np.max propagates it)
     p_max = p[0]
     pv_max = t_ivc * p[0] * vol[0]
-    dp_max = (p[1] - p[0]) / (theta[1] - theta[0])
-    slope_p[0] = dp_max
+    dp_max = slope_p[0]
+    nan = p_max != p_max or pv_max != pv_max or dp_max != dp_max
     for i in range(1, n):
         v = p[i]
-        if v > p_max or v != v:
-            p_max = v
-        v = t_ivc * p[i] * vol[i]
-        if v > pv_max or v != v:
-            pv_max = v
+        w = t_ivc * v * vol[i]
+        p_max = v if v > p_max else p_max
+        pv_max = w if w > pv_max else pv_max
+        nan |= (v != v) | (w != w)
         if i < n - 1:
-            v = (p[i + 1] - p[i]) / (theta[i + 1] - theta[i])
-            slope_p[i] = v
-            if v > dp_max or v != v:
-                dp_max = v
+            d = slope_p[i]
+            dp_max = d if d > dp_max else dp_max
+            nan |= d != d
+    if nan:
+        p_max, pv_max, dp_max = p[0], t_ivc * p[0] * vol[0], slope_p[0]
+        for i in range(1, n):
+            v = p[i]
+            if v > p_max or v != v:
+                p_max = v
+            v = t_ivc * p[i] * vol[i]
+            if v > pv_max or v != v:
+                pv_max = v
+            if i < n - 1:
+                v = slope_p[i]
+                if v > dp_max or v != v:
+                    dp_max = v
     t_max = pv_max / (p[0] * vol[0])
     dm = dp_max if (dp_max > 0.0 or dp_max != dp_max) else 0.0
     b = _RING_BETA * (dm * 1e5 * 6.0 * speed)
