@@ -147,7 +147,7 @@ def test_tdc_shift_is_estimated_from_motored_traces(tdc_error):
 def test_fired_cycles_refine_the_compression_ratio():
     """The compression before combustion of the fired cycles (every FIRED_CR_EVERY-th, an
     exponentially weighted mean from the motored estimate, bounded memory: floats): a plant at
-    CR 17.6 whose two motored cycles give 17.557 ends within 0.03 after 100 cycles; a stale
+    CR 17.6 whose two motored cycles give 17.557 ends within 0.03 after 160 cycles; a stale
     ratio (17.0 forced after the motored fit) moves more than halfway towards the plant's."""
     from dataclasses import replace
 
@@ -158,7 +158,7 @@ def test_fired_cycles_refine_the_compression_ratio():
     for stale in (False, True):
         engine = Engine(Demand(egr=0.25), EngineConfig(engine=described, seed=2))
         step = AnalyzerStep()
-        for k in range(100):
+        for k in range(160):
             i, o = engine.run_cycle(-4.0)
             out = step.step(k, engine.pressure_sensor.label, o.pressure_measured, i.p_ivc,
                             i.t_ivc, i.speed, i.phi_di, i.phi_ng)
@@ -174,7 +174,7 @@ def test_fired_cycles_refine_the_compression_ratio():
             assert abs(cr - 17.6) < 0.3, cr
         else:
             assert abs(cr - 17.6) < min(0.03, abs(motored - 17.6)), (motored, cr)
-    assert step.fired_cycles == 98
+    assert step.fired_cycles == 158
 
 
 @pytest.mark.parametrize("compression_ratio,wall_heat_scale", [(16.4, 1.0), (17.0, 0.7),
@@ -229,7 +229,7 @@ def test_default_chain_is_unbiased_over_table2():
 def test_combustion_loss_is_its_calibration():
     """COMBUSTION_LOSS is the median of studies.analyzer.combustion_loss_calibration (the
     coefficient that gives each Table 2 point's reference CA50 through an ideal sensor): within
-    10 % on the first 10 points (1.76 m/s measured; 1.73 over all 40); Hohenberg's flux alone
+    10 % on the first 10 points (1.77 m/s measured; 1.75 over all 40); Hohenberg's flux alone
     (0) is never enough."""
     from dualfuel_ros.studies import analyzer as ar
     k = ar.combustion_loss_calibration(10, 0)

@@ -59,7 +59,7 @@ GAMMA_OFFSET_LIMIT = 0.03
 """|gamma offset| above this is refused as implausible (the correlation's own error is under
 0.01 over 300-2500 K; EGR and fuel vapour in the charge move it by a few thousandths)."""
 
-FIRED_CR_EVERY = 10
+FIRED_CR_EVERY = 20
 """Fired cycles per fired-cycle compression-ratio estimate (its cost is spread over them)."""
 
 FIRED_CR_MEMORY = 10.0

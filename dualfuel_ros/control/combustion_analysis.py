@@ -109,13 +109,13 @@ RW_EXPONENT = 1.33
 HR_WINDOW = (-40.0, 120.0)
 """Crank range of the heat-release integration, CAD aTDC."""
 
-COMBUSTION_LOSS = 1.73
+COMBUSTION_LOSS = 1.75
 """Coefficient of the combustion heat-loss term, m/s: k = COMBUSTION_LOSS / S_p (module
 docstring, item 2). Calibrated once, as a production analyzer's heat-transfer calibration is
 set against a reference measurement: the median over 40 Table 2 points of the coefficient that
 makes the gross release of the engine's noise-free trace give its reference CA50, with the
 motored and the converged fired-cycle estimates
-(``studies.analyzer.combustion_loss_calibration``: 1.73, spread 16 %, which moves CA50
+(``studies.analyzer.combustion_loss_calibration``: 1.75, spread 16 %, which moves CA50
 by under 0.1 CAD; 1.69 through the default sensor). It multiplies the motored-fitted
 Hohenberg flux, so it follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
 

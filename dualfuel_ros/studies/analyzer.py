@@ -96,7 +96,7 @@ def analysed_errors(cycles: dict, spec: PressureSensorSpec, **options) -> np.nda
 
 
 def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
-                                bounds: tuple = (0.0, 10.0), fired: int = 160,
+                                bounds: tuple = (0.0, 10.0), fired: int = 400,
                                 spec: PressureSensorSpec = IDEAL) -> np.ndarray:
     """Return per Table 2 point the combustion heat-loss coefficient (m/s) of its true CA50.
 
