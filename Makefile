@@ -2,11 +2,13 @@
 #   make all    set up .venv and run the main job (writes out/report/)
 #   make test   set up .venv and run the test suite's default tiers (all but slow)
 #   make test TIERS=loop   one tier (unit, loop, graph, slow); TIERS= runs every tier
+#   make test JOBS=0       in one process (JOBS: pytest-xdist workers, default 2)
 #   make test-examples   install the example plug-in (examples/pi_controller) and run its tests
 PYTHON ?= python3.11
 VENV ?= .venv
 OUT ?= out/report
 TIERS ?= not slow
+JOBS ?= 2
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
@@ -28,8 +30,14 @@ $(STAMP): requirements.txt setup.py package.xml dualfuel_ros/control/builtin.py
 report: $(STAMP)
 	$(BIN)/dualfuel report --out $(OUT)
 
+# The tests of TIERS in two passes: all but the serial ones (pytest.ini) on JOBS pytest-xdist
+# workers, tests that share a module's run on one worker; then the serial ones (they measure the
+# wall clock) alone. Status 5 (no test selected in a pass) is not a failure.
+ONLY = $(if $(strip $(TIERS)),($(TIERS)) and )
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "$(TIERS)" test
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup --no-loadscope-reorder \
+		-m "$(ONLY)not serial" test || [ $$? -eq 5 ]
+	$(BIN)/python -m pytest -q -m "$(ONLY)serial" test || [ $$? -eq 5 ]
 
 test-examples: $(STAMP)
 	for ex in $(EXAMPLES); do \

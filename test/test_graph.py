@@ -108,6 +108,7 @@ def test_single_threaded_executor_gives_the_same_trace(tmp_path):
 
 
 @pytest.mark.graph
+@pytest.mark.serial  # paced by the wall clock: not beside another test
 def test_realtime_mode_is_paced_by_the_wall_clock(tmp_path):
     case = load_case(write_case(tmp_path / "rt.yaml", duration=1.0, change_at=0.5, controllers=("feedforward",),
                                 shadow=False))

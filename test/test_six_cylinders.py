@@ -103,6 +103,7 @@ def test_six_cylinder_in_process_and_multi_process_traces_are_identical(tmp_path
 
 
 @pytest.mark.graph
+@pytest.mark.serial  # paced by the wall clock: not beside another test
 def test_six_cylinder_realtime_steps_once_per_firing(tmp_path):
     case = load_case(six(tmp_path / "rt.yaml", duration=1.0, change_at=0.5,
                          controllers=("feedforward",), shadow=False))
