@@ -71,3 +71,14 @@ def test_a_test_sharing_a_module_fixture_joins_its_modules_group(request, shared
 
 def test_a_test_without_a_shared_fixture_has_no_group(request, tmp_path):
     assert shared_fixture_group(request.node) is None
+
+
+def test_every_serial_test_is_in_a_file_make_test_finds_it_in():
+    """make test's serial pass collects only the files that name ``mark.serial`` (grep in the
+    Makefile), so a serial test marked any other way would run in neither pass."""
+    makefile = (ROOT / "Makefile").read_text()
+    assert 'grep -l "mark\\.serial" test/test_*.py' in makefile
+    for item in COLLECTED:
+        if item.get_closest_marker("serial"):
+            assert "mark.serial" in item.path.read_text(), item.nodeid
+            assert item.path.name.startswith("test_") and item.path.parent == ROOT / "test"
