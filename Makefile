@@ -25,6 +25,7 @@ $(STAMP): requirements.txt setup.py package.xml dualfuel_ros/control/builtin.py
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --use-pep517 -e .
 	$(BIN)/python -c "from dualfuel_ros.control.combustion_analysis import warm_kernels; warm_kernels()"
+	$(BIN)/python -c "from dualfuel_ros.engine import kernel; kernel.kernel_info()"  # plant kernel
 	touch $(STAMP)
 
 report: $(STAMP)
