@@ -239,6 +239,25 @@ def calibrate_boxes():
     return CALIBRATIONS
 
 
+BOX_METAVAR = "{table2,operating}"
+"""How ``--box`` shows its choices: the names of :func:`calibrate_boxes` (test_docs checks it),
+written out so that building the parser does not import the calibration study (scipy and the
+plant: about 2.5 s CPU for every ``dualfuel`` command)."""
+
+
+class _LazyChoices:
+    """Choices argparse reads only to check a given value or to list them in an error."""
+
+    def __init__(self, names):
+        self.names = names
+
+    def __iter__(self):
+        return iter(self.names())
+
+    def __contains__(self, value):
+        return value in self.names()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the ``dualfuel`` argument parser, one subcommand per job.
 
@@ -256,7 +275,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "plots (Fig. 4) and the measurement-error study (Table 4).")
     p.add_argument("--data", metavar="CSV", help="your own data (columns: see README); default: "
                    "generate from the virtual engine")
-    p.add_argument("--box", choices=list(calibrate_boxes()), default="table2",
+    p.add_argument("--box", choices=_LazyChoices(calibrate_boxes), metavar=BOX_METAVAR,
+                   default="table2",
                    help="ranges of the generated data set and the shipped file written: table2 = "
                    "the paper's Table 2 with the SOIs that phase our engine at CA50 2-14 CAD "
                    "(config/params/model_calibrated.yaml, the paper's Fig. 4), "

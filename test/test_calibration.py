@@ -47,7 +47,10 @@ def test_jacobian_matches_finite_differences():
 @pytest.mark.parametrize("fit", [cal.fit_levenberg_marquardt, cal.fit_gradient_descent])
 def test_fits_recover_eqn22_data_from_table3_start(fit):
     data = synthetic(TRUE)
-    result = fit(data, PAPER_TABLE3, "soc+ca50")
+    # gradient descent: 8000 of its default 20000 iterations (CA50 SD 3.4 % of the start's, max
+    # errors 0.07 CAD, 10 s -> 4 s CPU; 5000 give 3.8 %, 0.08)
+    kwargs = {"max_iter": 8000} if fit is cal.fit_gradient_descent else {}
+    result = fit(data, PAPER_TABLE3, "soc+ca50", **kwargs)
     err = cal.prediction_errors(data, result.coeffs)
     start = cal.prediction_errors(data, PAPER_TABLE3)
     assert err["ca50_sd"] < 0.05 * start["ca50_sd"]
@@ -101,6 +104,12 @@ def test_calibrate_command_on_a_small_plant_data_set(tmp_path, capsys):
     # the CSV round-trips as a user's data file
     data = cal.read_dataset(tmp_path / "cal" / "calibration_data.csv")
     assert set(cal.DATA_COLUMNS) <= set(data) and len(data["soc_cad"]) == 60
+    # fitting only the written method and objective (compare=False, the shipped-file check
+    # below) gives the same coefficients as the whole comparison
+    alone = calibrate.run(tmp_path / "alone", n_points=60, seed=2, max_iter=400,
+                          params_out=tmp_path / "alone.yaml", compare=False)
+    assert list(alone["methods"]) == ["gradient-descent/ca50", "paper-table3"]
+    assert load_coefficients(tmp_path / "alone.yaml") == coeffs
 
 
 def test_calibrate_reads_a_user_csv_and_reports_bad_rows(tmp_path, capsys):
@@ -126,9 +135,10 @@ def test_calibrate_reads_a_user_csv_and_reports_bad_rows(tmp_path, capsys):
 def test_shipped_calibration_is_what_calibrate_produces(tmp_path, box):
     """Each fitted file of config/params/ (model_operating.yaml, the nodes' default, and
     model_calibrated.yaml, the paper's Table 2 reproduction) must come from the current engine:
-    rerun `dualfuel calibrate --box <name>` after changing the physics."""
+    rerun `dualfuel calibrate --box <name>` after changing the physics. Only the written fit
+    runs (compare=False: the same coefficients, test_calibrate_command_... above)."""
     from dualfuel_ros.resources import config_path
-    calibrate.run(tmp_path / "cal", params_out=tmp_path / "fresh.yaml", box=box)
+    calibrate.run(tmp_path / "cal", params_out=tmp_path / "fresh.yaml", box=box, compare=False)
     fresh = load_coefficients(tmp_path / "fresh.yaml")
     shipped = load_coefficients(config_path("params", calibrate.CALIBRATIONS[box]["file"]))
     for name, value in fresh.as_dict().items():
@@ -152,3 +162,19 @@ def test_calibration_boxes_and_the_nodes_default():
         load_coefficients(config_path("params", file))
     with pytest.raises(ValueError, match="box='nope' must be one of operating, table2|table2, operating"):
         calibrate.run("unused", box="nope")
+
+
+def test_the_parser_lists_every_box_without_importing_the_study():
+    """``--box`` shows every calibration's name, and building the parser (every ``dualfuel``
+    command does) leaves the calibration study, scipy and the plant unimported."""
+    import subprocess
+    import sys
+
+    from dualfuel_ros import cli
+    assert cli.BOX_METAVAR == "{" + ",".join(calibrate.CALIBRATIONS) + "}"
+    code = ("import sys; from dualfuel_ros.cli import build_parser; build_parser(); "
+            "print(sorted(m for m in ('dualfuel_ros.studies.calibration', 'scipy.stats', "
+            "'matplotlib.pyplot') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         timeout=120).stdout
+    assert out.strip() == "[]"

@@ -40,7 +40,10 @@ def sampled_cases(tmp_path):
     cases = [scenario_case(s) for s in scenarios(sweep)]
     import dataclasses
     drive = load_case(config_path("cases", "drive_cycle.yaml"))
-    drive = dataclasses.replace(drive, duration=18.0, changes=tuple(c for c in drive.changes if c.at < 17.0))
+    # the cycle's first three changes (long ramps from 800 rpm, the last one cut by the end),
+    # each 7 s earlier: the same transients in 11 s instead of 18
+    drive = dataclasses.replace(drive, duration=11.0, changes=tuple(
+        dataclasses.replace(c, at=round(c.at - 7.0, 6)) for c in drive.changes if c.at < 17.0))
     six = load_case(config_path("cases", "six_cylinder", "case1.yaml"))
     six = dataclasses.replace(six, duration=1.5, changes=(), seed=3)
     dropout = load_case(config_path("cases", "faults", "sensor_dropout.yaml"))

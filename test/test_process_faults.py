@@ -1,6 +1,7 @@
 """Process faults in --processes mode: a crashed or hung node is detected and named, Ctrl-C and
 SIGTERM end every node and leave a complete, readable bag."""
 
+import contextlib
 import os
 import re
 import signal
@@ -37,6 +38,17 @@ def node_children(parent):
                           capture_output=True, text=True).stdout.split()
 
 
+def kill_run(proc):
+    """End a run the test gave up on, its nodes first: killed alone they would keep a graph
+    running in this worker's domain (it would drive the next test's nodes)."""
+    if proc.poll() is None:
+        for pid in node_children(proc.pid):
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(int(pid), signal.SIGKILL)
+        proc.kill()
+        proc.wait(timeout=30)
+
+
 def recorded_cycles(log) -> int:
     """The latest cycle count of the run's progress line (cycles recorded so far)."""
     counts = re.findall(r"adaptive: cycle (\d+)", log.read_text())
@@ -63,8 +75,7 @@ def test_crashed_or_hung_node_stops_the_run_and_is_named(tmp_path, how, when, ex
         os.kill(child_pid(proc.pid, "dualfuel_ros.nodes.egr_estimator"), how)
         proc.wait(timeout=60)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        kill_run(proc)
     text = log.read_text()
     assert proc.returncode == 2 and expect in text and "Traceback" not in text, text
     assert not node_children(proc.pid)
@@ -81,8 +92,7 @@ def test_interrupted_run_stops_every_node_and_leaves_a_readable_bag(tmp_path, si
         proc.send_signal(sig)
         proc.wait(timeout=60)
     finally:
-        if proc.poll() is None:
-            proc.kill()
+        kill_run(proc)
     text = log.read_text()
     assert proc.returncode == 130 and "interrupted" in text and "Traceback" not in text, text
     for pid in children:

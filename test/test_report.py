@@ -57,6 +57,7 @@ def test_analyzer_section_has_its_figures_and_tables(quick_report):
         assert int(fired) > 30 and int(missing) == 0 and abs(float(mean)) <= 0.15 and float(rms) <= 0.26
     sens = re.findall(r"^\| ([^|]+) \| ([-+.\d]+) \| ([.\d]+) \| ([.\d]+) \| (\d+) \|$", section, re.MULTILINE)
     assert len(sens) == 13
+    assert f"({report.QUICK_SENSITIVITY_POINTS} operating points, no ROS)" in section
     ideal = next(r for r in sens if r[0].startswith("ideal sensor"))
     uncorrected = next(r for r in sens if "not estimated" in r[0])
     assert float(uncorrected[1]) > 0.2  # the TDC error matters, and its estimate removes it

@@ -18,7 +18,6 @@ from dualfuel_ros.control import registry
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.ros.bag import read_bag
 from dualfuel_ros.ros.graph import run_graph
-from dualfuel_ros.sim import figures as plots
 from dualfuel_ros.sim.metrics import cylinder_metrics, run_metrics
 
 PLANT_TOPICS = {"ca50": T.CA50, "ca50_measured": T.CA50_MEASURED, "ca50_ref": T.CA50_REF,
@@ -182,6 +181,7 @@ def _run_case(case, out_dir, processes, realtime, executor, progress, namespace,
                        memory_start=mem_start, memory_end=mem_end,
                        nonfinite_ca50_fired=_nonfinite(tr))
         results["runs"][controller] = metrics
+    from dualfuel_ros.sim import figures as plots  # matplotlib: only once the runs are done
     if case.cylinders > 1:
         fig = plots.cylinder_figure(case, traces, out_dir / f"cylinders_{case.name}.png")
     else:

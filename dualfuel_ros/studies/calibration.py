@@ -216,7 +216,7 @@ FIT_METHODS = {"gradient-descent": cal.fit_gradient_descent,
 
 def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=None,
         method=None, objective=None, max_iter=20000, progress=None, box="table2",
-        engine=DEFAULT_ENGINE) -> dict:
+        engine=DEFAULT_ENGINE, compare=True) -> dict:
     """Calibrate the CA50 model (Eqn 22) on a data set and write the parameter file.
 
     The data set is generated on the virtual engine over the ranges of ``box`` (or read from
@@ -225,7 +225,7 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
     ``out_dir/calibration.md`` beside the data set and the Fig. 4 parity figures.
 
     Both methods are fitted with both objectives (:data:`cal.OBJECTIVES`) for the comparison
-    table; the parameter file (default: the shipped file of calibration ``box``, see
+    table (``compare``); the parameter file (default: the shipped file of calibration ``box``, see
     :data:`CALIBRATIONS`) gets the fit of ``method`` with ``objective`` (default: the box's).
     ``box`` names the ranges of the generated data set, ``engine`` the engine file: the plant
     that generates the data runs it, and the model is fitted with its nominal geometry.
@@ -244,6 +244,10 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
         Iteration limit of gradient descent.
     progress : Progress, optional
         Receives the progress of the data set and the fits.
+    compare : bool
+        Fit every method with every objective for the comparison table (default). False fits
+        only the one written to the parameter file: the same fit of the same data, so the same
+        coefficients (test_calibration's check of the shipped files).
 
     Returns
     -------
@@ -310,7 +314,7 @@ def run(out_dir, data_csv=None, n_points=1054, seed=0, holdout=0.2, params_out=N
         progress.say(f"{n} points: {len(train_idx)} to fit, {len(test_idx)} held out")
     fits, methods = {}, {}
     order = [(objective, method)] + [(o, m) for o in cal.OBJECTIVES for m in FIT_METHODS
-                                      if (o, m) != (objective, method)]
+                                      if compare and (o, m) != (objective, method)]
     for obj, name in order:
         key = f"{name}/{obj}"
         if progress:

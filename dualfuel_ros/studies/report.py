@@ -163,6 +163,11 @@ def egr_settling_time(traces, change, tol=0.01):
     return max(0.0, float(t[min(outside[-1] + 1, len(t) - 1)] - (change.at + change.ramp)))
 
 
+QUICK_SENSITIVITY_POINTS = 12
+"""Operating points of the analyzer's sensitivity table in a ``--quick`` report (the full
+report: :func:`~dualfuel_ros.studies.analyzer.sensitivity`'s default, 40)."""
+
+
 def run(out_dir="out/report", quick=False, progress=None) -> Path:
     """Produce REPORT.md and the figures in ``out_dir``; returns the report's path."""
     out = Path(out_dir)
@@ -209,7 +214,8 @@ def run(out_dir="out/report", quick=False, progress=None) -> Path:
         analyzer_traces[name] = {c: traces_from_bag(Path(r["bag"]))
                                  for c, r in res["runs"].items()}
     say("combustion analyzer: sensitivity over Table 2's range (no ROS)")
-    sensitivity = analyzer_report.sensitivity()
+    sensitivity = analyzer_report.sensitivity(**({"n_points": QUICK_SENSITIVITY_POINTS}
+                                                 if quick else {}))
     say("feedforward with each calibration, combined controller's trade-off (no ROS)")
     calibrations = combined_report.calibration_comparison(
         {name: results[name][0] for name in CASES}, quick)
