@@ -91,9 +91,25 @@ def shared_fixture_group(item) -> str | None:
 def pytest_collection_modifyitems(config, items):
     """Keep the whole collection for test_tiers.py (this hook runs before deselection), group
     the tests that share a run (:func:`shared_fixture_group`) and put the longest first."""
+    loadgroup = getattr(config.option, "loadgroup", False)  # an xdist worker, --dist loadgroup
     for item in items:
         group = shared_fixture_group(item)
         if group:
             item.add_marker(pytest.mark.xdist_group(group))
+            if loadgroup:
+                _name_group(item, group)
     items.sort(key=lambda item: heavy_rank(item.nodeid))
     COLLECTED[:] = list(items)
+
+
+def _name_group(item, group: str) -> None:
+    """Suffix the test's node id with ``@group``, what xdist's scheduler groups by.
+
+    pytest-xdist 3.8 does this itself by assigning ``item._nodeid``, which pytest 9 no longer
+    reads (a node's id is ``item._id``): without this, tests of one group ran on both workers
+    and a shared run (the quick report, 94 s) was made twice.
+    """
+    from _pytest.nodeid import NodeId
+
+    if "@" not in item.nodeid:
+        item._id = NodeId.parse(f"{item.nodeid}@{group}")

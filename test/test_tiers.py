@@ -67,6 +67,8 @@ def shared_run():
 
 def test_a_test_sharing_a_module_fixture_joins_its_modules_group(request, shared_run):
     assert shared_fixture_group(request.node) == "test_tiers"
+    if getattr(request.config.option, "loadgroup", False):  # what xdist's scheduler reads
+        assert request.node.nodeid.endswith("@test_tiers")
 
 
 def test_a_test_without_a_shared_fixture_has_no_group(request, tmp_path):
