@@ -63,7 +63,11 @@ def egr_from_o2(x_o2_amb, x_o2_int, x_o2_exh):
     intake = check_range("x_o2_int", x_o2_int, 0.0, 1.0)
     exh = check_range("x_o2_exh", x_o2_exh, 0.0, 1.0)
     denom = amb - exh
-    if np.any(denom < MIN_O2_DIFFERENCE):
+    # one reading (the estimator's every cycle): a scalar comparison, without np.any's
+    # reduction machinery; the same test and the same quotient
+    short = denom < MIN_O2_DIFFERENCE if type(denom) is np.float64 else \
+        np.any(denom < MIN_O2_DIFFERENCE)
+    if short:
         bad = np.asarray(denom).min()
         raise ValueError(
             f"x_o2_amb - x_o2_exh = {bad:.3g} makes Eqn 69 divide by zero: it must be at least "

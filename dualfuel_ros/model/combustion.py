@@ -39,6 +39,8 @@ array([-8.06, -4.52, -0.39])
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
@@ -73,6 +75,23 @@ def _p_ivc(p_ivc):
 
 def _t_ivc(t_ivc):
     return check_range("t_ivc", t_ivc, 200.0, 800.0, unit="K")
+
+
+def _volume_ratio(soi, geometry: EngineGeometry):
+    """V_IVC / V_SOI of a checked SOI (Eqns 19-20); one SOI's ratio is computed once.
+
+    A controller asks for the ratio at its previous SOI every cycle, and its SOIs are
+    quantised: the ratio of a scalar SOI is kept (:func:`_scalar_volume_ratio`), the same
+    number the expression gives.
+    """
+    if type(soi) is np.float64:
+        return _scalar_volume_ratio(float(soi), geometry)
+    return geometry.volume(geometry.theta_ivc) / geometry.volume(soi)
+
+
+@functools.lru_cache(maxsize=4096)
+def _scalar_volume_ratio(soi: float, geometry: EngineGeometry):
+    return geometry.volume(geometry.theta_ivc) / geometry.volume(np.float64(soi))
 
 
 def p_soi(p_ivc, soi, k_c, geometry: EngineGeometry = TABLE1):
@@ -111,7 +130,7 @@ def p_soi(p_ivc, soi, k_c, geometry: EngineGeometry = TABLE1):
     >>> round(float(p_soi(3.5, -15.0, 1.0546)), 2)
     47.63
     """
-    ratio = geometry.volume(geometry.theta_ivc) / geometry.volume(_soi(soi, geometry))
+    ratio = _volume_ratio(_soi(soi, geometry), geometry)
     return _p_ivc(p_ivc) * ratio ** k_c
 
 
@@ -151,7 +170,7 @@ def t_soi(t_ivc, soi, k_c, geometry: EngineGeometry = TABLE1):
     >>> round(float(t_soi(390.0, -15.0, 1.0546)), 1)
     446.4
     """
-    ratio = geometry.volume(geometry.theta_ivc) / geometry.volume(_soi(soi, geometry))
+    ratio = _volume_ratio(_soi(soi, geometry), geometry)
     return _t_ivc(t_ivc) * ratio ** (k_c - 1.0)
 
 

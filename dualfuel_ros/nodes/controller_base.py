@@ -141,10 +141,11 @@ class SoiControllerNode(Node):
         for k, values in self.cycles.add(topic, value):
             soi, level, message = self.step.step(k, {name: values[t] for name, t in self._names})
             command = float_bytes(soi)
-            traces = [trace.value(self.step) for trace, _ in self.pub_traces]
-            limit = self.step.limit_supervisor.limit if self.pub_limit is not None else None
             if self.pub_cmd is not None:  # the injector's command first: it is on the SOI path
                 self.pub_cmd.publish(command)
+            traces = [trace.value(self.step) for trace, _ in self.pub_traces]
+            limit = self.step.limit_supervisor.limit if self.pub_limit is not None else None
+            if self.pub_cmd is not None:
                 # what no SOI of this cycle needs: after the plant's booking (AfterSoi)
                 AfterSoi.run(lambda k=k, command=command, soi=soi, traces=traces, limit=limit,
                              level=level, message=message:

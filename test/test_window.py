@@ -1,0 +1,20 @@
+"""The SOI-window measurement (dualfuel_ros.bench.window) counts what ran inside each window."""
+
+import pytest
+
+from dualfuel_ros.bench.window import windows
+
+pytestmark = pytest.mark.unit
+
+
+def test_callbacks_are_counted_in_the_window_of_their_own_cylinder():
+    log = [(0.5, 0.6, 0.1, "before"), (1.0, 1.2, 0.2, "estimate"), (1.5, 1.6, 0.05, "soi"),
+           (2.1, 2.2, 0.1, "after"), (3.1, 3.4, 0.3, "estimate")]
+    ivc = [(1.0, 1), (3.0, 2), (3.0, 1)]          # cylinder 1 twice, cylinder 2 never booked
+    booked = [(1.8, 1), (2.5, 2), (3.5, 1)]       # cylinder 2's booking is before its IVC
+    w = windows(log, ivc, booked, skip=0)
+    assert [round(d) for d in w["delays_ms"]] == [800, 500]
+    assert sorted(w["callbacks"]) == ["estimate", "soi"]
+    assert w["callbacks"]["estimate"]["per_window"] == 1.0      # once in each of 2 windows
+    assert w["callbacks"]["soi"]["per_window"] == 0.5
+    assert w["callbacks"]["estimate"]["cpu_us"] == pytest.approx(0.25e6)
