@@ -144,8 +144,9 @@ def _late_publisher(stop_event):
 async def session(port, late_started):
     """Everything a user's client does during the run; returns the client's observations."""
     client = Client(await connect(port))
-    # a slow reader: subscribes to every channel and never reads (its TCP window fills)
-    slow = Client(await connect(port, max_queue=1))
+    # a slow reader: subscribes to every channel and never reads (its TCP window fills); no
+    # keepalive pings of its own (unread, their pongs would close it from its side after 40 s)
+    slow = Client(await connect(port, max_queue=1, ping_interval=None))
     want = {"/engine/ca50", "/control/ca50_ref", "/engine/cylinder_pressure/plot", "/diagnostics"}
     assert await client.pump(lambda: want <= set(client.channels), 90), sorted(client.channels)
     assert "parameters" in client.info["capabilities"]
@@ -340,7 +341,7 @@ def test_dds_reader_only_while_a_client_subscribes():
             assert await first.pump(lambda: len(first.values.get("/engine/ca50", [])) >= 3, 30)
             assert pub.get_subscription_count() == 1
             assert soi.get_subscription_count() == 1  # the trigger of the forwarding
-            stalled = Client(await connect(bridge.port, max_queue=1))
+            stalled = Client(await connect(bridge.port, max_queue=1, ping_interval=None))
             assert await stalled.pump(lambda: "/engine/ca50" in stalled.channels, 30)
             await stalled.subscribe("/engine/ca50")  # and never reads again
             n0 = len(first.values["/engine/ca50"])
