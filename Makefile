@@ -2,11 +2,13 @@
 #   make all    set up .venv and run the main job (writes out/report/)
 #   make test   set up .venv and run the test suite's default tiers (all but slow)
 #   make test TIERS=loop   one tier (unit, loop, graph, slow); TIERS= runs every tier
+#   make test JOBS=0       in one process (JOBS: pytest-xdist workers, default 2)
 #   make test-examples   install the example plug-in (examples/pi_controller) and run its tests
 PYTHON ?= python3.11
 VENV ?= .venv
 OUT ?= out/report
 TIERS ?= not slow
+JOBS ?= 2
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
@@ -23,13 +25,22 @@ $(STAMP): requirements.txt setup.py package.xml dualfuel_ros/control/builtin.py
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --use-pep517 -e .
 	$(BIN)/python -c "from dualfuel_ros.control.combustion_analysis import warm_kernels; warm_kernels()"
+	$(BIN)/python -c "from dualfuel_ros.engine import kernel; kernel.kernel_info()"  # plant kernel
 	touch $(STAMP)
 
 report: $(STAMP)
 	$(BIN)/dualfuel report --out $(OUT)
 
+# The tests of TIERS in two passes: all but the serial ones (pytest.ini) on JOBS pytest-xdist
+# workers, tests that share a module's run on one worker; then the serial ones (they measure the
+# wall clock) alone, collected from the files that mark any. Status 5 (no test selected in a
+# pass) is not a failure.
+ONLY = $(if $(strip $(TIERS)),($(TIERS)) and )
+SERIAL_FILES = $(shell grep -l "mark\.serial" test/test_*.py)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -m "$(TIERS)" test
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup --no-loadscope-reorder \
+		-m "$(ONLY)not serial" test || [ $$? -eq 5 ]
+	$(if $(SERIAL_FILES),$(BIN)/python -m pytest -q -m "$(ONLY)serial" $(SERIAL_FILES) || [ $$? -eq 5 ])
 
 test-examples: $(STAMP)
 	for ex in $(EXAMPLES); do \
