@@ -25,13 +25,15 @@ MANIFOLD_TIME_CONSTANT = 0.15
 class DelayLine:
     """Value of a signal ``delay`` seconds ago, from samples pushed at increasing times.
 
-    Zero-order hold between samples; the initial value before the first sample.
+    Zero-order hold between samples; the initial value before the first sample. A value may be
+    any object (:class:`EgrPath` delays its EGR command and exhaust O2 as one pair: the same
+    delay and sample times).
 
     Parameters
     ----------
     delay : float
         Transport delay, s, >= 0.
-    initial : float
+    initial : float or object
         Value before the first sample.
 
     Examples
@@ -44,8 +46,8 @@ class DelayLine:
 
     def __init__(self, delay: float, initial: float):
         self.delay = float(delay)
-        self._samples: deque[tuple[float, float]] = deque()
-        self._initial = float(initial)
+        self._samples: deque[tuple[float, object]] = deque()
+        self._initial = float(initial) if isinstance(initial, (int, float)) else initial
 
     def push(self, t: float, value: float) -> None:
         """Record a sample.
@@ -54,10 +56,10 @@ class DelayLine:
         ----------
         t : float
             Time of the sample, s, not before the previous one.
-        value : float
+        value : float or object
             The signal's value.
         """
-        self._samples.append((t, float(value)))
+        self._samples.append((t, float(value) if isinstance(value, (int, float)) else value))
 
     def value_at(self, t: float) -> float:
         """Return the signal's value at time ``t - delay``.
@@ -100,8 +102,8 @@ class EgrPath:
     def __init__(self, egr_cmd: float, x_o2_exhaust: float, delay: float = EGR_TRANSPORT_DELAY,
                  time_constant: float = MANIFOLD_TIME_CONSTANT):
         self.time_constant = float(time_constant)
-        self._cmd = DelayLine(delay, egr_cmd)
-        self._exh = DelayLine(delay, x_o2_exhaust)
+        # the EGR command and the exhaust O2 it carries travel the loop together
+        self._line = DelayLine(delay, (float(egr_cmd), float(x_o2_exhaust)))
         self.egr = float(egr_cmd)
         self.x_o2_egr = float(x_o2_exhaust)
         self.x_o2_intake = (1.0 - self.egr) * X_O2_AIR + self.egr * self.x_o2_egr
@@ -121,10 +123,8 @@ class EgrPath:
         x_o2_exhaust : float
             O2 mass fraction of the exhaust leaving the cylinder as of t - dt.
         """
-        self._cmd.push(t - dt, egr_cmd)
-        self._exh.push(t - dt, x_o2_exhaust)
-        egr_in = self._cmd.value_at(t)
-        self.x_o2_egr = self._exh.value_at(t)
+        self._line.push(t - dt, (float(egr_cmd), float(x_o2_exhaust)))
+        egr_in, self.x_o2_egr = self._line.value_at(t)
         x_in = (1.0 - egr_in) * X_O2_AIR + egr_in * self.x_o2_egr
         key = (dt, self.time_constant)
         key_was, a = self._mixing

@@ -243,7 +243,8 @@ class FaultySensor(Sensor):
             if not math.isfinite(true_value):
                 return true_value
             self._state = true_value
-            self._last = value = true_value + self.spec.bias + 0.0
+            # read()'s true_value + bias + 0.0 with the bias an ideal sensor has (0.0 or -0.0)
+            self._last = value = true_value + 0.0
             return value
         value = self.read(true_value, dt)
         for i, f in enumerate(self.faults):
