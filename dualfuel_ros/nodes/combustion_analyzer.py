@@ -69,7 +69,8 @@ class CombustionAnalyzerNode(Node):
     def __init__(self, **kwargs):
         super().__init__("combustion_analyzer", **kwargs)
         method = str_param(self, "method", "gross", "heat release: gross (net + Hohenberg wall "
-                           "heat with the fitted multipliers, gamma(T, lambda)), net "
+                           "heat with the motored-fitted multiplier and the calibrated "
+                           "combustion term, gamma(T, lambda)), net "
                            "(gamma(T, lambda)), rassweiler_withrow or pressure_ratio "
                            "(Sellnau: p / p_motored - 1)", ca.METHODS)
         peg = str_param(self, "peg", "polytropic", "pegging: polytropic (least-squares fit of "
@@ -79,8 +80,9 @@ class CombustionAnalyzerNode(Node):
                                  "until (or instead of) the estimate from motored cycles",
                                  -2.0, 2.0, "CAD")
         estimate_tdc = bool_param(self, "estimate_tdc", True, "estimate the TDC offset, "
-                                  "compression ratio and heat-loss multiplier from the motored "
-                                  "cycles")
+                                  "compression ratio, heat-loss multiplier and gamma offset "
+                                  "from the motored cycles, and the compression ratio from the "
+                                  "fired cycles' compression too")
         tdc_cycles = int_param(self, "tdc_cycles", 2, "motored cycles of the first estimate (it "
                                "is made at the first fired cycle if fewer came)", 1, 100)
         full_scale = float_param(self, "full_scale", ca.FULL_SCALE, "transducer full "
