@@ -6,7 +6,7 @@ set -eu
 OUT=$(realpath -m "$1"); CASE=${2:-config/cases/case1.yaml}
 HERE=$(cd "$(dirname "$0")" && pwd); VIEWER=${VIEWER:-/tmp/foxglove-viewer}
 PORT=${PORT:-18766}; HTTP_PORT=${HTTP_PORT:-18000}
-mkdir -p "$VIEWER/www" && cd "$VIEWER/www"
+mkdir -p "$(dirname "$OUT")" "$VIEWER/www" && cd "$VIEWER/www"
 cp "$HERE/index.html" "$HERE/main.js" . && cp "$HERE/shot.js" "$VIEWER/" && cp "$HERE/../../config/foxglove/dualfuel.json" .
 ln -sfn "$VIEWER/node_modules/@foxglove/studio-base/assets" assets
 cp "$VIEWER/node_modules/react/umd/react.production.min.js" \
@@ -16,13 +16,19 @@ python3 -m http.server "$HTTP_PORT" --bind 127.0.0.1 --directory "$VIEWER/www" >
 HTTP=$!
 .venv/bin/dualfuel live --port "$PORT" > "$VIEWER/live.log" 2>&1 &
 LIVE=$!
-until grep -q "serving ws://" "$VIEWER/live.log"; do sleep 0.5; done
+until grep -q "serving ws://" "$VIEWER/live.log"; do
+  kill -0 $LIVE 2>/dev/null || { echo "dualfuel live ended: $VIEWER/live.log" >&2; kill $HTTP; exit 1; }
+  sleep 0.5
+done
 rm -f "$OUT.ready"
 (cd "$VIEWER" && node "$VIEWER/shot.js" \
   "http://127.0.0.1:$HTTP_PORT/index.html?ds=foxglove-websocket&ds.url=ws://127.0.0.1:$PORT" \
   "$OUT" 200 > "$VIEWER/shot.log" 2>&1) &
 SHOT=$!
-until [ -f "$OUT.ready" ]; do sleep 1; done   # the viewer is up and connected
+until [ -f "$OUT.ready" ]; do   # the viewer is up and connected
+  kill -0 $SHOT 2>/dev/null || { echo "the viewer ended: $VIEWER/shot.log" >&2; kill $HTTP; kill -INT $LIVE; exit 1; }
+  sleep 1
+done
 : > "$VIEWER/run.log"
 .venv/bin/python "$HERE/setparam.py" "$PORT" 1.0 120 "$VIEWER/run.log" > "$VIEWER/setparam.log" 2>&1 &
 .venv/bin/dualfuel run "$CASE" --realtime --out "$VIEWER/run" > "$VIEWER/run.log" 2>&1

@@ -6,17 +6,21 @@ line in RUN_LOG reaches AFTER_CYCLES, then sends ``setParameters`` and prints th
 
 import asyncio
 import json
+import re
 import sys
 
 import websockets
+
+# The run's progress line, "<case> <controller>: cycle <n>" (ros/run.py), and nothing else: a
+# plant warning such as "cycle 2: beyond the engine's limits" must not match.
+PROGRESS = re.compile(r"^\S+ \S+: cycle (\d+)(?: \(|$)", re.MULTILINE)
 
 
 async def main(port, value, after_cycles, log):
     """Wait for the cycle, write the value, print the server's parameterValues answer."""
     while True:
         text = open(log).read().replace("\r", "\n")
-        cycles = [int(line.split(": cycle ")[1].split()[0]) for line in text.splitlines()
-                  if ": cycle " in line]
+        cycles = [int(m.group(1)) for m in PROGRESS.finditer(text)]
         if cycles and cycles[-1] >= after_cycles:
             break
         await asyncio.sleep(0.5)
