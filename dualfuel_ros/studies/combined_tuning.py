@@ -79,27 +79,26 @@ def _late(tr: dict) -> np.ndarray:
     return (tr["ca50"] - tr["ca50_ref"])[ok]
 
 
+def _verdicts(case, decay):
+    """Run ``case`` with the combined law: (index, metrics, target verdict) per condition."""
+    tr = _run(case, "combined", decay)
+    m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"], np.isfinite(tr["ca50"]),
+                    case)
+    return [(i, cond, cr.condition_targets(i, cond, case, tr))
+            for i, cond in enumerate(m["conditions"])]
+
+
 def _job(job):
     kind, name, decay, seed = job
     if kind == "unseen_default":
-        case = _case(name, {}, seed=seed)
-        tr = _run(case, "combined", decay)
-        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
-                        np.isfinite(tr["ca50"]), case)
-        cells = []
-        for i, cond in enumerate(m["conditions"]):
-            v = cr.condition_targets(i, cond, case, tr)
-            cells.append((v["met"], cond["overshoot"], v["after"]))
+        cells = [(v["met"], cond["overshoot"], v["after"])
+                 for _, cond, v in _verdicts(_case(name, {}, seed=seed), decay)]
         return kind, (name, seed), cells
     if kind == "targets":
         variant, seed = seed if isinstance(seed, tuple) else (seed, 0)
         case = _case(name, SENSOR_VARIANTS.get(variant), seed=seed) if variant else _case(name)
-        tr = _run(case, "combined", decay)
-        m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"],
-                        np.isfinite(tr["ca50"]), case)
         misses = []
-        for i, cond in enumerate(m["conditions"]):
-            v = cr.condition_targets(i, cond, case, tr)
+        for i, cond, v in _verdicts(case, decay):
             if not v["met"]:
                 sse = cond["steady_state_error"]
                 label = name if variant is None else f"{name} ({variant} sensors, seed {seed})"
