@@ -95,9 +95,12 @@ docs/controllers.md, "How the combined law's defaults were chosen".
 
 Input lag. The EGR estimate comes from three O2 sensors with a nominal 0.1-s response
 (:data:`NOMINAL_INPUT_LAG`): in a large, fast move of a noisy (production-sensor) estimate the
-conditioner undoes that lag (:class:`InputConditioner`), and the filter takes no measurement
-from a cycle whose estimate still moved beyond its noise band (its CA50 error is the
-compensation's amplified noise, not model error). ``lag_compensation`` = False: as without.
+conditioner undoes that lag (:class:`InputConditioner`), and after the move it smooths the
+estimate along the lag's prediction. The filter takes no measurement from a cycle whose
+estimate still moved beyond its noise band (its CA50 error is the compensation's amplified
+noise, not model error), and its first measurement after such cycles learns no drift rate
+(:meth:`ModelErrorFilter.hold` first: one error, taken with a gain of about 1 after the
+motion, says nothing about a rate). ``lag_compensation`` = False: as without.
 
 The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
 and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,
@@ -526,10 +529,21 @@ class InputConditioner:
     bounded to ``bounds``, and the excess is scaled by 1 / a (the input's motion, not the
     reading's). It applies only in a motion episode, so that noise is not amplified: the episode
     begins with a move beyond :attr:`EPISODE` noise bands and lasts while the readings keep
-    moving the same way (the lagged settling after a step), each reading taken as it is; at the
-    first reading that turns back, smoothing resumes. And only while the input's changes show
-    its nominal noise (:attr:`NoiseScale.nominal`): an exact sensor is a laboratory one, with no
-    lag to undo, and is passed as it is (bit for bit as without a lag).
+    moving the same way by more than :attr:`CONTINUE` noise SDs (the lagged settling after a
+    step), each reading taken as it is. And only while the input's changes show its nominal
+    noise (:attr:`NoiseScale.nominal`): an exact sensor is a laboratory one, with no lag to
+    undo, and is passed as it is (bit for bit as without a lag).
+
+    After the episode the sensor still lags the restored input x^ (``compensated``), so the
+    smoothing compares each reading with the reading the lag predicts from the sensor's state s
+    and x^, instead of with s:
+
+        y^(k) = s(k-1) + a (x^(k-1) - s(k-1)),   nu = x(k) - y^(k),
+        s(k) = y^(k) + gain nu,   x^(k) = x^(k-1) + gain nu       (|nu| within the band),
+
+    so x^ carries on from the episode's last restored value while the reading settles onto it,
+    instead of falling back to the still-lagging reading (0.01-0.02 of EGR, 0.1-0.2 CAD through
+    Eqn 71, for about 4 cycles after a large EGR step). Once s = x^ this is the smoothing above.
     """
 
     def __init__(self, gain: float = 0.2, gate: float = 4.0, window: int = 40,
@@ -549,6 +563,11 @@ class InputConditioner:
     """A lag-compensated motion episode begins with a move beyond this many noise bands (twice
     the band: a noise reading just beyond the band is not amplified by 1 / a)."""
 
+    CONTINUE = math.sqrt(2.0)
+    """An episode goes on while each reading moves on the same way by more than this many noise
+    SDs: sqrt(2) sigma is the SD of a change of white noise, so a smaller move is no evidence of
+    the input still moving, and inverting the lag on it would amplify noise by 1 / a."""
+
     def share(self, dt: float) -> float:
         """Return the lag's share a = 1 - exp(-dt / tau) of a dt-s cycle (1: nothing to undo)."""
         if self.lag <= 0.0 or not dt > 0.0 or not self.scale.nominal:
@@ -558,15 +577,23 @@ class InputConditioner:
     def _look(self, x: float, dt: float):
         """(smoothed value, compensated value, excess, episode) for the reading ``x``."""
         nu = x - self.value
-        band = self.gate * self.scale.sd
-        excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
+        sd = self.scale.sd
+        band = self.gate * sd
         a = self.share(dt)
-        if a < 1.0 and (abs(nu) > self.EPISODE * band or self._episode * nu > 0.0):
+        if a < 1.0 and (abs(nu) > self.EPISODE * band
+                        or self._episode * nu > self.CONTINUE * sd):
+            excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
             episode = self._episode if self._episode * nu > 0.0 else (1 if nu > 0.0 else -1)
             lo, hi = self.bounds
             return x, min(hi, max(lo, self.value + nu / a)), excess / a, episode
+        lagged = a < 1.0 and math.isfinite(self.compensated)
+        if lagged:  # the reading the lag predicts from the sensor's state and the input
+            nu = x - (self.value + a * (self.compensated - self.value))
+        excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
         if abs(nu) > self.gate * self.scale.observed_sd:
-            return x, x, excess, 0
+            return x, (self.compensated + nu if lagged else x), excess, 0
+        if lagged:
+            return x - (1.0 - self.gain) * nu, self.compensated + self.gain * nu, excess, 0
         smoothed = self.value + self.gain * nu
         return smoothed, smoothed, excess, 0
 
@@ -730,6 +757,7 @@ class CombinedController:
         self.map = ModelErrorMap(st.map_rate, st.map_limit, st.map_freeze)
         self._map_point = None  # (speed, egr) of the last command
         self._moving = False  # the last command was made in a motion episode of a lagged input
+        self._skipped = False  # measurement updates were left out for such commands
 
     @property
     def offset(self) -> float:
@@ -829,7 +857,11 @@ class CombinedController:
             self._warmup -= 1
             return False
         if self._moving:  # a lagged input was still moving: see :data:`NOMINAL_INPUT_LAG`
+            self._skipped = True
             return False
+        if self._skipped:  # the first update after them: the rate is not learned from it
+            self.filter.hold()
+            self._skipped = False
         gain = self.filter.update(float(y) - (u + h + self.offset))
         if 0.0 < gain <= self.filter.settings.map_gain and self._map_point is not None:
             self.filter.offset -= self.map.learn(*self._map_point, self.filter.offset)
