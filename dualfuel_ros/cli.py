@@ -127,6 +127,11 @@ def _cmd_bench(args) -> int:
         print(benchmark.plant_table(results))
         print(f"saved {args.out} ({progress.elapsed():.0f} s)")
         return 0
+    if args.only == "analyzer":
+        results = benchmark.run_analyzer(args.out, quick=args.quick, progress=progress)
+        print(benchmark.analyzer_table(results))
+        print(f"saved {args.out} ({progress.elapsed():.0f} s)")
+        return 0
     if args.only == "live":
         results = benchmark.run_live(args.out, args.realtime_cycles or (250 if args.quick
                                                                         else 500),
@@ -399,12 +404,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="cycles of the real-time measurement (default 10000; --quick 250)")
     p.add_argument("--out", default="out/bench/bench.json",
                    help="JSON file (default out/bench/bench.json)")
-    p.add_argument("--only", choices=["live", "plant"], default=None,
+    p.add_argument("--only", choices=["analyzer", "live", "plant"], default=None,
                    help="live: only the real-time SOI delays without and with --live and a "
                    "subscribed Foxglove client (3 rounds of 5 arrangements and 2 runs with "
                    "--processes, 500 cycles each, --quick 250, or --realtime-cycles); plant: "
                    "only the plant's figures (cycles/s, kernel alone, operation-count floor, "
-                   "plant / kernel alone and the cycle's parts)")
+                   "plant / kernel alone and the cycle's parts); analyzer: only the combustion "
+                   "analyzer's (compiled and numpy reference in alternation, and the plant's "
+                   "cycle for the ratio)")
     p.set_defaults(func=_cmd_bench)
 
     p = sub.add_parser("echo", help="print a topic's messages as YAML (like ros2 topic echo)")

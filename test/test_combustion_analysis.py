@@ -362,7 +362,9 @@ def test_case_keys_of_the_pressure_sensor_and_the_ca50_source(tmp_path):
 
 def test_compiled_analysis_equals_the_numpy_reference():
     """control/analysis_kernel.py (numba) against the numpy code it replaces: two operating
-    points, motored then fired cycles, with the same AnalyzerStep in each process."""
+    points, motored then fired cycles, gross and net release, polytropic and manifold pegging,
+    with the same AnalyzerStep in each process; the burned-fraction and release curves, and
+    the fired-cycle compression ratio of each fired cycle."""
     import json
     import os
     import subprocess
@@ -375,15 +377,22 @@ def test_compiled_analysis_equals_the_numpy_reference():
         "out = [ca.warm_kernels()]\n"
         "for speed, p_im, egr, soi in ((1200, 2.9, 0.0, -15.0), (1500, 4.3, 0.4, -12.0)):\n"
         "    engine = Engine(Demand(speed=speed, p_im=p_im, egr=egr), EngineConfig(seed=3))\n"
-        "    for method in ('gross', 'net'):\n"
-        "        step = AnalyzerStep(method=method)\n"
+        "    for method, peg in (('gross', 'polytropic'), ('net', 'polytropic'),\n"
+        "                        ('gross', 'manifold')):\n"
+        "        step = AnalyzerStep(method=method, peg=peg)\n"
         "        for k in range(5):\n"
         "            i, o = engine.run_cycle(soi)\n"
         "            r = step.step(k, engine.pressure_sensor.label, o.pressure_measured, i.p_ivc,\n"
         "                          i.t_ivc, i.speed, i.phi_di, i.phi_ng).result\n"
+        "            cr = ca.fired_compression_ratio(o.pressure_measured, step.grid, i.p_ivc,\n"
+        "                                            i.t_ivc, i.speed, step.heat_scale,\n"
+        "                                            r.offset,\n"
+        "                                            r.ca10 - 5.0 if r.valid else -10.0)\n"
+        "            curves = [float(r.burned_fraction @ r.theta), float(r.heat_release.sum())]\n"
         "            out.append([r.ca10, r.ca50, r.ca90, r.imep, r.p_max, r.dp_max, r.offset,\n"
-        "                        r.polytropic_index, r.ringing_intensity,\n"
-        "                        step.compression_ratio, step.gamma_offset])\n"
+        "                        r.polytropic_index, r.ringing_intensity, r.q_total,\n"
+        "                        step.compression_ratio, step.gamma_offset, cr,\n"
+        "                        *(curves if r.valid else [0.0, 0.0])])\n"
         "print(json.dumps(out))\n")
     runs = {}
     for kernel in ("numba", "numpy"):
@@ -393,6 +402,7 @@ def test_compiled_analysis_equals_the_numpy_reference():
         runs[kernel] = json.loads(proc.stdout.splitlines()[-1])
     assert runs["numba"][0] is True and runs["numpy"][0] is False  # which one ran
     a, b = (np.array(runs[k][1:], dtype=float) for k in ("numba", "numpy"))
-    fired = np.r_[2:10, 12:20]  # each engine's first two cycles are motored
-    assert a.shape == (20, 11) and np.all(np.isfinite(a[fired, :4]))
-    assert np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True), np.nanmax(np.abs(a - b), axis=0)
+    fired = np.r_[2:15, 17:30]  # each engine's first two cycles are motored
+    assert a.shape == (30, 15) and np.all(np.isfinite(a[fired][:, [0, 1, 2, 3, 12]]))
+    assert np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True), np.nanmax(
+        np.abs(a - b) / np.maximum(np.abs(b), 1e-9), axis=0)

@@ -738,6 +738,63 @@ def run_plant(out_path, quick: bool = False, progress=None) -> dict:
     return results
 
 
+def run_analyzer(out_path, quick: bool = False, progress=None) -> dict:
+    """Measure only the combustion analyzer's figures of :func:`run` (``--only analyzer``).
+
+    The plant one cycle at a time (the ratio's denominator), then the compiled analyzer and its
+    numpy reference in alternation (best of 3 rounds each, so that a change of the machine's
+    load falls on both), with the load average; saved as JSON with :func:`run`'s keys.
+    """
+    say = progress.say if progress else (lambda text: None)
+    results = {"machine": f"{platform.machine()}, {platform.python_implementation()} "
+                          f"{platform.python_version()}, {os.cpu_count()} cores", "quick": quick,
+               "load_average": " ".join(f"{x:.1f}" for x in os.getloadavg())}
+    say(f"plant, one cycle at a time, {kernel.kernel_name()} kernel (best of 3)")
+    results["plant_single"] = best_of(lambda: plant_single(300 if quick else 2000))
+    say("combustion analyzer, compiled and numpy reference in alternation (best of 3 each)")
+    compiled, reference = [], []
+    for _ in range(3):
+        compiled.append(analyzer_us_per_cycle(500 if quick else 5000))
+        reference.append(analyzer_reference_us_per_cycle(500 if quick else 2000))
+    results["analyzer_us_per_cycle"] = min(compiled)
+    results["analyzer_reference_us_per_cycle"] = min(reference)
+    results["analyzer_plant_ratio"] = results["analyzer_us_per_cycle"] * results[
+        "plant_single"] / 1e6
+    results["load_average_after"] = " ".join(f"{x:.1f}" for x in os.getloadavg())
+    Path(out_path).parent.mkdir(parents=True, exist_ok=True)
+    Path(out_path).write_text(json.dumps(results, indent=2))
+    return results
+
+
+def analyzer_rows(r: dict) -> list[tuple]:
+    """Rows of :func:`table` for the combustion analyzer (issue 20: <= 150 us per cycle)."""
+    if "analyzer_us_per_cycle" not in r:
+        return []
+    us = r["analyzer_us_per_cycle"]
+    rows = [("combustion analyzer, us per cycle", f"{us:.0f}",
+             f"<= {TARGETS['analyzer_us_per_cycle']:.0f}",
+             "met" if us <= TARGETS["analyzer_us_per_cycle"] else
+             f"missed: {TARGETS['analyzer_us_per_cycle'] / us:.2f} of target")]
+    plant_us = 1e6 / r["plant_single"]
+    rows.append(("combustion analyzer / plant's cycle (one cylinder)",
+                 f"{us / plant_us:.2f}", "-", f"plant {plant_us:.0f} us per cycle"))
+    if "analyzer_reference_us_per_cycle" in r:
+        ref = r["analyzer_reference_us_per_cycle"]
+        rows.append(("combustion analyzer, numpy reference, us per cycle", f"{ref:.0f}", "-",
+                     f"compiled {ref / us:.2f}x faster"))
+    return rows
+
+
+def analyzer_table(r: dict) -> str:
+    """Render ``dualfuel bench --only analyzer`` (:func:`run_analyzer`) as a table."""
+    rows = [("quantity", "measured", "target", "verdict"), *analyzer_rows(r)]
+    widths = [max(len(row[i]) for row in rows) for i in range(4)]
+    lines = [" | ".join(c.ljust(w) for c, w in zip(row, widths)) for row in rows]
+    lines.insert(1, "-+-".join("-" * w for w in widths))
+    return "\n".join(lines + ["", f"load average {r['load_average']} (before), "
+                              f"{r['load_average_after']} (after)"])
+
+
 def plant_rows(r: dict) -> list[tuple]:
     """Rows of :func:`table` for the plant's two ratios (issue 24 item 1).
 
@@ -924,18 +981,7 @@ def table(r: dict) -> str:
     rows += plant_rows(r)
     rows.append(("plant, cycles/s, 256 operating points per call",
                  f"{r['plant_vectorised_256']:.0f}", "-", "-"))
-    if "analyzer_us_per_cycle" in r:
-        us = r["analyzer_us_per_cycle"]
-        rows.append(("combustion analyzer, us per cycle", f"{us:.0f}",
-                     f"<= {TARGETS['analyzer_us_per_cycle']:.0f}",
-                     verdict(us, TARGETS["analyzer_us_per_cycle"], higher=False)))
-        plant_us = 1e6 / r["plant_single"]
-        rows.append(("combustion analyzer / plant's cycle (one cylinder)",
-                     f"{us / plant_us:.2f}", "-", f"plant {plant_us:.0f} us per cycle"))
-        if "analyzer_reference_us_per_cycle" in r:
-            ref = r["analyzer_reference_us_per_cycle"]
-            rows.append(("combustion analyzer, numpy reference, us per cycle", f"{ref:.0f}", "-",
-                         f"compiled {ref / us:.2f}x faster"))
+    rows += analyzer_rows(r)
     rows.append(("closed loop without ROS, cycles/s", f"{base:.0f}", "-", "ratio 1.00"))
     sw = r.get("sweep_scaling")
     if sw:

@@ -11,7 +11,12 @@ passes over about 1200 samples instead of some hundred small numpy calls:
   (:func:`~combustion_analysis.smooth_window`);
 - :func:`release`: the gross (or net) apparent heat release with Hohenberg's wall heat and its
   combustion term, gamma's composition from the first pass, then the normalised burned
-  fraction (``analyse_cycle``'s passes).
+  fraction (``analyse_cycle``'s passes);
+- :func:`analyse`: one whole fired or motored cycle of ``analyse_cycle`` (checks, pegging,
+  filter, peaks, release, burn angles, ringing) in one call, on the grid's precomputed tables
+  and work space (no allocation, one dispatch instead of some dozen Python calls);
+- :func:`fired_cr`: ``fired_compression_ratio``'s one Gauss-Newton step on the clearance
+  volume.
 
 The results equal the numpy reference's to rounding (test/test_combustion_analysis.py checks
 CA50 to 1e-9 CAD). numba compiles on first use and caches on disk (``cache=True``); if numba
@@ -32,37 +37,38 @@ KERNEL_ENV = "DUALFUEL_ANALYZER_KERNEL"
 
 
 def peg_fit(p, comp_start, peg_len, comp_ratio, comp_dlv, t_est, a2, a1, a0, gamma_offset,
-            r_gas, span, log_v_ratio, p_mot):
+            r_gas, span, log_v_ratio, p_mot, tmp):
     """Pegging fit on the compression, as ``fit_polytropic``; fills ``p_mot`` (K F), bar.
 
-    F is the product of each step's exp(x) (a Taylor series, no exp call), the reference's
-    exp of the cumulative sum to about 1e-12.
+    F is the running product of each step's exp(x) (a Taylor series, no exp call), the
+    reference's exp of the cumulative sum to about 1e-12. ``tmp`` is a work row (at least
+    ``comp_ratio.size``). The loops without a carried dependence come first (the compiler
+    vectorises them); the running product alone is sequential.
 
     Returns (offset bar, K bar, polytropic index).
     """
     m = comp_ratio.size
-    f = 1.0
-    t = t_est * comp_ratio[0]
-    n_prev = 1.0 + r_gas / ((a2 * t + a1) * t + a0 - r_gas) + gamma_offset
-    sx = sy = sxx = sxy = 0.0
+    for i in range(m):  # the polytropic index 1 + gamma(T) - 1 along T = T_est (V_IVC / V)^0.35
+        t = t_est * comp_ratio[i]
+        tmp[i] = 1.0 + r_gas / ((a2 * t + a1) * t + a0 - r_gas) + gamma_offset
     p_mot[0] = 1.0
-    for i in range(m):
-        if i > 0:
-            t = t_est * comp_ratio[i]
-            n_i = 1.0 + r_gas / ((a2 * t + a1) * t + a0 - r_gas) + gamma_offset
-            # F_i = F_(i-1) exp(x): exp of the small step x by its Taylor series to x^5
-            # (|x| < 0.03 on encoder steps up to 1 CAD: relative error under 1e-12 a step)
-            x = -0.5 * (n_i + n_prev) * comp_dlv[i - 1]
-            f *= 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x / 120.0))))
-            n_prev = n_i
-            p_mot[i] = f
-        if i < peg_len:
-            x = p_mot[i]
-            y = p[comp_start + i]
-            sx += x
-            sy += y
-            sxx += x * x
-            sxy += x * y
+    for i in range(1, m):
+        # exp(x) of the step x = -n d ln V by its Taylor series to x^5 (|x| < 0.03 on encoder
+        # steps up to 1 CAD: relative error under 1e-12 a step)
+        x = -0.5 * (tmp[i] + tmp[i - 1]) * comp_dlv[i - 1]
+        p_mot[i] = 1.0 + x * (1.0 + x * (0.5 + x * (1.0 / 6.0 + x * (1.0 / 24.0 + x / 120.0))))
+    f = 1.0
+    for i in range(1, m):
+        f *= p_mot[i]
+        p_mot[i] = f
+    sx = sy = sxx = sxy = 0.0
+    for i in range(peg_len):
+        x = p_mot[i]
+        y = p[comp_start + i]
+        sx += x
+        sy += y
+        sxx += x * x
+        sxy += x * y
     k = (peg_len * sxy - sx * sy) / (peg_len * sxx - sx * sx)
     off = (sy - k * sx) / peg_len
     for i in range(m):
@@ -90,54 +96,80 @@ def smooth(p, start, stop, width, offset, out):
 
 
 def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass_r, lam, keep,
-            cp_air, cp_products, r_gas, t_wall, gamma_offset, gross, q, xb, pm04, hohenberg_v):
+            model, gamma_offset, gross, q, xb, hohenberg_v, ws):
     """Apparent heat release and burned fraction of a pegged, filtered trace (``analyse_cycle``).
 
     ``heat_factor`` is heat_scale (S_p + 1.4)^0.8 / N, ``k_comb`` the combustion term's k and
     ``inv_p_ref`` 1 / MAP (``combustion_rise``); ``gross`` False gives the net release (one
-    pass). Fills ``q`` (cumulative release, J) and ``xb`` (burned fraction on ``keep``
-    samples). Returns (start index, end index, total release J). ``pm04`` is the mid-step
-    pressure to the power 0.4 (numpy's vectorised exp and log are faster than these loops')
-    and ``hohenberg_v`` the grid's Hohenberg factor times (V_m 1e5)^-0.4: Hohenberg's
-    p^0.8 T^-0.4 through the ideal gas, T = p V / (m R), is p^0.4 (V / (m R))^-0.4.
+    pass). ``model`` holds the analysis' constants (``combustion_analysis._MODEL``: c_p of air
+    and of the products, R, the wall temperature). Fills ``q`` (cumulative release, J) and
+    ``xb`` (burned fraction on ``keep`` samples); ``ws`` is a work space of 8 rows of at least
+    ``p.size`` (no allocation). Returns (start index, end index, total release J).
+    ``hohenberg_v`` is the grid's Hohenberg factor times (V_m 1e5)^-0.4: Hohenberg's
+    p^0.8 T^-0.4 through the ideal gas, T = p V / (m R), is p^0.4 (V / (m R))^-0.4; p^0.4 is
+    the running product of :func:`pow04_step`.
+
+    The loops without a carried dependence (divisions, square roots) are separate from the
+    sequential ones (running sums and products), so that the compiler vectorises them.
     """
     mr04 = mass_r ** 0.4
+    inv_mr = 1.0 / mass_r
     n = p.size - 1
-    a2, a1, a0 = cp_air[0], cp_air[1], cp_air[2]
-    d2, d1, d0 = cp_products[0] - a2, cp_products[1] - a1, cp_products[2] - a0
-    t = np.empty(n)
-    work = np.empty(n)
-    base = np.empty(n)
-    f = np.zeros(n)
+    a2, a1, a0 = model[0], model[1], model[2]
+    d2, d1, d0 = model[3] - a2, model[4] - a1, model[5] - a0
+    r_gas, t_wall = model[6], model[7]
+    t = ws[0, :n]
+    work = ws[1, :n]
+    base = ws[2, :n]
+    f = ws[3, :n]
+    mid = ws[4, :n]
+    rise = ws[5, :n]
+    step04 = ws[6, :n]
+    dq = ws[7, :n]
     for i in range(n):
         pm = (p[i + 1] + p[i]) * 0.5
-        ti = pm * vm5[i] * (1.0 / mass_r)
-        t[i] = ti
+        mid[i] = pm
+        t[i] = pm * vm5[i] * inv_mr
         pdv = pm * dv5[i]
         work[i] = pdv + vm5[i] * (p[i + 1] - p[i])
-        if gross:
-            if pm > 1e-3 and ti > 50.0:
-                wall = pm04[i] * hohenberg_v[i] * mr04 * heat_factor * (ti - t_wall)
-            else:  # the reference's bounds on p and T
-                pw = max(pm, 1e-3)
-                tw = max(ti, 50.0)
+        base[i] = pdv
+        f[i] = 0.0
+    if gross:
+        for i in range(n):
+            mot = (pm_mot[i + 1] + pm_mot[i]) * 0.5
+            rise[i] = max(mid[i] - mot, 0.0) / math.sqrt(mot * inv_p_ref) * inv_p_ref
+        step04[0] = math.nan
+        for i in range(1, n):
+            step04[i] = pow04_step(mid[i], mid[i - 1])
+        y = math.nan  # mid^0.4, a running product where the steps are small
+        for i in range(n):
+            s = step04[i]
+            y = y * s if s == s and y == y else math.exp(0.4 * math.log(mid[i]))
+            step04[i] = y
+        c = mr04 * heat_factor
+        for i in range(n):
+            wall = step04[i] * hohenberg_v[i] * c * (t[i] - t_wall)
+            base[i] += wall * (1.0 + k_comb * rise[i])
+        for i in range(n):
+            if not (mid[i] > 1e-3 and t[i] > 50.0):  # the reference's bounds on p and T
+                pw = max(mid[i], 1e-3)
+                tw = max(t[i], 50.0)
                 wall = math.exp(0.8 * math.log(pw) - 0.4 * math.log(tw)) * hohenberg[i] \
                     * heat_factor * (tw - t_wall)
-            mot = (pm_mot[i + 1] + pm_mot[i]) * 0.5
-            rise = max(pm - mot, 0.0) / math.sqrt(mot * inv_p_ref) * inv_p_ref
-            base[i] = pdv + wall * (1.0 + k_comb * rise)
-        else:
-            base[i] = pdv
+                base[i] = mid[i] * dv5[i] + wall * (1.0 + k_comb * rise[i])
     passes = 2 if gross else 1
     j0 = j_end = 0
     total = 0.0
     for _ in range(passes):
+        for i in range(n):
+            ti = t[i]
+            # work / (gamma - 1), gamma - 1 = R / (c_p - R) + offset: one division
+            cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0) - r_gas
+            dq[i] = work[i] * cp / (r_gas + gamma_offset * cp) + base[i]
         q[0] = 0.0
         acc = 0.0
         for i in range(n):
-            ti = t[i]
-            cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0)
-            acc += work[i] / (r_gas / (cp - r_gas) + gamma_offset) + base[i]
+            acc += dq[i]
             q[i + 1] = acc
         j_end = 0
         for i in range(keep):
@@ -148,18 +180,40 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass
             if q[i] < q[j0]:
                 j0 = i
         total = q[j_end] - q[j0]
-        inv = 1.0 / total if total > 0.0 else 0.0
-        for i in range(keep):
-            if i < j0 or total <= 0.0:
+        if total > 0.0:
+            inv = 1.0 / total
+            for i in range(j0):
                 xb[i] = 0.0
-            else:
+            for i in range(j0, j_end):
                 xb[i] = (q[i] - q[j0]) * inv
-            if i >= j_end:
-                xb[i] = 1.0
-        for i in range(n):
-            fi = 0.5 * (xb[i + 1] + xb[i]) if i < keep - 1 else 1.0
-            f[i] = min(fi * (1.0 / lam), 1.0)
+        else:
+            for i in range(j_end):
+                xb[i] = 0.0
+        for i in range(j_end, keep):
+            xb[i] = 1.0
+        inv_lam = 1.0 / lam
+        for i in range(keep - 1):
+            f[i] = min(0.5 * (xb[i + 1] + xb[i]) * inv_lam, 1.0)
+        for i in range(keep - 1, n):
+            f[i] = min(inv_lam, 1.0)
     return j0, j_end, total
+
+
+def pow04_step(x, x_prev):
+    """Return (x / x_prev)^0.4 for x within 4 % of x_prev > 0, else NaN (no pow call).
+
+    r^0.4 = exp(u), u = 0.4 ln r, ln r = 2 atanh(z), z = (x - x_prev) / (x + x_prev),
+    |z| < 0.02, |u| < 0.016, by their series to z^9 and u^6 (relative error under 1e-16 a step;
+    consecutive mid-step pressures of a filtered trace; their running product drifts by about
+    1e-13 over a cycle).
+    """
+    z = (x - x_prev) / (x + x_prev)
+    z2 = z * z
+    u = 0.8 * z * (1.0 + z2 * (1.0 / 3.0 + z2 * (0.2 + z2 * (1.0 / 7.0 + z2 * (1.0 / 9.0)))))
+    r = 1.0 + u * (1.0 + u * (0.5 + u * (1.0 / 6.0 + u * (
+        1.0 / 24.0 + u * (1.0 / 120.0 + u * (1.0 / 720.0))))))
+    ok = (x_prev > 0.0) & (z > -0.02) & (z < 0.02)  # no branch: the loop vectorises
+    return r if ok else math.nan
 
 
 def trace_stats(p, trapezoid):
@@ -201,18 +255,18 @@ def window_stats(p, keep, volume):
     return low, i_max, dp_max, pv_max
 
 
-def crossings(theta, xb, levels, out):
+def crossings(theta, xb, levels, out, run):
     """Return how often the burned fraction crosses 0.5; fill ``out`` with the burn angles.
 
     ``out[k]``: the first angle at which the running maximum of ``xb`` reaches ``levels[k]``
-    (``numpy.interp``'s rule, NaN outside), as ``combustion_analysis.crossing_angles``.
+    (``numpy.interp``'s rule, NaN outside), as ``combustion_analysis.crossing_angles``;
+    ``run`` (at least ``xb.size``) receives the running maximum.
     """
     n = xb.size
     count = 0
     for i in range(1, n):
         if (xb[i] >= 0.5) != (xb[i - 1] >= 0.5):
             count += 1
-    run = np.empty(n)
     m = -math.inf
     for i in range(n):
         m = max(m, xb[i])
@@ -230,15 +284,144 @@ def crossings(theta, xb, levels, out):
     return count
 
 
-_KERNELS = ("peg_fit", "smooth", "release", "trace_stats", "window_stats", "crossings")
+def analyse(p_raw, table, rows, ints, gf, model, ws, curves, t_est, p_map, speed, lam,
+            heat_factor, k_comb, fired, gross, manifold, full_scale, min_release):
+    """One cycle of ``combustion_analysis.analyse_cycle`` (methods gross and net), compiled.
+
+    ``table`` holds the grid's arrays as rows (``rows`` gives their indices, in the order of
+    ``AnalysisGrid``'s ``_TABLE_ROWS``), ``ints`` its indices (comp start, peg length, hr start,
+    hr stop, filter width, keep, hr start in comp, manifold samples, index span) and ``gf`` its
+    floats (log V ratio of the pegging window, gamma offset, manifold shape, dV total,
+    displacement, step, V_IVC). ``model`` holds the analysis' constants (``_MODEL``). ``ws`` is the
+    grid's work space (13 rows), ``curves`` (2, keep) receives the burned fraction and the
+    cumulative release.
+
+    Returns (status, values): status 0 analysed, 1 samples not finite, 2 flatline, 3 saturated,
+    4 implausible compression, 5 motored (not analysed further), 6 misfire, 7 not one 0.5
+    crossing; values (top, bottom, at_top, offset, K, n, imep, p_max, theta_p_max, dp_max,
+    ringing, q_total, ca10, ca50, ca90, crossings).
+    """
+    nan = math.nan
+    vals = np.full(16, nan)
+    top, bottom, at_top, dot_pv = trace_stats(p_raw, table[rows[0]])
+    vals[0], vals[1], vals[2] = top, bottom, at_top
+    if not (math.isfinite(top) and math.isfinite(bottom)):
+        return 1, vals
+    if top - bottom < model[10]:
+        return 2, vals
+    if top >= full_scale or at_top > 3:
+        return 3, vals
+    comp_start, peg_len, hr_start, hr_stop, width, keep, in_comp, n_man, span = (
+        ints[0], ints[1], ints[2], ints[3], ints[4], ints[5], ints[6], ints[7], ints[8])
+    n_comp = hr_stop - comp_start
+    p_mot = ws[0, :n_comp]
+    off, k_poly, n = peg_fit(p_raw, comp_start, peg_len, table[rows[1], :n_comp],
+                             table[rows[2], :n_comp - 1], t_est, model[0], model[1], model[2],
+                             gf[1], model[6], span, gf[0], p_mot, ws[3])
+    if manifold:
+        s = 0.0
+        for i in range(n_man):
+            s += p_raw[i]
+        off = s / n_man - p_map * gf[2]
+        s1 = s2 = 0.0
+        for i in range(span):
+            s1 += p_raw[comp_start + i]
+            s2 += p_raw[comp_start + peg_len - span + i]
+        p1 = s1 / span - off
+        p2 = s2 / span - off
+        n = math.log(p2 / p1) / gf[0] if p1 > 0.0 and p2 > 0.0 else nan
+    vals[3], vals[4], vals[5] = off, k_poly, n
+    m = hr_stop - hr_start
+    p = ws[1, :m]
+    smooth(p_raw, hr_start, hr_stop, width, off, p)
+    low, i_max, dp_top, pv_max = window_stats(p, keep, table[rows[3], :keep])
+    if not (low > 0.0 and k_poly > 0.0 and model[8] <= n <= model[9]):  # NaN fails too
+        return 4, vals
+    theta = table[rows[4], :keep]
+    vals[6] = (dot_pv - off * gf[3]) / gf[4]
+    vals[7] = p[i_max]
+    vals[8] = theta[i_max]
+    vals[9] = dp_top / gf[5]
+    # ringing intensity (Eng 2002) with T_max from the ideal gas at the trapped mass of IVC
+    t_max = pv_max * t_est / (p_map * gf[6])
+    dpdt = max(vals[9], 0.0) * 1e5 * 6.0 * speed
+    c = math.sqrt(model[11] * model[12] * t_max) if t_max >= 0.0 else nan
+    vals[10] = (model[13] * dpdt) ** 2 / (2.0 * model[11] * vals[7] * 1e5) * c * 1e-6
+    if not fired:
+        return 5, vals
+    mass_r = p_map * 1e5 * gf[6] / t_est
+    q = ws[2, :m]
+    xb = curves[0]
+    j0, j_end, total = release(p, p_mot[in_comp:in_comp + m], table[rows[5], :m - 1],
+                               table[rows[6], :m - 1], table[rows[7], :m - 1], heat_factor,
+                               k_comb, 1.0 / p_map, mass_r, lam, keep, model, gf[1], gross,
+                               q, xb, table[rows[8], :m - 1], ws[4:12])
+    vals[11] = total
+    if total < min_release:
+        return 6, vals
+    angles = ws[12, :3]
+    count = crossings(theta, xb, model[14:17], angles, ws[3, :keep])
+    vals[15] = count
+    if count != 1:
+        return 7, vals
+    vals[12], vals[13], vals[14] = angles[0], angles[1], angles[2]
+    heat = curves[1]
+    for i in range(keep):
+        heat[i] = q[i] - q[j0]
+    return 0, vals
+
+
+def fired_cr(p_raw, lo, hi, width, offset, vm5, dv5, hohenberg, heat_factor, mass_r, model,
+             gamma_offset, clearance, displacement, ws):
+    """``combustion_analysis.fired_compression_ratio`` on samples [lo, hi), compiled.
+
+    ``vm5``, ``dv5``, ``hohenberg`` are the grid's rows on the steps of [lo, hi), ``heat_factor``
+    heat_scale (S_p + 1.4)^0.8 / N; ``ws`` a work space of at least hi - lo. Returns the
+    compression ratio, NaN when not finite.
+    """
+    m = hi - lo
+    p = ws[:m]
+    smooth(p_raw, lo, hi, width, offset, p)
+    a2, a1, a0, r_gas, t_wall = model[0], model[1], model[2], model[6], model[7]
+    q = sens = 0.0
+    qs = ss = 0.0
+    for i in range(m - 1):
+        pm = (p[i + 1] + p[i]) * 0.5
+        ti = pm * vm5[i] * (1.0 / mass_r)
+        pdv = pm * dv5[i]
+        dp = p[i + 1] - p[i]
+        gm1 = r_gas / ((a2 * ti + a1) * ti + a0 - r_gas) + gamma_offset
+        pw = max(pm, 1e-3)
+        tw = max(ti, 50.0)
+        wall = math.exp(0.8 * math.log(pw) - 0.4 * math.log(tw)) * hohenberg[i] * heat_factor \
+            * (tw - t_wall)
+        q += (pdv + vm5[i] * dp) / gm1 + pdv + wall
+        sens += dp * 1e5 / gm1
+        qs += q * sens
+        ss += sens * sens
+    if not ss > 0.0:
+        return math.nan
+    vc = clearance - qs / ss
+    cr = 1.0 + displacement / vc if vc > 0.0 else math.nan
+    return cr if math.isfinite(cr) else math.nan
+
+
+_KERNELS = ("pow04_step", "peg_fit", "smooth", "release", "trace_stats", "window_stats",
+            "crossings", "analyse", "fired_cr")
 """The functions above that numba compiles on first use."""
+
+ENTRY_POINTS = ("analyse", "fired_cr", "peg_fit", "smooth")
+"""The kernels called from Python (the others are called from these: compiled into them, and
+loaded with them from numba's cache)."""
 
 
 @functools.lru_cache(maxsize=None)
 def kernels():
     """Return the compiled kernels as a dict (name: dispatcher), or None for the numpy path.
 
-    None when ``DUALFUEL_ANALYZER_KERNEL=numpy`` or numba cannot be imported.
+    None when ``DUALFUEL_ANALYZER_KERNEL=numpy`` or numba cannot be imported. The module's
+    functions are replaced by their dispatchers (so that :func:`analyse` calls the compiled
+    ones), compiled on first call and cached on disk.
     """
     if os.environ.get(KERNEL_ENV, "numba").strip().lower() == "numpy":
         return None
@@ -246,4 +429,9 @@ def kernels():
         from numba import njit
     except Exception:  # not installed, or a numba/numpy/llvmlite mismatch
         return None
-    return {name: njit(cache=True)(globals()[name]) for name in _KERNELS}
+    names = globals()
+    for name in _KERNELS:
+        if not hasattr(names[name], "py_func"):
+            names[name] = njit(cache=True, error_model="numpy", fastmath={"contract", "arcp"},
+                               inline="always" if name == "pow04_step" else "never")(names[name])
+    return {name: names[name] for name in _KERNELS}

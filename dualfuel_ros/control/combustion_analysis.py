@@ -167,6 +167,15 @@ cycle of Table 2 releases 3-15 kJ; a motored one analysed as fired, 100-200 J of
 FLAT_RANGE = 5.0
 """bar: a trace whose max - min is below this has no compression (flatline)."""
 
+_MODEL = np.array([*CP_AIR, *CP_PRODUCTS, R_CHARGE, T_WALL_ECU, *POLYTROPIC_CHECK, FLAT_RANGE,
+                   RINGING_GAMMA, RINGING_R, RINGING_BETA, *_LEVELS])
+"""The analysis' constants as the compiled :func:`analysis_kernel.analyse` reads them (passed,
+not frozen into numba's cache)."""
+
+_TABLE_ROWS = ("trapezoid", "comp_ratio", "comp_dlv", "volume_hr", "theta_hr", "vm5_hr",
+               "dv5_hr", "hohenberg_hr", "hohenberg_v_hr")
+"""The grid arrays of :attr:`AnalysisGrid.table`, one row each (zero-padded)."""
+
 
 def gamma_minus_one(t, f=0.0):
     """Return gamma(T, f) - 1 of the charge.
@@ -277,6 +286,24 @@ class AnalysisGrid:
         set_(self, "comp_ratio", (self.v_ivc / v[comp]) ** 0.35)
         set_(self, "comp_dlv", np.diff(np.log(v[comp])))
         set_(self, "hr_in_comp", slice(lo - comp.start, hi - comp.start))
+        steps = slice(lo, hi - 1)
+        for name in ("vm5", "dv5", "hohenberg", "hohenberg_v"):
+            set_(self, f"{name}_hr", getattr(self, name)[steps])
+        # the compiled analysis' inputs: arrays as rows of one table, indices, floats and a
+        # work space, so that a cycle is one call without allocation (analysis_kernel.analyse)
+        table = np.zeros((len(_TABLE_ROWS), theta.size))
+        for i, name in enumerate(_TABLE_ROWS):
+            row = getattr(self, name)
+            table[i, :row.size] = row
+        set_(self, "table", table)
+        set_(self, "table_rows", np.arange(len(_TABLE_ROWS)))
+        set_(self, "ints", np.array([comp.start, self.peg.stop - self.peg.start, lo, hi, n,
+                                     self.hr_keep, lo - comp.start, self.manifold.stop,
+                                     INDEX_SPAN], dtype=np.int64))
+        set_(self, "floats", np.array([self.peg_log_v_ratio, self.gamma_offset,
+                                       self.manifold_shape, self.dv_total, self.displacement,
+                                       step, self.v_ivc]))
+        set_(self, "work", np.empty((13, theta.size)))
 
 
 def _power(p, e):
@@ -330,7 +357,7 @@ def fit_polytropic(p, grid: AnalysisGrid, t_est: float):
         off, k, n = kern["peg_fit"](np.asarray(p, dtype=float), grid.comp.start, m,
                                     grid.comp_ratio, grid.comp_dlv, float(t_est), a2, a1, a0,
                                     grid.gamma_offset, R_CHARGE, INDEX_SPAN,
-                                    grid.peg_log_v_ratio, p_mot)
+                                    grid.peg_log_v_ratio, p_mot, np.empty(p_mot.size))
         return off, k, n, p_mot
     t = t_est * grid.comp_ratio
     n = 1.0 + gamma_minus_one(t) + grid.gamma_offset
@@ -540,6 +567,49 @@ def _burned_fraction(q):
     return xb, j0, j_end, total
 
 
+def _analyse_compiled(analyse, p_raw, grid: AnalysisGrid, p_map, t_est, speed, method, fired,
+                      full_scale, peg, lam, heat_scale, combustion_loss) -> CycleAnalysis:
+    """Analyse a cycle by the compiled ``analysis_kernel.analyse`` (gross and net methods).
+
+    The same results and refusals as :func:`analyse_cycle`'s numpy code.
+    """
+    sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
+    gross = method == "gross"
+    k_comb = combustion_loss / sp if gross else 0.0
+    curves = np.empty((2, grid.hr_keep))
+    status, v = analyse(p_raw, grid.table, grid.table_rows, grid.ints, grid.floats, _MODEL,
+                        grid.work, curves, float(t_est), float(p_map), float(speed), float(lam),
+                        heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, bool(fired), gross,
+                        peg == "manifold", float(full_scale), MIN_RELEASE)
+    if status == 1:
+        return _refuse("trace holds NaN or inf samples")
+    top = v[0]
+    if status == 2:
+        return _refuse(f"flatline: trace spans only {top - v[1]:.2f} bar")
+    if status == 3:
+        return _refuse(f"saturated: {int(v[2])} samples at {top:.2f} bar")
+    off, n = float(v[3]), float(v[5])
+    if status == 4:
+        return _refuse(f"implausible compression after pegging (offset {off:+.2f} bar, "
+                       f"exponent {n:.3f}): pegging or TDC wrong", offset=off,
+                       polytropic_index=n)
+    known = dict(imep=float(v[6]), p_max=float(v[7]), theta_p_max=float(v[8]),
+                 dp_max=float(v[9]), offset=off, polytropic_index=n,
+                 ringing_intensity=float(v[10]))
+    if status == 5:
+        return _refuse("motored cycle (no fuel)", **known)
+    q_total = float(v[11])
+    known.update(q_total=q_total, combustion_loss=k_comb)
+    if status == 6:
+        return _refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
+    if status == 7:
+        return _refuse(f"burned fraction does not rise through 0.5 once ({int(v[15])} "
+                       "crossings)", **known)
+    return CycleAnalysis(True, "", ca10=float(v[12]), ca50=float(v[13]), ca90=float(v[14]),
+                         theta=grid.theta_hr, burned_fraction=curves[0],
+                         heat_release=curves[1], **known)
+
+
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,
                   method: str = "gross", fired: bool = True, full_scale: float = FULL_SCALE,
                   peg: str = "polytropic", lam: float = 1.25, heat_scale: float = 0.55,
@@ -584,17 +654,16 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         return _refuse(f"IVC state not usable (p_ivc {p_map!r}, t_ivc {t_est!r}, "
                        f"speed {speed!r})")
     kern = _ak.kernels()
-    if kern is not None:
-        top, bottom, at_top, dot_pv = kern["trace_stats"](p_raw, grid.trapezoid)
-    else:
-        top, bottom = float(p_raw.max()), float(p_raw.min())
+    if kern is not None and method in ("gross", "net"):
+        return _analyse_compiled(kern["analyse"], p_raw, grid, p_map, t_est, speed, method,
+                                 fired, full_scale, peg, lam, heat_scale, combustion_loss)
+    top, bottom = float(p_raw.max()), float(p_raw.min())
     if not (math.isfinite(top) and math.isfinite(bottom)):
         return _refuse("trace holds NaN or inf samples")
     if top - bottom < FLAT_RANGE:
         return _refuse(f"flatline: trace spans only {top - bottom:.2f} bar")
-    if kern is None:
-        at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
-        dot_pv = float(np.dot(p_raw, grid.trapezoid))
+    at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
+    dot_pv = float(np.dot(p_raw, grid.trapezoid))
     if top >= full_scale or at_top > 3:
         return _refuse(f"saturated: {at_top} samples at {top:.2f} bar")
     off, k_poly, n, p_mot = fit_polytropic(p_raw, grid, t_est)
@@ -605,18 +674,14 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     p = smooth_window(p_raw, grid, hr, off)
     n_lo, n_hi = POLYTROPIC_CHECK
     keep = grid.hr_keep
-    if kern is not None:
-        low, i_max, dp_top, pv_max = kern["window_stats"](p, keep, grid.volume_hr)
-    else:
-        low = p.min()
+    low = p.min()
     if not (low > 0.0 and k_poly > 0.0 and n_lo <= n <= n_hi):  # NaN fails too
         return _refuse(f"implausible compression after pegging (offset {off:+.2f} bar, "
                        f"exponent {n:.3f}): pegging or TDC wrong", offset=off,
                        polytropic_index=n)
-    if kern is None:
-        i_max = int(np.argmax(p[:keep]))
-        dp_top = float(np.max(p[1:keep] - p[:keep - 1]))
-        pv_max = float(np.max(p[:keep] * grid.volume_hr))
+    i_max = int(np.argmax(p[:keep]))
+    dp_top = float(np.max(p[1:keep] - p[:keep - 1]))
+    pv_max = float(np.max(p[:keep] * grid.volume_hr))
     theta = grid.theta_hr
     work = dot_pv - off * grid.dv_total
     known = dict(imep=work / grid.displacement, p_max=float(p[i_max]),
@@ -635,24 +700,15 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     pm_mot = p_mot[grid.hr_in_comp]
     sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
     k_comb = combustion_loss / sp if method == "gross" else 0.0
-    if kern is not None and method in ("gross", "net"):  # the passes below compiled
-        steps = slice(hr.start, hr.stop - 1)
-        xb = np.empty(keep)
-        j0, j_end, q_total = kern["release"](
-            p, pm_mot, grid.vm5[steps], grid.dv5[steps], grid.hohenberg[steps],
-            heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, 1.0 / p_map, mass_r, lam, keep,
-            _CP_ARRAYS[0], _CP_ARRAYS[1], R_CHARGE, T_WALL_ECU, grid.gamma_offset,
-            method == "gross", q, xb, _power(p, 0.4), grid.hohenberg_v[steps])
-        passes = ()
-    elif method == "rassweiler_withrow":
-        dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
-        passes = ()
-    elif method == "pressure_ratio":
+    if method == "pressure_ratio":
         # Sellnau et al. (2000): PR = p / p_mot - 1 against the pegging fit's motored
         # compression continued, normalised like the releases; in J as the constant-volume
         # release of the pressure rise at the window's end, V p_mot PR / (n - 1)
         q[:] = (p / pm_mot - 1.0) * (grid.volume[hr.stop - 1] * pm_mot[-1] * 1e5
                                       / (RW_EXPONENT - 1.0))
+        passes = ()
+    elif method == "rassweiler_withrow":
+        dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
         passes = ()
     else:
         if method not in METHODS:
@@ -688,17 +744,11 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     known.update(q_total=q_total, combustion_loss=k_comb)
     if q_total < MIN_RELEASE:
         return _refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
-    if kern is not None:
-        angles = np.empty(3)
-        crossings = kern["crossings"](theta, xb, _LEVELS, angles)
-    else:
-        crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
+    crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
     if crossings != 1:
         return _refuse(f"burned fraction does not rise through 0.5 once ({crossings} "
                        "crossings)", **known)
-    if kern is None:
-        angles = crossing_angles(theta, xb, _LEVELS)
-    ca10, ca50, ca90 = angles
+    ca10, ca50, ca90 = crossing_angles(theta, xb, _LEVELS)
     qk = q[:keep] - q[j0]
     return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90),
                          theta=theta, burned_fraction=xb, heat_release=qk, **known)
@@ -761,9 +811,18 @@ def fired_compression_ratio(p_raw, grid: AnalysisGrid, p_map: float, t_est: floa
     lo, hi = (int(i) for i in np.searchsorted(grid.theta, (FIRED_CR_WINDOW[0], theta_end)))
     if hi - lo < 2 or grid.theta[hi - 1] - grid.theta[lo] < FIRED_CR_MIN:
         return math.nan
+    mass_r = p_map * 1e5 * grid.v_ivc / t_est
+    kern = _ak.kernels()
+    if kern is not None:  # the same step compiled (analysis_kernel.fired_cr)
+        sp = float(grid.engine.mean_piston_speed(speed))
+        steps = slice(lo, hi - 1)
+        return kern["fired_cr"](p_raw, lo, hi, grid.kernel.size, float(offset), grid.vm5[steps],
+                                grid.dv5[steps], grid.hohenberg[steps],
+                                heat_scale * (sp + 1.4) ** 0.8 / speed, mass_r, _MODEL,
+                                grid.gamma_offset, grid.engine.clearance_volume,
+                                grid.engine.displacement, grid.work[0])
     sl = slice(lo, hi)
     p = smooth_window(p_raw, grid, sl, offset)
-    mass_r = p_map * 1e5 * grid.v_ivc / t_est
     dq, _ = apparent_heat_release(p, grid, mass_r, speed, sl, 0.0, "gross", heat_scale)
     pm = (p[1:] + p[:-1]) * 0.5
     t = pm * grid.vm5[lo:hi - 1] * (1.0 / mass_r)
@@ -850,7 +909,8 @@ def warm_kernels() -> bool:
     """Compile (or load from numba's disk cache) the compiled analysis before the first cycle.
 
     Analyses a synthetic fired trace (a polytropic compression with a Wiebe-shaped pressure
-    rise) on the default encoder grid, so that every kernel of
+    rise) on the default encoder grid, as fired and as motored, with both pegging methods, and
+    estimates its compression ratio, so that every kernel of
     :mod:`~dualfuel_ros.control.analysis_kernel` gets the argument types of a real cycle.
     Returns True when the compiled kernels are in use (False: the numpy reference runs).
     """
@@ -860,5 +920,9 @@ def warm_kernels() -> bool:
     grid = AnalysisGrid(angles)
     x = np.clip((grid.theta + 5.0) / 40.0, 0.0, None)
     p = 3.0 * (grid.v_ivc / grid.volume) ** 1.36 * (1.0 + 1.5 * (1.0 - np.exp(-6.9 * x ** 2)))
-    analyse_cycle(p, grid, 3.0, 380.0, 1200.0)
-    return all(len(_ak.kernels()[name].signatures) > 0 for name in _ak._KERNELS)
+    for fired in (True, False):
+        for peg in PEG_METHODS:
+            analyse_cycle(p, grid, 3.0, 380.0, 1200.0, fired=fired, peg=peg)
+    fired_compression_ratio(p, grid, 3.0, 380.0, 1200.0, 0.55, 0.0, -10.0)
+    motored_residual(p, grid, 3.0, 380.0, 1200.0, 0.55)
+    return all(len(_ak.kernels()[name].signatures) > 0 for name in _ak.ENTRY_POINTS)
