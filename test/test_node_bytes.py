@@ -132,3 +132,27 @@ def test_work_waits_while_a_soi_is_in_flight_and_runs_in_order_after_its_booking
         assert done == ["now", 1, 2, 3] and not AfterSoi.in_flight
     finally:
         AfterSoi.reset()
+
+
+@pytest.mark.parametrize("level", [b"\x00", b"\x01", b"\x02", b"\x03"])
+@pytest.mark.parametrize("texts, values", [
+    (("", "", ""), []),
+    (("/plant", "cylinder 3: SOI late for cycle 7: holding SOI -5.0 CAD", "dualfuel_ros"),
+     [("cycles", "7"), ("late_soi", "1"), ("soi_delay_p99_ms", "0.8125")]),
+    (("/a", "x" * 5, "hw"), [("", ""), ("k" * 3, "v" * 6)]),
+    (("/ns/feedforward_controller", "CA50 bounded at 9.00 °CA", "é"), [("mode", "shadow")]),
+])
+def test_diagnostics_bytes_are_rclpys_diagnostic_array(level, texts, values):
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    from dualfuel_ros.nodes.common import diagnostics_bytes
+    name, message, hardware_id = texts
+    msg = DiagnosticArray(status=[DiagnosticStatus(
+        level=level, name=name, message=message, hardware_id=hardware_id,
+        values=[KeyValue(key=k, value=v) for k, v in values])])
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 1_797_000_000, 123_456_789
+    raw = diagnostics_bytes(1_797_000_000, 123_456_789, level, name, message, hardware_id,
+                            values)
+    # rclpy leaves its alignment padding uninitialised: same length, same message
+    assert len(raw) == len(serialize_message(msg))
+    assert deserialize_message(raw, DiagnosticArray) == msg

@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -221,6 +221,52 @@ class ArrayBytes:
         """Return the serialised message carrying ``values`` (any float sequence or array)."""
         data = np.ascontiguousarray(values, dtype="<f8")
         return b"".join((self._head, _U32.pack(data.size), self._pad, data.tobytes()))
+
+
+def _cdr_string(body: bytearray, text: str) -> None:
+    """Append a CDR string (4-aligned length with the NUL, UTF-8, the NUL) to ``body``."""
+    data = text.encode()
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(len(data) + 1)
+    body += data
+    body += b"\x00"
+
+
+def diagnostics_bytes(sec: int, nanosec: int, level: bytes, name: str, message: str,
+                      hardware_id: str, values) -> bytes:
+    r"""Return the serialised diagnostic_msgs/DiagnosticArray of one DiagnosticStatus (CDR, LE).
+
+    Header stamp ``sec`` s + ``nanosec`` ns, empty frame_id; ``level`` the status's byte
+    (``DiagnosticStatus.OK`` ...), ``values`` (key, value) string pairs in order. What
+    ``publisher.publish`` sends for the message built from message objects (a subscriber
+    deserialises it into that message), at a fraction of the cost of converting the nested
+    message (test/test_node_bytes.py).
+
+    >>> from rclpy.serialization import deserialize_message
+    >>> from diagnostic_msgs.msg import DiagnosticArray
+    >>> msg = deserialize_message(diagnostics_bytes(3, 4, b"\x01", "/plant", "late", "dualfuel",
+    ...                                             [("late_soi", "2")]), DiagnosticArray)
+    >>> s = msg.status[0]
+    >>> msg.header.stamp.sec, s.level, s.name, s.message, s.values[0].key, s.values[0].value
+    (3, b'\x01', '/plant', 'late', 'late_soi', '2')
+    """
+    body = bytearray(_STAMP.pack(sec, nanosec))
+    _cdr_string(body, "")                  # header.frame_id
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(1)                   # status[]: one DiagnosticStatus
+    body += level
+    _cdr_string(body, name)
+    _cdr_string(body, message)
+    _cdr_string(body, hardware_id)
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(len(values))
+    for key, value in values:
+        _cdr_string(body, key)
+        _cdr_string(body, value)
+    return CDR_LE + bytes(body)
+
+
+_STAMP = struct.Struct("<iI")
 
 
 class CycleGc:
@@ -450,6 +496,7 @@ class Health:
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.level, self.message = "ok", "starting"
         self.values: dict[str, str] = {}
+        self._name = node.get_fully_qualified_name()
         self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self._beat, clock=steady_clock())
 
     def _beat(self) -> None:
@@ -479,15 +526,14 @@ class Health:
             self.publish()
 
     def publish(self) -> None:
-        """Publish the current health as one DiagnosticStatus, stamped with the node's clock."""
-        status = DiagnosticStatus(level=self.LEVELS[self.level],
-                                  name=self.node.get_fully_qualified_name(),
-                                  message=self.message, hardware_id=self.hardware_id,
-                                  values=[KeyValue(key=k, value=v)
-                                          for k, v in sorted(self.values.items())])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        """Publish the current health as one DiagnosticStatus, stamped with the node's clock.
+
+        Serialised by hand (:func:`diagnostics_bytes`): the same bytes as the message object.
+        """
+        sec, nanosec = divmod(self.node.get_clock().now().nanoseconds, 1_000_000_000)
+        self.pub.publish(diagnostics_bytes(sec, nanosec, self.LEVELS[self.level], self._name,
+                                           self.message, self.hardware_id,
+                                           sorted(self.values.items())))
 
 
 CALIBRATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -562,14 +608,11 @@ class CalibrationInput:
             self.node.get_logger().info(message)
         else:
             self.node.get_logger().warning(message)
-        status = DiagnosticStatus(level=Health.LEVELS[level],
-                                  name=f"{self.node.get_fully_qualified_name()}/calibration",
-                                  message=message, hardware_id="dualfuel_ros",
-                                  values=[KeyValue(key=k, value=str(v))
-                                          for k, v in sorted(values.items())])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        sec, nanosec = divmod(self.node.get_clock().now().nanoseconds, 1_000_000_000)
+        self.pub.publish(diagnostics_bytes(
+            sec, nanosec, Health.LEVELS[level],
+            f"{self.node.get_fully_qualified_name()}/calibration", message, "dualfuel_ros",
+            [(k, str(v)) for k, v in sorted(values.items())]))
 
 
 def _event_name(text) -> str | None:
