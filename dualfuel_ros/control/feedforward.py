@@ -10,6 +10,8 @@ fraction x_r_mean in place of the unmeasurable X_r.
 
 from __future__ import annotations
 
+import numpy as np
+
 from dualfuel_ros.control.actuator import SoiActuator
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.model import combustion as cm
@@ -78,6 +80,45 @@ def feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, soi_prev,
     return ca50_ref - soc_minus_soi - burn
 
 
+_SCALARS = (float, int, np.float64)
+
+
+def _scalar_feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, soi_prev,
+                            coeffs: ModelCoefficients, geometry: EngineGeometry):
+    """Eqn 71 for scalar inputs inside their ranges, or None (then :func:`feedforward_soi`).
+
+    The same numpy operations on the same types, in the same order, as
+    :func:`feedforward_soi` through ``model.combustion`` (Eqns 9-10, 17, 19-21), so the same
+    bits (test/test_feedforward_scalar.py), without its fifteen range checks and ten calls: the
+    controller runs it every cycle on the SOI path. An input that is not a plain number, NaN
+    or outside its range gives None, and the general function raises its error.
+    """
+    if not (type(ca50_ref) in _SCALARS and type(n) in _SCALARS and type(phi_ng) in _SCALARS
+            and type(phi_di) in _SCALARS and type(egr) in _SCALARS and type(p_ivc) in _SCALARS
+            and type(t_ivc) in _SCALARS and type(soi_prev) in _SCALARS):
+        return None
+    c = coeffs
+    soi = float(soi_prev)
+    if not (-60.0 <= ca50_ref <= 90.0 and 300.0 <= n <= 4000.0 and 0.0 < phi_ng <= 2.0
+            and 0.0 < phi_di <= 2.0 and 0.0 <= egr < 1.0 and 0.0 < p_ivc <= 20.0
+            and 200.0 <= t_ivc <= 800.0 and geometry.theta_ivc < soi < geometry.theta_evo
+            and 0.0 <= c.x_r_mean < 1.0):
+        return None
+    f64 = np.float64
+    phi_ng, phi_di, egr = f64(phi_ng), f64(phi_di), f64(egr)
+    ratio = cm._scalar_volume_ratio(soi, geometry)                  # V_IVC / V_SOI
+    ps = f64(p_ivc) * ratio ** c.k_c                                 # Eqn 19
+    ts = f64(t_ivc) * ratio ** (c.k_c - 1.0)                         # Eqn 20
+    kim = (c.c1 * egr + c.c2) * f64(n) * (phi_ng ** c.c3 + phi_di ** c.c4)   # Eqn 17
+    expo = c.c5 * np.asarray(ps, dtype=float) ** c.c6 / np.asarray(ts, dtype=float)
+    soc = f64(soi) + kim * np.exp(expo)                              # Eqn 21
+    x_d = egr + f64(c.x_r_mean)                                      # Eqn 10
+    if not x_d < 2.0:
+        return None
+    burn = c.c11 * (1.0 + f64(x_d)) ** c.c8 * (phi_ng ** c.c9 + phi_di ** c.c10)  # Eqns 9, 15
+    return f64(ca50_ref) - (soc - soi_prev) - burn
+
+
 class FeedforwardController:
     """Feedforward law (Eqn 71) with actuator limits and quantisation.
 
@@ -123,8 +164,12 @@ class FeedforwardController:
         saturated : bool
             Whether Eqn 71 asked for an SOI outside the actuator limits.
         """
-        soi = float(feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, self.soi_prev,
-                                    self.coeffs, self.geometry))
+        soi = _scalar_feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc,
+                                      self.soi_prev, self.coeffs, self.geometry)
+        if soi is None:   # not plain numbers in range: the general function (and its errors)
+            soi = feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, self.soi_prev,
+                                  self.coeffs, self.geometry)
+        soi = float(soi)
         cmd, saturated = self.actuator.apply(soi)
         self.soi_prev = cmd
         return cmd, saturated
