@@ -11,9 +11,10 @@ import sys
 
 import websockets
 
-# The run's progress line, "<case> <controller>: cycle <n>" (ros/run.py), and nothing else: a
-# plant warning such as "cycle 2: beyond the engine's limits" must not match.
-PROGRESS = re.compile(r"^\S+ \S+: cycle (\d+)(?: \(|$)", re.MULTILINE)
+# The run's progress line, "[run   6.2 s] <case> <controller>: cycle <n>" (ros/run.py through
+# ros/progress.py; without the "[run ...]" prefix on a terminal), and nothing else: a plant
+# warning such as "[WARN] [...] [plant]: cycle 2: beyond the engine's limits" must not match.
+PROGRESS = re.compile(r"^(?:\[run\s+[\d.]+ s\] )?\S+ \S+: cycle (\d+)(?: \(|$)", re.MULTILINE)
 
 
 async def main(port, value, after_cycles, log):
