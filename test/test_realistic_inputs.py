@@ -304,8 +304,8 @@ def test_a_large_egr_step_down_with_default_sensors_settles_in_five_cycles_on_th
                                                                                          seed):
     """Issue 19's "large EGR step down followed by a speed step" with the default sensors: the
     EGR step is settled within 5 cycles and within +-0.1 CAD on these seeds (before the lag
-    model after the episode: never, and 7 cycles; other seeds still take 6-8, see
-    docs/controllers.md)."""
+    model after the episode and the capped gain in its cycles: never, and 7 cycles; most other
+    seeds still take 6, see docs/controllers.md)."""
     cond = _settling(name, seed)
     sse = cond["steady_state_error"]
     assert cond["settling_cycles"] is not None and cond["settling_cycles"] <= 5, cond

@@ -96,11 +96,13 @@ docs/controllers.md, "How the combined law's defaults were chosen".
 Input lag. The EGR estimate comes from three O2 sensors with a nominal 0.1-s response
 (:data:`NOMINAL_INPUT_LAG`): in a large, fast move of a noisy (production-sensor) estimate the
 conditioner undoes that lag (:class:`InputConditioner`), and after the move it smooths the
-estimate along the lag's prediction. The filter takes no measurement from a cycle whose
-estimate still moved beyond its noise band (its CA50 error is the compensation's amplified
-noise, not model error), and its first measurement after such cycles learns no drift rate
-(:meth:`ModelErrorFilter.hold` first: one error, taken with a gain of about 1 after the
-motion, says nothing about a rate). ``lag_compensation`` = False: as without.
+estimate along the lag's prediction. A measurement from a cycle whose estimate still moved
+beyond its noise band (its CA50 error carries the compensation's amplified noise) is taken
+with P_dd at most :attr:`CombinedController.MOTION_VARIANCE` and the extra noise
+:attr:`CombinedController.MOTION_NOISE` (a gain of about 0.46 instead of 1), and neither it
+nor the first measurement after such cycles learns a drift rate (:meth:`ModelErrorFilter.hold`
+first: one error, taken with a large gain after the motion, says nothing about a rate).
+``lag_compensation`` = False: as without.
 
 The first two fired cycles after motoring are not used (:attr:`CombinedController.WARMUP_CYCLES`),
 and an innovation beyond ``outlier_gate`` standard deviations of its own prediction,
@@ -297,10 +299,11 @@ class ModelErrorFilter:
         self.covariance = 0.0
         self.rate_variance = 0.0
 
-    def update(self, innovation: float) -> float:
+    def update(self, innovation: float, extra_r: float = 0.0) -> float:
         """Measurement update with the innovation y_m - y_predicted, CAD; return the gain K_d.
 
-        The gain is 0 for an innovation rejected by the outlier gate.
+        The gain is 0 for an innovation rejected by the outlier gate. ``extra_r``: CAD^2 of
+        noise this one measurement has beyond r (added to P-_dd + r in the gains only).
         """
         s = self.settings
         limit = s.outlier_gate * math.sqrt(self.variance + s.r)
@@ -311,7 +314,7 @@ class ModelErrorFilter:
                 return 0.0
             self.variance = max(self.variance, s.initial_sd ** 2)
         self.outliers = 0
-        total = self.variance + s.r
+        total = self.variance + s.r + float(extra_r)
         self.gain = self.variance / total
         rate_gain = self.covariance / total
         self.offset += self.gain * innovation
@@ -725,6 +728,21 @@ class CombinedController:
     :meth:`command` with this cycle's reference and measured operating point.
     """
 
+    MOTION_VARIANCE = 0.3
+    """P_dd (CAD^2) at most, and ``MOTION_NOISE`` (CAD^2) the extra measurement noise, of a
+    measurement from a cycle whose EGR estimate was lag-compensated in a move beyond its noise
+    band (:class:`InputConditioner`). Its CA50 error carries the compensation's amplified
+    noise, 1.69 sigma_E (0.016 of EGR at EGR 0.1, 0.12-0.17 CAD through Eqn 71), and the
+    lag model's mismatch; with the motion's P_dd of several hundred CAD^2 the gain would be
+    about 1 and the offset would jump by that noise (+-0.2 CAD from cycle to cycle); without
+    any update the offset of the old operating point stays in charge for the whole move. With
+    P_dd <= 0.3 (a model-error change of 0.55 CAD SD over the move) and r + 0.1 the gain is
+    about 0.46, and no drift rate is learned from such a cycle (``hold`` first). Chosen on
+    ``egr_step_speed_step`` and ``egr_step_down`` with the default sensors, seeds 0-11, among
+    caps of 0.05-1 CAD^2 and extra noises of 0.04-0.1 CAD^2 (docs/controllers.md)."""
+
+    MOTION_NOISE = 0.1
+
     WARMUP_CYCLES = 2
     """Fired cycles after motoring whose CA50 the filter does not use: the first fired cycle
     burns a charge whose residual gas is the motored cycle's air (on our engine its CA50 lies
@@ -856,13 +874,17 @@ class CombinedController:
         if self._warmup > 0:
             self._warmup -= 1
             return False
-        if self._moving:  # a lagged input was still moving: see :data:`NOMINAL_INPUT_LAG`
+        innovation = float(y) - (u + h + self.offset)
+        if self._moving:  # a lagged input was still moving: see :data:`MOTION_VARIANCE`
             self._skipped = True
-            return False
+            self.filter.hold()
+            self.filter.variance = min(self.filter.variance, self.MOTION_VARIANCE)
+            self.filter.update(innovation, self.MOTION_NOISE)
+            return True
         if self._skipped:  # the first update after them: the rate is not learned from it
             self.filter.hold()
             self._skipped = False
-        gain = self.filter.update(float(y) - (u + h + self.offset))
+        gain = self.filter.update(innovation)
         if 0.0 < gain <= self.filter.settings.map_gain and self._map_point is not None:
             self.filter.offset -= self.map.learn(*self._map_point, self.filter.offset)
         return True
