@@ -274,11 +274,14 @@ def operation_costs_ns() -> dict | None:
 def solver_operation_count(res, theta, soi: float) -> dict:
     """Count the operations of the kernel's closed cycle (the plant's variant) for one cycle.
 
-    Counted the way :func:`kernel._march` executes them: per motored step 2 square roots, 2
-    divisions and about 30 other flops; per Livengood-Wu step one exp (before SOI) or a log and
-    an exp (after it), 2 divisions, about 25 flops; per fired step 2 square roots, 2 + 3
-    divisions (Woschni's combustion term by Newton), about 65 flops and one exp per Wiebe phase
-    until its exponential underflows.
+    Counted the way :func:`kernel._march` executes them (its three passes; the divisions by
+    loop constants are multiplications by a reciprocal computed once, fastmath ``arcp``): per
+    motored step 2 square roots, 1 division (p = m R T / V) and about 30 other flops; per step
+    that starts before SOI one exp and one division (methane's Arrhenius factor, vectorised),
+    per step from SOI to SOC a log, an exp and 4 divisions (the pilot's rate, the SOI's share of
+    the step), about 25 flops; per fired step 2 square roots, 1 division, about 65 flops
+    (Woschni's combustion term by a division-free series) and one exp per Wiebe phase until its
+    exponential underflows.
     """
     n = theta.size - 1
     step = float(np.mean(np.diff(theta)))
@@ -286,12 +289,13 @@ def solver_operation_count(res, theta, soi: float) -> dict:
     i_soc = int(np.searchsorted(theta, soc)) if math.isfinite(soc) else n
     n_fired = n - i_soc
     n_pilot = max(int((soc - soi) / step), 0) if math.isfinite(soc) else 0
+    n_ng = min(int(np.searchsorted(theta[:-1], soi)), n)  # steps starting before SOI
     beyond = kernel._EXP_UNDERFLOW / hr.WIEBE_A
     z_p = float(hr.PREMIXED_DURATION) * beyond ** (1.0 / kernel._M_P)
     z_d = float(res.burn_duration_diffusion[0]) * beyond ** (1.0 / kernel._M_D)
     n_wiebe = min(n_fired, int(z_p / step)) + min(n_fired, int(z_d / step))
-    return {"exp": i_soc + n_pilot + n_wiebe, "log": n_pilot, "sqrt": 2 * (n + n_fired),
-            "div": 2 * n + 2 * i_soc + 5 * n_fired,
+    return {"exp": n_ng + n_pilot + n_wiebe, "log": n_pilot, "sqrt": 2 * (n + n_fired),
+            "div": n + n_ng + 4 * n_pilot + n_fired,
             "flop": 30 * n + 25 * i_soc + 65 * n_fired + 2 * n}
 
 

@@ -125,15 +125,17 @@ def _load_numba():
 
 
 _KERNELS = ("_exp_small", "_gamma_m1", "_advance", "_step_exact", "_extrapolate", "_wiebe",
-            "_premixed", "_march", "_march_many", "_trapped_charge_one", "_trapped_charge_many",
-            "_ivc_temperature", "_residual_gas_one", "_residual_gas_many")
+            "_premixed", "_exp_poly", "_exp_small2", "_rise_root", "_wiebe_poly",
+            "_march_corrected", "_march", "_march_many", "_trapped_charge_one",
+            "_trapped_charge_many", "_ivc_temperature", "_residual_gas_one", "_residual_gas_many")
 """The functions below that numba compiles, on first use (importing numba takes most of a
 second, which a program that never runs a cycle should not pay)."""
 
 
 _EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_fill_normals",
           "_compose_cycle", "_finish_cycle", "_plant_cycle")
-_INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr")
+_INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_exp_poly",
+           "_exp_small2", "_rise_root", "_wiebe_poly")
 """Inlined into their caller by numba (a call per random draw between compiled functions costs
 more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
@@ -171,8 +173,19 @@ def _bind_generator() -> None:
                                        builder.trunc(s, i64)])
         return sig, codegen
 
+    @intrinsic
+    def pow2i(typingctx, k):  # 2^k: the biased exponent k + 1023 in bits 52-62
+        sig = types.float64(types.int64)
+
+        def codegen(context, builder, signature, args):
+            i64 = ir.IntType(64)
+            bits = builder.shl(builder.add(args[0], ir.Constant(i64, 1023)), ir.Constant(i64, 52))
+            return builder.bitcast(bits, ir.DoubleType())
+        return sig, codegen
+
     names = globals()
     names["_pcg64_step"] = pcg64_step
+    names["_pow2i"] = pow2i
     names.update(_ZIG_KI=zc.ki_double, _ZIG_WI=zc.wi_double, _ZIG_FI=zc.fi_double,
                  _ZIG_R=float(zc.ziggurat_nor_r), _ZIG_INV_R=float(zc.ziggurat_nor_inv_r))
 
@@ -261,11 +274,14 @@ def _premixed(delay_ms, phi_di, diesel_share):
     return min(max(min(max(beta, 0.0), 1.0) * diesel_share, 0.02), 0.9)
 
 
-def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement,
-           v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
-           soi, delay_scale, burn_scale, t_wall, wall_scale, corrections, p_out, t_out, pm_out,
-           xb_out, tm_out):
-    """Run the closed cycle of one charge (wall temperature ``t_wall``, K).
+def _march_corrected(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore,
+                     displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel,
+                     diesel_share, soi, delay_scale, burn_scale, t_wall, wall_scale, corrections,
+                     p_out, t_out, pm_out, xb_out, tm_out):
+    """:func:`_march` in one loop over both traces, with the library's exp and log.
+
+    The kernel's ``corrections`` >= 1 (and the reference of its ``corrections`` = 0 passes).
+    Run the closed cycle of one charge (wall temperature ``t_wall``, K).
 
     Woschni's heat-transfer coefficient is multiplied by ``wall_scale``.
 
@@ -379,6 +395,267 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
     ca50 = np.nan
     if fired and xb_out[n - 1] / x_end >= 0.5:
         for j in range(1, n):
+            c1 = xb_out[j] / x_end
+            if c1 >= 0.5:
+                c0 = xb_out[j - 1] / x_end
+                frac = min(max((0.5 - c0) / max(c1 - c0, 1e-300), 0.0), 1.0)
+                ca50 = theta[j - 1] + frac * (theta[j] - theta[j - 1])
+                break
+    delay_ms = (soc - soi) / (6.0 * speed) * 1e3
+    if np.isnan(soc):  # the reference's premixed share of a cycle without SOC (delay read as 1 ms)
+        beta_p = _premixed(1.0, phi_di, diesel_share)
+    return (soc, ca50, delay_ms, ng_share, beta_p, dth_d, work / displacement,
+            q_fuel * xb_out[n - 1], q_wall)
+
+
+_LOG2E = 1.4426950408889634
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10
+"""log2(e), and ln 2 split in two (Cody and Waite 1980, as in fdlibm's exp): k ln 2 is exact
+in _LN2_HI's bits."""
+
+
+def _pow2i(k):
+    """2^k for an integer -1022 <= k <= 1023 (:func:`_jit_all` binds it to a bit construction)."""
+    return math.ldexp(1.0, int(k))
+
+
+def _exp_poly(x):
+    """exp(x) without a library call, within 1 ulp of the library's over -708 <= x <= 709.
+
+    x = k ln 2 + r with |r| <= ln 2 / 2 (Cody-Waite reduction), exp(r) by its Taylor series to
+    r^13 (truncation < 4e-18), times 2^k built from its bits. x is clamped to [-708, 709] (exp
+    of less than -708 gives 3.3e-308 instead of a subnormal or 0: the kernel's arguments stay
+    above -700). Plain arithmetic, so that LLVM vectorises the loops that call it.
+    """
+    x = min(max(x, -708.0), 709.0)
+    kf = math.floor(x * _LOG2E + 0.5)
+    r = (x - kf * _LN2_HI) - kf * _LN2_LO
+    p = 1.0 / 6227020800.0
+    p = p * r + 1.0 / 479001600.0
+    p = p * r + 1.0 / 39916800.0
+    p = p * r + 1.0 / 3628800.0
+    p = p * r + 1.0 / 362880.0
+    p = p * r + 1.0 / 40320.0
+    p = p * r + 1.0 / 5040.0
+    p = p * r + 1.0 / 720.0
+    p = p * r + 1.0 / 120.0
+    p = p * r + 1.0 / 24.0
+    p = p * r + 1.0 / 6.0
+    p = p * r + 0.5
+    p = p * r + 1.0
+    p = p * r + 1.0
+    return p * _pow2i(np.int64(kf))
+
+
+def _exp_small2(x):
+    """exp(x) for |x| < 0.01: :func:`_exp_small`'s series, by Estrin's scheme (shorter chain)."""
+    x2 = x * x
+    return (1.0 + x) + x2 * ((0.5 + x * (1.0 / 6.0)) + x2 * (1.0 / 24.0 + x * (1.0 / 120.0)))
+
+
+_R1, _R2, _R3, _R4, _R5, _R6 = 0.2, 0.12, 0.088, 0.0704, 0.059136, 0.0512512
+"""(1 - e)^(-1/5) = 1 + sum_k R_k e^k, R_k = R_{k-1} (5k - 4) / (5k)."""
+
+
+def _rise_root(a, z):
+    """a^(-1/5) from a guess z (the last step's), without a division.
+
+    e = 1 - a z^5, then z (1 - e)^(-1/5) by its series to e^6 (relative truncation below
+    5e-16 for |e| <= 1e-2), repeated while |e| > 1e-2.
+    """
+    while True:
+        z2 = z * z
+        e = 1.0 - (a * z) * (z2 * z2)
+        e2 = e * e
+        p = (1.0 + _R1 * e + e2 * (_R2 + _R3 * e)) + (e2 * e2) * ((_R4 + _R5 * e) + e2 * _R6)
+        z = z * p
+        if abs(e) <= 1e-2:
+            return z
+
+
+def _wiebe_poly(theta, soc, beta_p, dth_p, dth_d):
+    """:func:`_wiebe` with :func:`_exp_poly`, without branches on z (a loop of it vectorises)."""
+    z = max(theta - soc, 0.0)
+    u = z / dth_p
+    a = _WIEBE_A * (u * u * u if _M_P == 3.0 else u ** _M_P)
+    wp = 1.0 if a > _EXP_UNDERFLOW else 1.0 - _exp_poly(-a)
+    u = z / dth_d
+    a = _WIEBE_A * (u * u if _M_D == 2.0 else u ** _M_D)
+    wd = 1.0 if a > _EXP_UNDERFLOW else 1.0 - _exp_poly(-a)
+    return beta_p * wp + (1.0 - beta_p) * wd
+
+
+def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, displacement,
+           v_ivc, p_ivc, t_ivc, mr, speed, phi_di, phi_ng, x_o2, q_fuel, diesel_share,
+           soi, delay_scale, burn_scale, t_wall, wall_scale, corrections, p_out, t_out, pm_out,
+           xb_out, tm_out):
+    """Run the closed cycle of one charge (wall temperature ``t_wall``, K).
+
+    Woschni's heat-transfer coefficient is multiplied by ``wall_scale``.
+
+    Fills the (K,) traces: fired pressure and temperature, motored pressure, burned fraction,
+    motored temperature. Returns (soc, ca50, ignition delay ms, phase-1 Livengood-Wu integral at
+    SOI, beta_p, diffusion burn duration CAD, IMEP bar, heat released J, wall heat J).
+
+    ``corrections`` >= 1: :func:`_march_corrected`. ``corrections`` = 0, the plant's: the same
+    equations as :func:`_march_corrected`'s extrapolated step, evaluated in three passes, each
+    with a short dependency chain per step:
+
+    1. the motored trace to EVO (it does not depend on the SOC), with the integrating-factor
+       step written so that T_{i-1} reaches T_{i+1} through as few operations as possible
+       (T_{i+1} = (T_i e) e - e (gamma - 1) / (m R) dQ_wall, e = exp(-(gamma - 1) d ln V / 2));
+    2. the Livengood-Wu integral on it: methane's Arrhenius factor of every step before the
+       SOI first, in a vectorised loop (:func:`_exp_poly`), then the running sum to SOC;
+    3. the double Wiebe from SOC (vectorised), then the fired trace from the grid point before
+       SOC, with Woschni's combustion term (1 + x)^0.8 = a a^(-1/5) (:func:`_rise_root`).
+
+    The results differ from :func:`_march_corrected`'s (``corrections`` = 0) only by rounding
+    (1e-14 relative here; test_kernel checks both against the converged reference).
+    """
+    n = theta.shape[0]
+    if corrections != 0 or n < 8:
+        return _march_corrected(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid,
+                                bore, displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di,
+                                phi_ng, x_o2, q_fuel, diesel_share, soi, delay_scale,
+                                burn_scale, t_wall, wall_scale, corrections, p_out, t_out,
+                                pm_out, xb_out, tm_out)
+    cw = _WOSCHNI_COEFF * bore ** -0.2 * wall_scale
+    w_motion = _W_C1 * 2.0 * (displacement / (0.25 * math.pi * bore ** 2)) * speed / 60.0
+    c2_ref = _W_C2 * displacement * t_ivc / (100.0 * p_ivc * v_ivc)
+    dt_per_cad = 1.0 / (6.0 * speed)
+    # dQ_wall = c_wall wall_grid[i] T_m^0.25 (T_m - T_wall) (1 + c2 rise / w)^0.8
+    c_wall = cw * (100.0 * w_motion * mr * 1e-5) ** 0.8 * dt_per_cad
+    c_rise = c2_ref * 100.0 * mr * 1e-5 / w_motion
+    o2_ratio = x_o2 / _X_O2_AIR
+    c_ng = o2_ratio / _NG_A_MS
+    c_df = 1.0 / (_ASSANIS_A_MS * phi_di ** _ASSANIS_PHI_EXP * o2_ratio ** _IGN_O2_EXP
+                  * (1.0 + _NG_INHIBITION * phi_ng) * delay_scale)
+    fired = q_fuel > 0.0
+    inv_mr = 1.0 / mr
+    dth_rel = (speed / 1200.0) ** _SPEED_EXP
+    dth_p = _PREMIXED_DURATION * dth_rel
+    dth_d = (_DIFFUSION_DURATION * dth_rel * o2_ratio ** -_BURN_O2_EXP
+             * (phi_di / 0.35) ** _PILOT_EXP * (phi_ng / 0.45) ** _NG_EXP) * burn_scale
+
+    tm_out[0] = t_out[0] = t_ivc
+    pm_out[0] = p_out[0] = mr * t_ivc / vol[0] * 1e-5
+    xb_out[0] = 0.0
+    # 1. the motored trace to EVO; its wall heat of step i into p_out[i + 1] for now
+    for i in range(3):
+        tm1, qw = _step_exact(tm_out, pm_out, i, vol[i + 1], dlnv[i], area[i],
+                              dtheta[i] * dt_per_cad, mr, 0.0, w_motion, False, 0.0, 0.0, cw,
+                              t_wall, 1)
+        tm_out[i + 1] = tm1
+        pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
+        p_out[i + 1] = qw
+    ta, tb, tc, td = tm_out[3], tm_out[2], tm_out[1], tm_out[0]  # T_i, T_{i-1}, T_{i-2}, T_{i-3}
+    for i in range(3, n - 1):
+        t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)  # _extrapolate, T_{i-1}'s term last
+        u = (c_wall * wall_grid[i]) * (t_mid - t_wall)
+        s4 = math.sqrt(math.sqrt(t_mid))
+        gm1 = min(max(0.424 - 8.0e-5 * t_mid, 0.24), 0.40)  # _gamma_m1
+        e = _exp_small2(gm1 * (-0.5 * dlnv[i]))
+        qw = u * s4
+        tm1 = (ta * e) * e - (e * (gm1 * inv_mr)) * qw  # _advance
+        tm_out[i + 1] = tm1
+        pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
+        p_out[i + 1] = qw
+        td, tc, tb, ta = tc, tb, ta, tm1
+    # 2. Eqn 7 on the motored trace: methane alone before SOI, the pilot in the charge after it.
+    # The steps that start before SOI: methane's Arrhenius factor into t_out[i + 1]; those that
+    # end before it: their whole increment into xb_out[i + 1] (both loops vectorised)
+    n_ng = 0
+    while n_ng < n - 1 and theta[n_ng] < soi:
+        n_ng += 1
+    n_pre = 0
+    while n_pre < n_ng and theta[n_pre + 1] < soi:
+        n_pre += 1
+    for i in range(n_ng):
+        t_out[i + 1] = _exp_poly(-min(_NG_T_ACT / (0.5 * (tm_out[i] + tm_out[i + 1])), 700.0))
+    for i in range(n_pre):
+        pm = 0.5 * (pm_out[i] + pm_out[i + 1])
+        xb_out[i + 1] = dtheta[i] * dt_per_cad * 1e3 * (c_ng * pm * t_out[i + 1])
+    cum = 0.0
+    soc = np.nan
+    ng_share = np.nan
+    beta_p = 0.0
+    ib = n - 1  # the fired trace branches off at step ib (none: n - 1)
+    for i in range(n - 1):
+        lo, hi = theta[i], theta[i + 1]
+        if i < n_pre:
+            new = cum + xb_out[i + 1]
+        else:
+            pm = 0.5 * (pm_out[i] + pm_out[i + 1])
+            tm = 0.5 * (tm_out[i] + tm_out[i + 1])
+            after = min(max((hi - max(lo, soi)) / (hi - lo), 0.0), 1.0)
+            rate = 0.0
+            if after < 1.0:
+                rate += (1.0 - after) * c_ng * pm * t_out[i + 1]
+            if after > 0.0:
+                rate += after * c_df * math.exp(-_ASSANIS_P_EXP * math.log(pm)
+                                                - _ASSANIS_T_ACT / tm)
+            new = cum + dtheta[i] * dt_per_cad * 1e3 * rate
+            if lo < soi <= hi:
+                w_soi = (soi - lo) / (hi - lo)
+                ng_share = cum * (1.0 - w_soi) + new * w_soi
+        if np.isnan(soc) and new >= 1.0:
+            soc = lo + min(max((1.0 - cum) / max(new - cum, 1e-300), 0.0), 1.0) * (hi - lo)
+            if fired:
+                beta_p = _premixed((soc - soi) / (6.0 * speed) * 1e3, phi_di, diesel_share)
+                ib = i
+        cum = new
+        if not (np.isnan(ng_share) or (fired and np.isnan(soc))):
+            break
+    if ib < 3:  # SOC within three steps of IVC: the extrapolation has no history (never here)
+        return _march_corrected(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid,
+                                bore, displacement, v_ivc, p_ivc, t_ivc, mr, speed, phi_di,
+                                phi_ng, x_o2, q_fuel, diesel_share, soi, delay_scale,
+                                burn_scale, t_wall, wall_scale, corrections, p_out, t_out,
+                                pm_out, xb_out, tm_out)
+    q_wall = 0.0
+    for i in range(ib):
+        q_wall += p_out[i + 1]
+    for i in range(ib):  # before SOC the fired trace is the motored one
+        t_out[i + 1] = tm_out[i + 1]
+        p_out[i + 1] = pm_out[i + 1]
+        xb_out[i + 1] = 0.0
+    # 3. the fired trace from the grid point before SOC
+    if ib < n - 1:
+        for i in range(ib, n - 1):
+            xb_out[i + 1] = _wiebe_poly(theta[i + 1], soc, beta_p, dth_p, dth_d)
+        z = 1.0  # the last step's a^(-1/5)
+        ta, tb, tc, td = t_out[ib], t_out[ib - 1], t_out[ib - 2], t_out[ib - 3]
+        for i in range(ib, n - 1):
+            dq = q_fuel * (xb_out[i + 1] - xb_out[i])
+            t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)
+            u = (c_wall * wall_grid[i]) * (t_mid - t_wall)
+            s4 = math.sqrt(math.sqrt(t_mid))
+            gm1 = min(max(0.424 - 8.0e-5 * t_mid, 0.24), 0.40)
+            e = _exp_small2(gm1 * (-0.5 * dlnv[i]))
+            b = e * (gm1 * inv_mr)
+            if mid[i] > soc:  # Woschni's combustion term
+                x = (c_rise * inv_v_mid[i]) * (t_mid - _extrapolate(tm_out, i))
+                if x > 0.0:
+                    a = 1.0 + x
+                    z = _rise_root(a, z)
+                    u = u * (a * z)
+                else:
+                    z = 1.0
+            qw = u * s4
+            tf1 = ((ta * e) * e + b * dq) - b * qw
+            t_out[i + 1] = tf1
+            p_out[i + 1] = mr * tf1 / vol[i + 1] * 1e-5
+            q_wall += qw
+            td, tc, tb, ta = tc, tb, ta, tf1
+    if not fired:
+        soc = np.nan
+    work = 0.0
+    for i in range(n - 1):
+        work += 0.5 * (p_out[i] + p_out[i + 1]) * dv[i]
+    x_end = max(xb_out[n - 1], 1e-12)
+    ca50 = np.nan
+    if fired and xb_out[n - 1] / x_end >= 0.5:
+        for j in range(max(ib, 1), n):  # xb_out is 0 up to ib
             c1 = xb_out[j] / x_end
             if c1 >= 0.5:
                 c0 = xb_out[j - 1] / x_end
