@@ -23,10 +23,15 @@ where gamma_m and dQ_wall,i belong to the step's mid-point state. Two ways to ge
   converged reference is second order in the step: at 0.2 CAD below 1e-3 CAD in SOC and CA50 and
   1e-3 (relative) in pressure over Table 2 (test/test_kernel.py checks 0.02 CAD and 0.2 %).
 
-One march instead of two: the Livengood-Wu integral (Eqn 7, both phases) is summed on the
-motored trace as it is marched; at SOC the fired trace branches off the motored one (before SOC
-they are the same trace) and both are marched side by side to EVO, the motored one because
-Woschni's combustion term needs the motored pressure.
+The Livengood-Wu integral (Eqn 7, both phases) is summed on the motored trace; at SOC the fired
+trace branches off the motored one (before SOC they are the same trace), and Woschni's
+combustion term needs the motored trace to EVO. With ``corrections`` = 0 (:func:`_march`) this is
+evaluated in three passes, each a loop with a short step-to-step dependency chain: the motored
+trace to EVO; the Livengood-Wu sum, methane's Arrhenius factors before SOI computed first in a
+vectorised loop (:func:`_exp_poly`, within 1 ulp of the library's exp); the double Wiebe from SOC
+(vectorised) and the fired trace, Woschni's (1 + x)^0.8 by a division-free series from the last
+step's root (:func:`_rise_root`). The same equations as the one-loop :func:`_march_corrected`
+(``corrections`` >= 1), which they match to rounding (1e-14 relative).
 
 The compiled functions are cached on disk (numba ``cache=True``; :func:`_cache_dir_fallback`
 finds a writable cache directory for an installed package), so only the first run on a machine
