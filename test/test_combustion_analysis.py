@@ -218,23 +218,60 @@ def test_default_chain_meets_the_ca50_targets_at_table2_points():
 
 def test_default_chain_is_unbiased_over_table2():
     """40 points drawn over Table 2's ranges (the report's sensitivity sample), two measured
-    motored cycles then a fired one each, default sensor: |mean| <= 0.15 and RMS <= 0.26 CAD
-    (measured +0.031 / 0.120; what is left follows EGR and the mixture strength: the analysis'
-    gamma of the burned gas depends on its composition, the plant's does not)."""
+    motored cycles then the fired one measured 10 times, default sensor: |mean| <= 0.15 and
+    RMS <= 0.26 CAD (measured -0.003 / 0.034 with the burned gas's gamma offset estimated;
+    +0.055 / 0.133 without it, and +0.031 / 0.120 before it and the recalibration of
+    COMBUSTION_LOSS with it: that remainder followed EGR and the mixture strength)."""
     from dualfuel_ros.studies import analyzer as ar
     s = ar._stats(ar.analysed_errors(ar.table2_cycles(40, 0), ar.DEFAULT))
     assert s["refused"] == 0 and abs(s["mean"]) <= 0.15 and s["rms"] <= 0.26, s
 
 
+def test_the_burned_gas_gamma_offset_removes_the_egr_dependence():
+    """The burned gas's gamma offset fitted on the expansion (combustion_analysis.
+    burned_gamma_fit, a running mean in AnalyzerStep): through the default sensor at EGR 0 and
+    0.5 (Case 4's range) the analysed CA50's bias moves by under 0.1 CAD (measured +0.05 /
+    +0.01) and stays within 0.15; without it, by more than 0.15 (+0.23 / -0.05), the bias
+    that kept the adaptive loop of analyzer/case4 outside +-0.2 CAD. The offset follows EGR
+    (-0.023 / +0.009): the expansion of a diluted charge is cooler, where the analysis'
+    products' gamma is furthest from this plant's."""
+    from dualfuel_ros.control import analyzer as an
+    bias, offset = {}, {}
+    for estimate in (True, False):
+        for egr in (0.0, 0.5):
+            engine = Engine(Demand(speed=1200, p_im=3.0, egr=egr, phi_di=0.4, phi_ng=0.4),
+                            EngineConfig(seed=1))
+            step = AnalyzerStep(estimate_burned_gamma=estimate)
+            e = []
+            for k in range(40):
+                i, o = engine.run_cycle(-4.0)
+                out = step.step(k, engine.pressure_sensor.label, o.pressure_measured, i.p_ivc,
+                                i.t_ivc, i.speed, i.phi_di, i.phi_ng)
+                if k >= 15:
+                    e.append(out.ca50 - o.ca50)
+            bias[estimate, egr] = float(np.mean(e))
+            offset[estimate, egr] = step.burned_gamma_offset
+            if estimate:
+                assert step.burned_gamma_fits == 38 and abs(
+                    step.burned_gamma_offset) < an.BURNED_GAMMA_LIMIT
+                assert abs(bias[estimate, egr]) <= 0.15, bias
+            else:
+                assert step.burned_gamma_offset == 0.0 and step.burned_gamma_fits == 0
+    assert abs(bias[True, 0.5] - bias[True, 0.0]) < 0.1, bias
+    assert abs(bias[False, 0.5] - bias[False, 0.0]) > 0.15, bias
+    assert offset[True, 0.5] - offset[True, 0.0] > 0.02, offset
+
+
 def test_combustion_loss_is_its_calibration():
     """COMBUSTION_LOSS is the median of studies.analyzer.combustion_loss_calibration (the
-    coefficient that gives each Table 2 point's reference CA50 through an ideal sensor): within
-    10 % on the first 10 points (1.77 m/s measured; 1.75 over all 40); Hohenberg's flux alone
-    (0) is never enough."""
+    coefficient that gives each Table 2 point's reference CA50 through an ideal sensor, the
+    burned gas's gamma offset converged): within 3 % over its 40 points (1.85 m/s measured,
+    spread 5 %; 16 % before that offset was estimated); Hohenberg's flux alone (0) is never
+    enough."""
     from dualfuel_ros.studies import analyzer as ar
-    k = ar.combustion_loss_calibration(10, 0)
+    k = ar.combustion_loss_calibration(40, 0)
     assert np.all(np.isfinite(k)) and np.all(k > 0.5), k
-    assert abs(np.median(k) / ca.COMBUSTION_LOSS - 1.0) < 0.1, (np.median(k), k)
+    assert abs(np.median(k) / ca.COMBUSTION_LOSS - 1.0) < 0.03, (np.median(k), k)
 
 
 def test_pressure_ratio_method_lags_the_heat_release(synthetic):
@@ -364,7 +401,7 @@ def test_compiled_analysis_equals_the_numpy_reference():
     """control/analysis_kernel.py (numba) against the numpy code it replaces: two operating
     points, motored then fired cycles, gross and net release, polytropic and manifold pegging,
     with the same AnalyzerStep in each process; the burned-fraction and release curves, and
-    the fired-cycle compression ratio of each fired cycle."""
+    the fired-cycle compression ratio and the burned gas's gamma fit of each fired cycle."""
     import json
     import os
     import subprocess
@@ -392,7 +429,8 @@ def test_compiled_analysis_equals_the_numpy_reference():
         "            out.append([r.ca10, r.ca50, r.ca90, r.imep, r.p_max, r.dp_max, r.offset,\n"
         "                        r.polytropic_index, r.ringing_intensity, r.q_total,\n"
         "                        step.compression_ratio, step.gamma_offset, cr,\n"
-        "                        *(curves if r.valid else [0.0, 0.0])])\n"
+        "                        *(curves if r.valid else [0.0, 0.0]), r.burned_gamma_fit,\n"
+        "                        step.burned_gamma_offset])\n"
         "print(json.dumps(out))\n")
     runs = {}
     for kernel in ("numba", "numpy"):
@@ -403,6 +441,8 @@ def test_compiled_analysis_equals_the_numpy_reference():
     assert runs["numba"][0] is True and runs["numpy"][0] is False  # which one ran
     a, b = (np.array(runs[k][1:], dtype=float) for k in ("numba", "numpy"))
     fired = np.r_[2:15, 17:30]  # each engine's first two cycles are motored
-    assert a.shape == (30, 15) and np.all(np.isfinite(a[fired][:, [0, 1, 2, 3, 12]]))
+    assert a.shape == (30, 17) and np.all(np.isfinite(a[fired][:, [0, 1, 2, 3, 12]]))
+    gross = np.r_[2:5, 10:15, 17:20, 25:30]  # the burned gas's gamma is fitted on gross releases
+    assert np.all(np.isfinite(a[gross, 15])) and np.all(np.isnan(a[5:10, 15]))
     assert np.allclose(a, b, rtol=1e-9, atol=1e-9, equal_nan=True), np.nanmax(
         np.abs(a - b) / np.maximum(np.abs(b), 1e-9), axis=0)

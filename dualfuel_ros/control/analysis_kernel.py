@@ -96,15 +96,19 @@ def smooth(p, start, stop, width, offset, out):
 
 
 def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass_r, lam, keep,
-            model, gamma_offset, gross, q, xb, hohenberg_v, ws):
+            model, gamma_offset, burned_offset, gross, q, xb, hohenberg_v, ws):
     """Apparent heat release and burned fraction of a pegged, filtered trace (``analyse_cycle``).
 
     ``heat_factor`` is heat_scale (S_p + 1.4)^0.8 / N, ``k_comb`` the combustion term's k and
     ``inv_p_ref`` 1 / MAP (``combustion_rise``); ``gross`` False gives the net release (one
     pass). ``model`` holds the analysis' constants (``combustion_analysis._MODEL``: c_p of air
-    and of the products, R, the wall temperature). Fills ``q`` (cumulative release, J) and
-    ``xb`` (burned fraction on ``keep`` samples); ``ws`` is a work space of 8 rows of at least
-    ``p.size`` (no allocation). Returns (start index, end index, total release J).
+    and of the products, R, the wall temperature); ``burned_offset`` is added to gamma - 1
+    times the burned fraction (the burned gas's offset, ``combustion_analysis.burned_gamma_fit``).
+    Fills ``q`` (cumulative release, J) and ``xb`` (burned fraction on ``keep`` samples);
+    ``ws`` is a work space of 9 rows of at least ``p.size`` (no allocation: rows 0, 1, 3, 7, 8
+    keep T, the work terms, the products fraction, the release per step and the burned
+    fraction per step of the last pass, for :func:`tail_fit`). Returns (start index, end
+    index, total release J).
     ``hohenberg_v`` is the grid's Hohenberg factor times (V_m 1e5)^-0.4: Hohenberg's
     p^0.8 T^-0.4 through the ideal gas, T = p V / (m R), is p^0.4 (V / (m R))^-0.4; p^0.4 is
     the running product of :func:`pow04_step`.
@@ -126,6 +130,7 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass
     rise = ws[5, :n]
     step04 = ws[6, :n]
     dq = ws[7, :n]
+    xbm = ws[8, :n]
     for i in range(n):
         pm = (p[i + 1] + p[i]) * 0.5
         mid[i] = pm
@@ -134,6 +139,7 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass
         work[i] = pdv + vm5[i] * (p[i + 1] - p[i])
         base[i] = pdv
         f[i] = 0.0
+        xbm[i] = 0.0
     if gross:
         for i in range(n):
             mot = (pm_mot[i + 1] + pm_mot[i]) * 0.5
@@ -160,12 +166,13 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass
     passes = 2 if gross else 1
     j0 = j_end = 0
     total = 0.0
-    for _ in range(passes):
+    for k in range(passes):
         for i in range(n):
             ti = t[i]
             # work / (gamma - 1), gamma - 1 = R / (c_p - R) + offset: one division
             cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0) - r_gas
-            dq[i] = work[i] * cp / (r_gas + gamma_offset * cp) + base[i]
+            dq[i] = work[i] * cp / (r_gas + (gamma_offset + burned_offset * xbm[i]) * cp) \
+                + base[i]
         q[0] = 0.0
         acc = 0.0
         for i in range(n):
@@ -191,12 +198,55 @@ def release(p, pm_mot, vm5, dv5, hohenberg, heat_factor, k_comb, inv_p_ref, mass
                 xb[i] = 0.0
         for i in range(j_end, keep):
             xb[i] = 1.0
+        if k == passes - 1:
+            break  # f and xbm stay those of this pass
         inv_lam = 1.0 / lam
         for i in range(keep - 1):
-            f[i] = min(0.5 * (xb[i + 1] + xb[i]) * inv_lam, 1.0)
+            xbm[i] = 0.5 * (xb[i + 1] + xb[i])
         for i in range(keep - 1, n):
-            f[i] = min(inv_lam, 1.0)
+            xbm[i] = 1.0
+        for i in range(n):
+            f[i] = min(xbm[i] * inv_lam, 1.0)
     return j0, j_end, total
+
+
+def tail_fit(theta, ws, model, gamma_offset, burned_offset, theta_start, keep, min_samples):
+    """Return the burned gas's gamma offset that makes the gross release flat after combustion.
+
+    One Gauss-Newton step from ``burned_offset`` on the cumulative release of the steps from
+    ``theta_start`` (CAD aTDC) to the end of the ``keep`` samples, less its mean (a flat, not
+    a zero, release): d(dQ)/d(delta) = -W / (gamma - 1)^2 per step (W the work terms, gamma - 1
+    with its burned-fraction share of delta), as ``combustion_analysis.burned_gamma_fit``.
+    ``ws`` are :func:`release`'s rows after its last pass. Returns the offset; NaN with fewer
+    than ``min_samples`` steps.
+    """
+    a2, a1, a0 = model[0], model[1], model[2]
+    d2, d1, d0 = model[3] - a2, model[4] - a1, model[5] - a0
+    r_gas = model[6]
+    t, work, f, dq, xbm = ws[0], ws[1], ws[3], ws[7], ws[8]
+    cnt = 0
+    acc_r = acc_s = 0.0
+    sr = ss = srs = sss = 0.0
+    for i in range(keep - 1):
+        if 0.5 * (theta[i] + theta[i + 1]) < theta_start:
+            continue
+        ti = t[i]
+        cp = (a2 * ti + a1) * ti + a0 + f[i] * ((d2 * ti + d1) * ti + d0) - r_gas
+        g = r_gas / cp + gamma_offset + burned_offset * xbm[i]
+        acc_r += dq[i]
+        acc_s -= work[i] / (g * g)
+        cnt += 1
+        sr += acc_r
+        ss += acc_s
+        srs += acc_r * acc_s
+        sss += acc_s * acc_s
+    if cnt < min_samples:
+        return math.nan
+    cov = srs - sr * ss / cnt
+    var = sss - ss * ss / cnt
+    if not var > 0.0:
+        return math.nan
+    return burned_offset - cov / var
 
 
 def pow04_step(x, x_prev):
@@ -285,7 +335,8 @@ def crossings(theta, xb, levels, out, run):
 
 
 def analyse(p_raw, table, rows, ints, gf, model, ws, curves, t_est, p_map, speed, lam,
-            heat_factor, k_comb, fired, gross, manifold, full_scale, min_release):
+            heat_factor, k_comb, fired, gross, manifold, full_scale, min_release, burned_offset,
+            tail_margin, tail_min):
     """One cycle of ``combustion_analysis.analyse_cycle`` (methods gross and net), compiled.
 
     ``table`` holds the grid's arrays as rows (``rows`` gives their indices, in the order of
@@ -293,16 +344,19 @@ def analyse(p_raw, table, rows, ints, gf, model, ws, curves, t_est, p_map, speed
     hr stop, filter width, keep, hr start in comp, manifold samples, index span) and ``gf`` its
     floats (log V ratio of the pegging window, gamma offset, manifold shape, dV total,
     displacement, step, V_IVC). ``model`` holds the analysis' constants (``_MODEL``). ``ws`` is the
-    grid's work space (13 rows), ``curves`` (2, keep) receives the burned fraction and the
+    grid's work space (14 rows), ``curves`` (2, keep) receives the burned fraction and the
     cumulative release.
+
+    ``burned_offset`` is the burned gas's gamma offset, ``tail_margin`` and ``tail_min`` the
+    window of its fit (:func:`tail_fit`, gross only, from CA90 + ``tail_margin``).
 
     Returns (status, values): status 0 analysed, 1 samples not finite, 2 flatline, 3 saturated,
     4 implausible compression, 5 motored (not analysed further), 6 misfire, 7 not one 0.5
     crossing; values (top, bottom, at_top, offset, K, n, imep, p_max, theta_p_max, dp_max,
-    ringing, q_total, ca10, ca50, ca90, crossings).
+    ringing, q_total, ca10, ca50, ca90, crossings, burned gamma fit).
     """
     nan = math.nan
-    vals = np.full(16, nan)
+    vals = np.full(17, nan)
     top, bottom, at_top, dot_pv = trace_stats(p_raw, table[rows[0]])
     vals[0], vals[1], vals[2] = top, bottom, at_top
     if not (math.isfinite(top) and math.isfinite(bottom)):
@@ -354,17 +408,20 @@ def analyse(p_raw, table, rows, ints, gf, model, ws, curves, t_est, p_map, speed
     xb = curves[0]
     j0, j_end, total = release(p, p_mot[in_comp:in_comp + m], table[rows[5], :m - 1],
                                table[rows[6], :m - 1], table[rows[7], :m - 1], heat_factor,
-                               k_comb, 1.0 / p_map, mass_r, lam, keep, model, gf[1], gross,
-                               q, xb, table[rows[8], :m - 1], ws[4:12])
+                               k_comb, 1.0 / p_map, mass_r, lam, keep, model, gf[1],
+                               burned_offset, gross, q, xb, table[rows[8], :m - 1], ws[4:13])
     vals[11] = total
     if total < min_release:
         return 6, vals
-    angles = ws[12, :3]
+    angles = ws[13, :3]
     count = crossings(theta, xb, model[14:17], angles, ws[3, :keep])
     vals[15] = count
     if count != 1:
         return 7, vals
     vals[12], vals[13], vals[14] = angles[0], angles[1], angles[2]
+    if gross:
+        vals[16] = tail_fit(theta, ws[4:13], model, gf[1], burned_offset, angles[2] + tail_margin,
+                            keep, tail_min)
     heat = curves[1]
     for i in range(keep):
         heat[i] = q[i] - q[j0]
@@ -406,8 +463,8 @@ def fired_cr(p_raw, lo, hi, width, offset, vm5, dv5, hohenberg, heat_factor, mas
     return cr if math.isfinite(cr) else math.nan
 
 
-_KERNELS = ("pow04_step", "peg_fit", "smooth", "release", "trace_stats", "window_stats",
-            "crossings", "analyse", "fired_cr")
+_KERNELS = ("pow04_step", "peg_fit", "smooth", "release", "tail_fit", "trace_stats",
+            "window_stats", "crossings", "analyse", "fired_cr")
 """The functions above that numba compiles on first use."""
 
 ENTRY_POINTS = ("analyse", "fired_cr", "peg_fit", "smooth")

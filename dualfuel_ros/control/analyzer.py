@@ -20,6 +20,13 @@ Per-cylinder estimation from the compression curve (Klein and Eriksson 2005; Tun
   exponentially weighted mean over :data:`FIRED_CR_MEMORY` estimates that starts from the
   motored cycles' estimate (each motored fit restarts it) and is the published estimate; the
   analysis' grid follows it when it moves by more than :data:`CR_REBUILD` from the grid's;
+- from **every valid fired** cycle (gross release): the burned gas's gamma offset that keeps the
+  release flat after combustion
+  (:func:`~dualfuel_ros.control.combustion_analysis.burned_gamma_fit`), an exponentially
+  weighted mean over :data:`BURNED_GAMMA_MEMORY` cycles (the first fit starts it), used by the
+  next cycle's analysis: the analysis' gamma(T, lambda) of the burned gas has an error of its
+  own that follows the temperature of the expansion, and so EGR (without it the analysed CA50
+  moved by -0.5 CAD per unit EGR on this testbed);
 - from **every** cycle, motored and fired: the pegging offset and the polytropic index of the
   compression (:func:`~dualfuel_ros.control.combustion_analysis.fit_polytropic`); the published
   index is their exponentially weighted mean (memory :data:`INDEX_MEMORY` cycles).
@@ -65,6 +72,14 @@ FIRED_CR_EVERY = 20
 FIRED_CR_MEMORY = 10.0
 """Estimates of the exponentially weighted mean of the fired-cycle compression ratio (one
 estimate scatters by 0.05-0.1 on the default sensor)."""
+
+BURNED_GAMMA_MEMORY = 10.0
+"""Cycles of the exponentially weighted mean of the burned gas's gamma offset (one cycle's fit
+scatters by 0.002-0.006 on the default sensor)."""
+
+BURNED_GAMMA_LIMIT = 0.06
+"""|burned gas's gamma offset| above this is refused as implausible (lean products' gamma
+differs from air's by 0.03-0.05 at 1000-1500 K)."""
 
 CR_REBUILD = 0.02
 """Change of the compression ratio in use after which the analysis' grid is rebuilt."""
@@ -124,12 +139,16 @@ class AnalyzerStep:
     combustion_loss : float
         Coefficient of the combustion heat-loss term, m/s
         (``combustion_analysis.COMBUSTION_LOSS``).
+    estimate_burned_gamma : bool
+        Estimate the burned gas's gamma offset on the expansion of the fired cycles (gross
+        release; False: it stays 0, the correlation alone).
     """
 
     def __init__(self, method: str = "gross", peg: str = "polytropic", tdc_offset: float = 0.0,
                  estimate_tdc: bool = True, tdc_cycles: int = 2,
                  full_scale: float = ca.FULL_SCALE, geometry: EngineGeometry = TABLE1,
-                 estimate_gamma: bool = True, combustion_loss: float = ca.COMBUSTION_LOSS):
+                 estimate_gamma: bool = True, combustion_loss: float = ca.COMBUSTION_LOSS,
+                 estimate_burned_gamma: bool = True):
         if method not in ca.METHODS:
             raise ValueError(f"method={method!r} must be one of {', '.join(ca.METHODS)}")
         if peg not in ca.PEG_METHODS:
@@ -143,6 +162,9 @@ class AnalyzerStep:
         self.gamma_offset = 0.0
         self.estimate_gamma = bool(estimate_gamma)
         self.combustion_loss = float(combustion_loss)
+        self.estimate_burned_gamma = bool(estimate_burned_gamma)
+        self.burned_gamma_offset = 0.0
+        self.burned_gamma_fits = 0
         self.polytropic_index = ca.PEG_EXPONENT
         self.estimate_tdc = bool(estimate_tdc)
         self.tdc_cycles = int(tdc_cycles)
@@ -245,9 +267,12 @@ class AnalyzerStep:
         result = ca.analyse_cycle(trace, grid, p_ivc, t_ivc, speed, self.method, fired=fired,
                                   full_scale=self.full_scale, peg=self.peg, lam=lam,
                                   heat_scale=self.heat_scale,
-                                  combustion_loss=self.combustion_loss)
+                                  combustion_loss=self.combustion_loss,
+                                  burned_gamma_offset=self.burned_gamma_offset)
         if self.estimate_tdc and fired and result.valid:
             self._fired_estimate(trace, p_ivc, t_ivc, speed, result)
+        if self.estimate_burned_gamma and fired and result.valid:
+            self._burned_gamma(result.burned_gamma_fit)
         n = result.polytropic_index
         if math.isfinite(n):
             self.polytropic_index += (n - self.polytropic_index) / INDEX_MEMORY
@@ -273,6 +298,16 @@ class AnalyzerStep:
         if abs(self.fired_compression_ratio - self.compression_ratio) > CR_REBUILD:
             self.compression_ratio = self.fired_compression_ratio
             self._rebuild()
+
+    def _burned_gamma(self, fit: float) -> None:
+        """Update the burned gas's gamma offset from this cycle's fit (NaN, implausible: kept)."""
+        if not abs(fit) <= BURNED_GAMMA_LIMIT:  # NaN fails too
+            return
+        self.burned_gamma_fits += 1
+        if self.burned_gamma_fits == 1:
+            self.burned_gamma_offset = fit
+        else:
+            self.burned_gamma_offset += (fit - self.burned_gamma_offset) / BURNED_GAMMA_MEMORY
 
     def _estimates(self, result) -> dict:
         nan = math.nan

@@ -14,7 +14,12 @@ ratios. Its thermodynamics are its own, on purpose not those of the plant:
    lambda dependence matters for lean engines); gamma = c_p / (c_p - R), plus a per-cylinder
    offset fitted on the motored cycles (:func:`fit_motored`; Klein and Eriksson 2005 fit the
    compression's exponent with the clearance volume for the same reason: an error in gamma
-   goes into the compression ratio).
+   goes into the compression ratio), plus the burned gas's offset times the burned fraction,
+   fitted on the expansion from CA90 so that the gross release stays flat there
+   (:func:`burned_gamma_fit`, averaged over the fired cycles by the analyzer; Klein and
+   Eriksson fit the expansion's exponent too): the products' table and their share are the
+   correlation's least certain part, and their error follows the expansion's temperature,
+   so EGR.
 2. **heat loss** (:func:`hohenberg_heat`): Hohenberg's correlation (Hohenberg 1979, SAE 790825)
    h = 130 V^-0.06 p^0.8 T^-0.4 (S_p + 1.4)^0.8 with a wall temperature the ECU assumes
    (:data:`T_WALL_ECU`), times a multiplier fitted on the motored cycles (the first law closes
@@ -109,15 +114,15 @@ RW_EXPONENT = 1.33
 HR_WINDOW = (-40.0, 120.0)
 """Crank range of the heat-release integration, CAD aTDC."""
 
-COMBUSTION_LOSS = 1.75
+COMBUSTION_LOSS = 1.85
 """Coefficient of the combustion heat-loss term, m/s: k = COMBUSTION_LOSS / S_p (module
 docstring, item 2). Calibrated once, as a production analyzer's heat-transfer calibration is
 set against a reference measurement: the median over 40 Table 2 points of the coefficient that
 makes the gross release of the engine's noise-free trace give its reference CA50, with the
-motored and the converged fired-cycle estimates
-(``studies.analyzer.combustion_loss_calibration``: 1.75, spread 16 %, which moves CA50
-by under 0.1 CAD; 1.69 through the default sensor). It multiplies the motored-fitted
-Hohenberg flux, so it follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
+motored and the converged fired-cycle estimates, the burned gas's gamma offset among them
+(``studies.analyzer.combustion_loss_calibration``: 1.85, spread 5 %; 1.75, spread 16 %,
+before that offset was estimated). It multiplies the motored-fitted Hohenberg flux, so it
+follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
 
 SMOOTH_CAD = 1.0
 """Width of the moving-average filter, CAD."""
@@ -166,6 +171,17 @@ cycle of Table 2 releases 3-15 kJ; a motored one analysed as fired, 100-200 J of
 
 FLAT_RANGE = 5.0
 """bar: a trace whose max - min is below this has no compression (flatline)."""
+
+TAIL_MARGIN = 0.0
+"""CAD after CA90 where the window of :func:`burned_gamma_fit` starts (it ends with
+:data:`HR_WINDOW`). From CA90 itself: the analysed CA50's bias is then the same at EGR 0, 0.25
+and 0.5 (-0.037, -0.038, -0.040 CAD before the recalibration of :data:`COMBUSTION_LOSS`;
+starting 5, 10, 20 CAD later it grows with EGR by +0.07, +0.12, +0.14 CAD per unit EGR, the
+cooler end of the expansion being further from the burn), and the calibration's spread over
+Table 2 is smallest (5 %, against 12 % from CA90 + 10)."""
+
+TAIL_MIN = 20
+"""Steps: a shorter window after combustion gives no burned-gas gamma fit."""
 
 _MODEL = np.array([*CP_AIR, *CP_PRODUCTS, R_CHARGE, T_WALL_ECU, *POLYTROPIC_CHECK, FLAT_RANGE,
                    RINGING_GAMMA, RINGING_R, RINGING_BETA, *_LEVELS])
@@ -303,7 +319,7 @@ class AnalysisGrid:
         set_(self, "floats", np.array([self.peg_log_v_ratio, self.gamma_offset,
                                        self.manifold_shape, self.dv_total, self.displacement,
                                        step, self.v_ivc]))
-        set_(self, "work", np.empty((13, theta.size)))
+        set_(self, "work", np.empty((14, theta.size)))
 
 
 def _power(p, e):
@@ -544,6 +560,7 @@ class CycleAnalysis:
     burned_fraction: np.ndarray
     heat_release: np.ndarray
     ringing_intensity: float = math.nan  # MW/m^2, Eng (2002), engine.limits
+    burned_gamma_fit: float = math.nan  # burned_gamma_fit of this cycle (gross release)
 
 
 def _refuse(reason: str, **known) -> CycleAnalysis:
@@ -568,7 +585,8 @@ def _burned_fraction(q):
 
 
 def _analyse_compiled(analyse, p_raw, grid: AnalysisGrid, p_map, t_est, speed, method, fired,
-                      full_scale, peg, lam, heat_scale, combustion_loss) -> CycleAnalysis:
+                      full_scale, peg, lam, heat_scale, combustion_loss,
+                      burned_gamma_offset) -> CycleAnalysis:
     """Analyse a cycle by the compiled ``analysis_kernel.analyse`` (gross and net methods).
 
     The same results and refusals as :func:`analyse_cycle`'s numpy code.
@@ -580,7 +598,8 @@ def _analyse_compiled(analyse, p_raw, grid: AnalysisGrid, p_map, t_est, speed, m
     status, v = analyse(p_raw, grid.table, grid.table_rows, grid.ints, grid.floats, _MODEL,
                         grid.work, curves, float(t_est), float(p_map), float(speed), float(lam),
                         heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, bool(fired), gross,
-                        peg == "manifold", float(full_scale), MIN_RELEASE)
+                        peg == "manifold", float(full_scale), MIN_RELEASE,
+                        float(burned_gamma_offset), TAIL_MARGIN, TAIL_MIN)
     if status == 1:
         return _refuse("trace holds NaN or inf samples")
     top = v[0]
@@ -607,13 +626,14 @@ def _analyse_compiled(analyse, p_raw, grid: AnalysisGrid, p_map, t_est, speed, m
                        "crossings)", **known)
     return CycleAnalysis(True, "", ca10=float(v[12]), ca50=float(v[13]), ca90=float(v[14]),
                          theta=grid.theta_hr, burned_fraction=curves[0],
-                         heat_release=curves[1], **known)
+                         heat_release=curves[1], burned_gamma_fit=float(v[16]), **known)
 
 
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,
                   method: str = "gross", fired: bool = True, full_scale: float = FULL_SCALE,
                   peg: str = "polytropic", lam: float = 1.25, heat_scale: float = 0.55,
-                  combustion_loss: float = COMBUSTION_LOSS) -> CycleAnalysis:
+                  combustion_loss: float = COMBUSTION_LOSS,
+                  burned_gamma_offset: float = 0.0) -> CycleAnalysis:
     """Analyse one measured cycle: peg, filter, heat release, burn angles, IMEP, peaks, checks.
 
     Parameters
@@ -641,6 +661,9 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     combustion_loss : float
         Coefficient of the combustion heat-loss term, m/s (:data:`COMBUSTION_LOSS`; 0: the
         motored-fitted Hohenberg flux alone).
+    burned_gamma_offset : float
+        Offset on gamma - 1 of the burned gas, added times the burned fraction (the
+        estimate of :func:`burned_gamma_fit`, averaged over cycles by the analyzer).
 
     Returns
     -------
@@ -656,7 +679,8 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     kern = _ak.kernels()
     if kern is not None and method in ("gross", "net"):
         return _analyse_compiled(kern["analyse"], p_raw, grid, p_map, t_est, speed, method,
-                                 fired, full_scale, peg, lam, heat_scale, combustion_loss)
+                                 fired, full_scale, peg, lam, heat_scale, combustion_loss,
+                                 burned_gamma_offset)
     top, bottom = float(p_raw.max()), float(p_raw.min())
     if not (math.isfinite(top) and math.isfinite(bottom)):
         return _refuse("trace holds NaN or inf samples")
@@ -727,16 +751,17 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         else:
             base = pdv
         passes = range(2 if method == "gross" else 1)  # gamma's composition from pass 1
-    f = 0.0
-    for _ in passes:
-        net = work_terms / (gamma_minus_one(t, f) + grid.gamma_offset)
-        dq = net + base
+    f = xbm = 0.0
+    xb = None
+    for j in passes:
+        if j > 0:  # gamma's composition from the previous pass
+            xbm = np.ones(dq.size)
+            xbm[:keep - 1] = 0.5 * (xb[1:] + xb[:-1])
+            f = np.minimum(xbm * (1.0 / lam), 1.0)
+        gm1 = gamma_minus_one(t, f) + grid.gamma_offset + burned_gamma_offset * xbm
+        dq = work_terms / gm1 + base
         np.add.accumulate(dq, out=q[1:])
         xb, j0, j_end, q_total = _burned_fraction(q[:keep].copy())
-        f = np.ones(dq.size)
-        f[:keep - 1] = 0.5 * (xb[1:] + xb[:-1])
-        f *= 1.0 / lam
-        np.minimum(f, 1.0, out=f)
     if method == "rassweiler_withrow":
         np.add.accumulate(dq, out=q[1:])
     if method in ("rassweiler_withrow", "pressure_ratio"):
@@ -750,8 +775,51 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
                        "crossings)", **known)
     ca10, ca50, ca90 = crossing_angles(theta, xb, _LEVELS)
     qk = q[:keep] - q[j0]
+    fit = (burned_gamma_fit(dq, work_terms, gm1, theta, ca90 + TAIL_MARGIN,
+                            burned_gamma_offset) if method == "gross" else math.nan)
     return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90),
-                         theta=theta, burned_fraction=xb, heat_release=qk, **known)
+                         theta=theta, burned_fraction=xb, heat_release=qk,
+                         burned_gamma_fit=fit, **known)
+
+
+def burned_gamma_fit(dq, work, gm1, theta, theta_start: float, offset: float) -> float:
+    """Estimate the burned gas's gamma offset from the expansion after combustion.
+
+    After combustion the gross release (heat loss included) stays flat: what it still gains or
+    loses on the expansion is mostly the error of the burned gas's gamma (a gamma too low
+    makes it fall, Heywood 1988, Eqn 9.27). The analysis' gamma(T, lambda) correlation has its
+    own error there: the products' c_p table and their share (item 1 of the module docstring;
+    Klein and Eriksson 2005 fit the expansion's polytropic exponent for this reason). One
+    Gauss-Newton step from ``offset`` on the cumulative release of the steps from
+    ``theta_start`` to the window's end, less its mean: d(dQ)/d(delta) = -W / (gamma - 1)^2 per
+    step, W the work terms p dV + V dp (Eqn 9.27's numerator).
+
+    Parameters
+    ----------
+    dq, work, gm1 : (n,) arrays
+        Release (J), work terms (J) and gamma - 1 of each step of the last pass.
+    theta : (keep,) array
+        Crank angles of the release's samples, CAD aTDC.
+    theta_start : float
+        First angle of the window, CAD aTDC (CA90 + :data:`TAIL_MARGIN`).
+    offset : float
+        The offset the release was computed with.
+
+    Returns
+    -------
+    float
+        The offset that flattens this cycle's tail; NaN on fewer than :data:`TAIL_MIN` steps.
+    """
+    mid = 0.5 * (theta[1:] + theta[:-1])
+    sel = np.flatnonzero(mid >= theta_start)
+    if sel.size < TAIL_MIN:
+        return math.nan
+    r = np.cumsum(dq[sel])
+    s = np.cumsum(-work[sel] / gm1[sel] ** 2)
+    r -= r.mean()
+    s -= s.mean()
+    var = float(s @ s)
+    return offset - float(r @ s) / var if var > 0.0 else math.nan
 
 
 def motored_residual(p_raw, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,

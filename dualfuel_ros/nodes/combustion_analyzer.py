@@ -70,7 +70,8 @@ class CombustionAnalyzerNode(Node):
         super().__init__("combustion_analyzer", **kwargs)
         method = str_param(self, "method", "gross", "heat release: gross (net + Hohenberg wall "
                            "heat with the motored-fitted multiplier and the calibrated "
-                           "combustion term, gamma(T, lambda)), net "
+                           "combustion term, gamma(T, lambda) with the burned gas's offset "
+                           "fitted on the expansion), net "
                            "(gamma(T, lambda)), rassweiler_withrow or pressure_ratio "
                            "(Sellnau: p / p_motored - 1)", ca.METHODS)
         peg = str_param(self, "peg", "polytropic", "pegging: polytropic (least-squares fit of "

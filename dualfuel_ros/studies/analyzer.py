@@ -75,11 +75,19 @@ def table2_cycles(n: int, seed: int = 0) -> dict:
             "motored": motored.pressure, "ca50": fired.ca50}
 
 
-def analysed_errors(cycles: dict, spec: PressureSensorSpec, **options) -> np.ndarray:
+FIRED_CYCLES = 10
+"""Fired cycles :func:`analysed_errors` analyses at each point (the last one's error is taken):
+the analyzer's running estimates from the fired cycles (the burned gas's gamma offset) settle
+as in a run."""
+
+
+def analysed_errors(cycles: dict, spec: PressureSensorSpec, fired: int = FIRED_CYCLES,
+                    **options) -> np.ndarray:
     """Return analysed minus true CA50 at each point of ``cycles`` through the sensor ``spec``.
 
     A fresh :class:`AnalyzerStep` (``options`` its keyword arguments) sees two measured motored
-    cycles (its TDC, compression-ratio and heat-loss estimates), then the fired cycle.
+    cycles (its TDC, compression-ratio and heat-loss estimates), then the fired cycle measured
+    ``fired`` times (the error of the last).
     """
     errors = []
     for k in range(cycles["ca50"].size):
@@ -88,9 +96,10 @@ def analysed_errors(cycles: dict, spec: PressureSensorSpec, **options) -> np.nda
         step = AnalyzerStep(**options)
         for j in range(2):
             step.step(j, sensor.label, sensor.measure(cycles["motored"][k]), *state, 0.0, 0.0)
-        trace = sensor.measure(cycles["fired"][k], cycles["burned"][k])
-        out = step.step(2, sensor.label, trace, *state, cycles["phi_di"][k],
-                        cycles["phi_ng"][k])
+        for j in range(fired):
+            trace = sensor.measure(cycles["fired"][k], cycles["burned"][k])
+            out = step.step(2 + j, sensor.label, trace, *state, cycles["phi_di"][k],
+                            cycles["phi_ng"][k])
         errors.append(out.ca50 - cycles["ca50"][k])
     return np.array(errors)
 
@@ -105,7 +114,9 @@ def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
     the two motored cycles (its TDC, compression-ratio, heat-loss and gamma estimates) and
     ``fired`` times the fired cycle (its fired-cycle compression-ratio estimate, converged as
     in a run), then the coefficient for which the fired cycle's analysed CA50 equals the
-    engine's (Brent's method within ``bounds``; NaN where it is not bracketed).
+    engine's (Brent's method within ``bounds``; NaN where it is not bracketed), the burned
+    gas's gamma offset converged for each coefficient (its fit iterated to its fixed point, as
+    the analyzer's running mean converges on a steady trace).
     """
     from scipy.optimize import brentq
 
@@ -125,8 +136,14 @@ def combustion_loss_calibration(n_points: int = 40, seed: int = 0,
                       cycles["phi_ng"][k])
 
         def error(coeff, trace=trace, state=state, lam=lam, step=step, k=k):
-            r = ca.analyse_cycle(trace, step.grid, *state, lam=lam, heat_scale=step.heat_scale,
-                                 combustion_loss=coeff)
+            offset = step.burned_gamma_offset
+            for _ in range(8):
+                r = ca.analyse_cycle(trace, step.grid, *state, lam=lam,
+                                     heat_scale=step.heat_scale, combustion_loss=coeff,
+                                     burned_gamma_offset=offset)
+                if not (step.estimate_burned_gamma and np.isfinite(r.burned_gamma_fit)):
+                    break
+                offset = r.burned_gamma_fit
             return r.ca50 - cycles["ca50"][k]
 
         lo, hi = error(bounds[0]), error(bounds[1])
