@@ -18,3 +18,14 @@ def test_callbacks_are_counted_in_the_window_of_their_own_cylinder():
     assert w["callbacks"]["estimate"]["per_window"] == 1.0      # once in each of 2 windows
     assert w["callbacks"]["soi"]["per_window"] == 0.5
     assert w["callbacks"]["estimate"]["cpu_us"] == pytest.approx(0.25e6)
+
+
+def test_each_cylinder_has_its_windows_and_the_time_its_tick_ran_before_its_ivc_data():
+    log = [(0.9, 1.05, 0.1, "plant:timer"), (2.0, 2.1, 0.05, "plant:timer")]
+    ivc = [(1.0, 1), (2.05, 2)]
+    booked = [(1.5, 1), (2.3, 2)]
+    w = windows(log, ivc, booked, skip=0)
+    assert sorted(w["cylinders"]) == [1, 2]
+    assert w["cylinders"][1]["delays_ms"] == pytest.approx([500.0])
+    assert w["cylinders"][1]["lead_ms"] == pytest.approx([100.0])
+    assert w["cylinders"][2]["lead_ms"] == pytest.approx([50.0])

@@ -78,8 +78,12 @@ def windows(log, ivc, booked, skip: int = 5) -> dict:
 
     A window of cylinder c runs from an IVC publication of c to c's next booking; the first
     ``skip`` IVC publications (start-up) are left out. Returns ``delays_ms`` (one per window
-    with a booking) and ``callbacks``: label -> ``{"per_window", "wall_us", "cpu_us"}`` (runs
-    per window, median wall and CPU time of a run inside a window).
+    with a booking), ``callbacks``: label -> ``{"per_window", "wall_us", "cpu_us"}`` (runs
+    per window, median wall and CPU time of a run inside a window), and per cylinder
+    (``cylinders``: c -> ``{"delays_ms", "lead_ms"}``) its windows' delays and, for IVC data
+    published by a plant timer tick (real time), how long that tick ran before it published
+    them (``lead_ms``: time taken from the SOI's deadline, the next tick, before the window
+    opens).
 
     >>> w = windows([(0.0, 0.5, 0.4, "a"), (1.1, 1.2, 0.1, "b"), (3.0, 3.5, 0.5, "c")],
     ...             [(1.0, 1)], [(2.0, 1)], skip=0)
@@ -87,18 +91,24 @@ def windows(log, ivc, booked, skip: int = 5) -> dict:
     ([1000.0], ['b'])
     """
     log = sorted(log)
+    ticks = [(start, end) for start, end, _, label in log if label == "plant:timer"]
     runs = defaultdict(list)
     delays = []
+    cylinders = defaultdict(lambda: {"delays_ms": [], "lead_ms": []})
     for t_ivc, c in ivc[skip:]:
+        tick = next((start for start, end in ticks if start <= t_ivc <= end), None)
+        if tick is not None:
+            cylinders[c]["lead_ms"].append((t_ivc - tick) * 1e3)
         t_soi = next((t for t, b in booked if b == c and t > t_ivc), None)
         if t_soi is None:
             continue
         delays.append((t_soi - t_ivc) * 1e3)
+        cylinders[c]["delays_ms"].append(delays[-1])
         for start, end, cpu, label in log:
             if t_ivc <= start < t_soi:
                 runs[label].append((end - start, cpu))
     n = max(len(delays), 1)
-    return {"delays_ms": delays,
+    return {"delays_ms": delays, "cylinders": dict(sorted(cylinders.items())),
             "callbacks": {label: {"per_window": len(r) / n,
                                   "wall_us": float(np.median([w for w, _ in r])) * 1e6,
                                   "cpu_us": float(np.median([c for _, c in r])) * 1e6}
@@ -119,8 +129,15 @@ def report(w: dict) -> str:
     run = w["run"]
     lines = [f"{len(w['delays_ms'])} windows (IVC publication -> SOI booked): p50 "
              f"{np.median(d):.3f} ms, p99 {np.percentile(d, 99):.3f} ms, max {d.max():.3f} ms; "
-             f"late SOIs {run['late_soi']} in {run['cycles']} cycles",
-             f"{'callback':58s} {'per window':>10s} {'wall us':>9s} {'cpu us':>8s}"]
+             f"late SOIs {run['late_soi']} in {run['cycles']} cycles"]
+    for c, per in w.get("cylinders", {}).items():
+        if len(w["cylinders"]) > 1 or per["lead_ms"]:
+            dc = np.array(per["delays_ms"] or [np.nan])
+            lead = np.array(per["lead_ms"] or [np.nan])
+            lines.append(f"  cylinder {c}: window p50 {np.median(dc):.3f} ms, p99 "
+                         f"{np.percentile(dc, 99):.3f} ms; its tick ran {np.median(lead):.3f} ms "
+                         f"(median, max {lead.max():.3f}) before publishing its IVC data")
+    lines += [f"{'callback':58s} {'per window':>10s} {'wall us':>9s} {'cpu us':>8s}"]
     rows = sorted(w["callbacks"].items(), key=lambda kv: -kv[1]["per_window"] * kv[1]["wall_us"])
     for label, r in rows:
         lines.append(f"{label:58s} {r['per_window']:10.2f} {r['wall_us']:9.1f} "
