@@ -156,3 +156,4 @@ def test_diagnostics_bytes_are_rclpys_diagnostic_array(level, texts, values):
     # rclpy leaves its alignment padding uninitialised: same length, same message
     assert len(raw) == len(serialize_message(msg))
     assert deserialize_message(raw, DiagnosticArray) == msg
+

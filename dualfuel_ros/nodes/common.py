@@ -98,12 +98,37 @@ class CycleSubscription:
     topic with two publishers at once breaks the one-message-per-cycle contract anyway).
     """
 
+    shared: dict | None = None
+    """While a dict (``ros.graph.run_graph`` building its nodes in one process): a raw input of
+    a node of this process on the same resolved topic and type as one created before it joins
+    that one's subscriptions instead of making its own. Each message is then taken from DDS
+    once and handed, in creation order, to every callback (the same bytes), instead of one
+    delivery and executor event per node (twelve controllers read ``engine/speed`` with six
+    cylinders). Only inputs created before the graph runs share, so none misses the history
+    it would have received as a late joiner."""
+
     def __init__(self, node: Node, msg_type, topic: str, callback: Callable, raw: bool = False):
         self.node, self.msg_type, self.callback, self.raw = node, msg_type, callback, raw
-        self.durable = node.create_subscription(
-            msg_type, topic, callback, CYCLE_SUB_QOS, raw=raw,
-            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible))
         self.volatile = None
+        self.primary = None
+        self._callbacks = [callback]
+        shared = CycleSubscription.shared if raw else None
+        key = None
+        if shared is not None:
+            key = (id(node.context), node.resolve_topic_name(topic), msg_type)
+            first = shared.get(key)
+            if first is not None:   # one subscription for the process: join it
+                first._callbacks.append(callback)
+                self.primary, self.durable = first, first.durable
+                return
+            shared[key] = self
+        self.durable = node.create_subscription(
+            msg_type, topic, callback if key is None else self._deliver, CYCLE_SUB_QOS, raw=raw,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible))
+
+    def _deliver(self, msg) -> None:
+        for callback in self._callbacks:
+            callback(msg)
 
     @property
     def topic_name(self) -> str:
@@ -122,19 +147,24 @@ class CycleSubscription:
 
     def _on_volatile(self, msg) -> None:
         if self.durable.get_publisher_count() == 0:
-            self.callback(msg)
+            self._deliver(msg)
 
     def get_publisher_count(self) -> int:
         """Count the publishers matched to this input.
 
         Once the volatile subscription exists it matches all of them, so its count is returned.
         """
+        if self.primary is not None:
+            return self.primary.get_publisher_count()
         if self.volatile is not None:
             return self.volatile.get_publisher_count()
         return self.durable.get_publisher_count()
 
     def destroy(self) -> None:
-        """Destroy both subscriptions."""
+        """Destroy both subscriptions (an input that joined another one leaves it)."""
+        if self.primary is not None:
+            self.primary._callbacks.remove(self.callback)
+            return
         for sub in (self.durable, self.volatile):
             if sub is not None:
                 self.node.destroy_subscription(sub)

@@ -153,6 +153,7 @@ class PlantNode(Node):
             COMMAND_SUB_QOS, raw=True) for c in range(1, n + 1)}
         self.slot = 0                      # real time: the firing (0..N-1) of the next tick
         self._due = None                   # real time: (cylinder, SOI) closed, cycle not run yet
+        self._held = None                  # real time: (cylinder, SOI, results) not published yet
         self._awaited = None               # real time: the cylinder whose IVC data went out last
         self.clock_cycle = -1              # the engine cycle whose /clock went out last
         self.inputs = None
@@ -314,9 +315,23 @@ class PlantNode(Node):
         for c in self.engine.order:
             self._finish(c, self._close(c, why))
 
-    def _finish(self, c: int, soi: float) -> None:
+    def _finish(self, c: int, soi: float, hold: bool = False) -> None:
+        """Run cylinder ``c``'s closed cycle with ``soi``; publish and check its results.
+
+        With ``hold`` the results are kept in :attr:`_held` instead (:meth:`_tick` publishes
+        them after the next cylinder's IVC data).
+        """
         out = self.engine.finish_cylinder(c, soi)
         self.book.applied(c, out.soi)
+        if hold:
+            self._held = (c, soi, out)
+        else:
+            self._report(c, soi, out)
+        if self.engine.next_cylinder is None:
+            self._end_cycle()
+
+    def _report(self, c: int, soi: float, out) -> None:
+        """Publish cylinder ``c``'s results of a cycle and report its limits and faults."""
         for pub, field in self._results[c]:
             pub.publish(float_bytes(getattr(out, field)))
         self.pub_pressure[c].publish(self._pressure_bytes.serialise(out.pressure))
@@ -342,8 +357,6 @@ class PlantNode(Node):
         if out.soi_clamped:
             self.health.set("warn", f"{name}SOI {soi:.2f} outside the injector window: clamped to "
                             f"{out.soi:.1f}")
-        if self.engine.next_cylinder is None:
-            self._end_cycle()
 
     def _end_cycle(self) -> None:
         """After the last cylinder of the cycle: finished, or (lockstep) the next cycle."""
@@ -398,17 +411,25 @@ class PlantNode(Node):
             t_next = self.engine.next_time
             if slot == self.n - 1 and (self.duration == 0.0 or t_next < self.duration - 1e-9):
                 # the next cycle's clock one firing ahead: the test bench's demand for it is
-                # back when it starts, and cylinder 1's window is not spent on that round trip
-                self._send_clock(self.engine.index + 1, t_next)
+                # back when it starts, and cylinder 1's window is not spent on that round trip;
+                # sent once this firing's SOI is booked (AfterSoi), not inside its window
+                k_next = self.engine.index + 1
+                AfterSoi.run(lambda: self._send_clock(k_next, t_next))
             return
         if soi is not None:
-            self._finish(prev, soi)
+            # the next cycle's charge needs this closed cycle; its results can wait until the
+            # first cylinder's IVC data are out (then, with a SOI in flight, until its booking)
+            last = self.duration > 0.0 and self.engine.next_time >= self.duration - 1e-9
+            self._finish(prev, soi, hold=self.n > 1 and not last)
         if self.state == "finished":
             return
         period = self._firing_period()
         if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
             self.timer.timer_period_ns = int(period * 1e9)
         self._publish_clock()
+        if self._held is not None:
+            held, self._held = self._held, None
+            AfterSoi.run(lambda: self._report(*held))
 
     def _delay_stats(self) -> dict:
         if not self.book.delays:

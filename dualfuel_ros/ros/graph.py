@@ -46,7 +46,7 @@ from dualfuel_ros.cases import Case
 from dualfuel_ros.control import registry
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.nodes.common import CycleGc
+from dualfuel_ros.nodes.common import CycleGc, CycleSubscription
 from dualfuel_ros.plant_settings import PlantSettings
 from dualfuel_ros.ros.bag import BagRecorder
 from dualfuel_ros.ros.context import shared_context
@@ -451,6 +451,8 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
             node = XcpSlaveNode(xcp, context=ctx, **ns_args)
             nodes.append(node)
             exe.add_node(node)
+        # in this process, inputs on the same topic share one subscription (CycleSubscription)
+        CycleSubscription.shared = {}
         for name in names:
             params = node_parameters(case, controller, name, realtime)
             node_ns, remaps = node_placement(name, namespace)
@@ -467,6 +469,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
                 clock_source.attach_clock(node.get_clock())
                 nodes.append(node)
                 exe.add_node(node)
+        CycleSubscription.shared = None
         clock_source.ros_time_is_active = bool(nodes)  # their clocks follow /clock from now on
         plant = next((n for n in nodes if n.get_name() == "plant"), None)
         if plant is not None:   # in one process the plant collects garbage for every node
@@ -499,6 +502,7 @@ def run_graph(case: Case, controller: str, bag: Path, processes: bool = False,
         return GraphRun(controller, Path(bag), cycles, time.perf_counter() - t0,
                         dict(monitor.plant))
     finally:
+        CycleSubscription.shared = None
         for node in nodes:
             CycleGc.release(node)
         _stop_children(children)
