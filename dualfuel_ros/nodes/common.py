@@ -10,7 +10,7 @@ from typing import Callable
 
 import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
@@ -98,12 +98,37 @@ class CycleSubscription:
     topic with two publishers at once breaks the one-message-per-cycle contract anyway).
     """
 
+    shared: dict | None = None
+    """While a dict (``ros.graph.run_graph`` building its nodes in one process): a raw input of
+    a node of this process on the same resolved topic and type as one created before it joins
+    that one's subscriptions instead of making its own. Each message is then taken from DDS
+    once and handed, in creation order, to every callback (the same bytes), instead of one
+    delivery and executor event per node (twelve controllers read ``engine/speed`` with six
+    cylinders). Only inputs created before the graph runs share, so none misses the history
+    it would have received as a late joiner."""
+
     def __init__(self, node: Node, msg_type, topic: str, callback: Callable, raw: bool = False):
         self.node, self.msg_type, self.callback, self.raw = node, msg_type, callback, raw
-        self.durable = node.create_subscription(
-            msg_type, topic, callback, CYCLE_SUB_QOS, raw=raw,
-            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible))
         self.volatile = None
+        self.primary = None
+        self._callbacks = [callback]
+        shared = CycleSubscription.shared if raw else None
+        key = None
+        if shared is not None:
+            key = (id(node.context), node.resolve_topic_name(topic), msg_type)
+            first = shared.get(key)
+            if first is not None:   # one subscription for the process: join it
+                first._callbacks.append(callback)
+                self.primary, self.durable = first, first.durable
+                return
+            shared[key] = self
+        self.durable = node.create_subscription(
+            msg_type, topic, callback if key is None else self._deliver, CYCLE_SUB_QOS, raw=raw,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_incompatible))
+
+    def _deliver(self, msg) -> None:
+        for callback in self._callbacks:
+            callback(msg)
 
     @property
     def topic_name(self) -> str:
@@ -122,19 +147,24 @@ class CycleSubscription:
 
     def _on_volatile(self, msg) -> None:
         if self.durable.get_publisher_count() == 0:
-            self.callback(msg)
+            self._deliver(msg)
 
     def get_publisher_count(self) -> int:
         """Count the publishers matched to this input.
 
         Once the volatile subscription exists it matches all of them, so its count is returned.
         """
+        if self.primary is not None:
+            return self.primary.get_publisher_count()
         if self.volatile is not None:
             return self.volatile.get_publisher_count()
         return self.durable.get_publisher_count()
 
     def destroy(self) -> None:
-        """Destroy both subscriptions."""
+        """Destroy both subscriptions (an input that joined another one leaves it)."""
+        if self.primary is not None:
+            self.primary._callbacks.remove(self.callback)
+            return
         for sub in (self.durable, self.volatile):
             if sub is not None:
                 self.node.destroy_subscription(sub)
@@ -221,6 +251,52 @@ class ArrayBytes:
         """Return the serialised message carrying ``values`` (any float sequence or array)."""
         data = np.ascontiguousarray(values, dtype="<f8")
         return b"".join((self._head, _U32.pack(data.size), self._pad, data.tobytes()))
+
+
+def _cdr_string(body: bytearray, text: str) -> None:
+    """Append a CDR string (4-aligned length with the NUL, UTF-8, the NUL) to ``body``."""
+    data = text.encode()
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(len(data) + 1)
+    body += data
+    body += b"\x00"
+
+
+def diagnostics_bytes(sec: int, nanosec: int, level: bytes, name: str, message: str,
+                      hardware_id: str, values) -> bytes:
+    r"""Return the serialised diagnostic_msgs/DiagnosticArray of one DiagnosticStatus (CDR, LE).
+
+    Header stamp ``sec`` s + ``nanosec`` ns, empty frame_id; ``level`` the status's byte
+    (``DiagnosticStatus.OK`` ...), ``values`` (key, value) string pairs in order. What
+    ``publisher.publish`` sends for the message built from message objects (a subscriber
+    deserialises it into that message), at a fraction of the cost of converting the nested
+    message (test/test_node_bytes.py).
+
+    >>> from rclpy.serialization import deserialize_message
+    >>> from diagnostic_msgs.msg import DiagnosticArray
+    >>> msg = deserialize_message(diagnostics_bytes(3, 4, b"\x01", "/plant", "late", "dualfuel",
+    ...                                             [("late_soi", "2")]), DiagnosticArray)
+    >>> s = msg.status[0]
+    >>> msg.header.stamp.sec, s.level, s.name, s.message, s.values[0].key, s.values[0].value
+    (3, b'\x01', '/plant', 'late', 'late_soi', '2')
+    """
+    body = bytearray(_STAMP.pack(sec, nanosec))
+    _cdr_string(body, "")                  # header.frame_id
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(1)                   # status[]: one DiagnosticStatus
+    body += level
+    _cdr_string(body, name)
+    _cdr_string(body, message)
+    _cdr_string(body, hardware_id)
+    body += bytes(-len(body) % 4)
+    body += _U32.pack(len(values))
+    for key, value in values:
+        _cdr_string(body, key)
+        _cdr_string(body, value)
+    return CDR_LE + bytes(body)
+
+
+_STAMP = struct.Struct("<iI")
 
 
 class CycleGc:
@@ -450,6 +526,7 @@ class Health:
         self.pub = node.create_publisher(DiagnosticArray, topics.DIAGNOSTICS, 10)
         self.level, self.message = "ok", "starting"
         self.values: dict[str, str] = {}
+        self._name = node.get_fully_qualified_name()
         self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self._beat, clock=steady_clock())
 
     def _beat(self) -> None:
@@ -479,15 +556,14 @@ class Health:
             self.publish()
 
     def publish(self) -> None:
-        """Publish the current health as one DiagnosticStatus, stamped with the node's clock."""
-        status = DiagnosticStatus(level=self.LEVELS[self.level],
-                                  name=self.node.get_fully_qualified_name(),
-                                  message=self.message, hardware_id=self.hardware_id,
-                                  values=[KeyValue(key=k, value=v)
-                                          for k, v in sorted(self.values.items())])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        """Publish the current health as one DiagnosticStatus, stamped with the node's clock.
+
+        Serialised by hand (:func:`diagnostics_bytes`): the same bytes as the message object.
+        """
+        sec, nanosec = divmod(self.node.get_clock().now().nanoseconds, 1_000_000_000)
+        self.pub.publish(diagnostics_bytes(sec, nanosec, self.LEVELS[self.level], self._name,
+                                           self.message, self.hardware_id,
+                                           sorted(self.values.items())))
 
 
 CALIBRATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
@@ -562,14 +638,11 @@ class CalibrationInput:
             self.node.get_logger().info(message)
         else:
             self.node.get_logger().warning(message)
-        status = DiagnosticStatus(level=Health.LEVELS[level],
-                                  name=f"{self.node.get_fully_qualified_name()}/calibration",
-                                  message=message, hardware_id="dualfuel_ros",
-                                  values=[KeyValue(key=k, value=str(v))
-                                          for k, v in sorted(values.items())])
-        msg = DiagnosticArray(status=[status])
-        msg.header.stamp = self.node.get_clock().now().to_msg()
-        self.pub.publish(msg)
+        sec, nanosec = divmod(self.node.get_clock().now().nanoseconds, 1_000_000_000)
+        self.pub.publish(diagnostics_bytes(
+            sec, nanosec, Health.LEVELS[level],
+            f"{self.node.get_fully_qualified_name()}/calibration", message, "dualfuel_ros",
+            [(k, str(v)) for k, v in sorted(values.items())]))
 
 
 def _event_name(text) -> str | None:
