@@ -176,7 +176,7 @@ def _cmd_echo(args) -> int:
 def _cmd_live(args) -> int:
     from dualfuel_ros.ros.live import serve
     return serve(args.namespace, port=args.port, host=args.host, duration=args.duration,
-                 nice=args.nice, forward=args.forward)
+                 nice=args.nice, forward=args.forward, source=args.source)
 
 
 def _cmd_record(args) -> int:
@@ -442,6 +442,11 @@ def build_parser() -> argparse.ArgumentParser:
                    "after each SOI command (or every 0.5 s without one), so that the server's "
                    "and the viewers' work stays out of the ECU's IVC -> SOI window; at-once: as "
                    "each arrives")
+    p.add_argument("--source", choices=["dds", "stdin"], default="dds",
+                   help="where the graph's messages come from: dds (default) the server's own "
+                   "DDS readers, one per channel a client subscribes to; stdin: a dualfuel run "
+                   "--live recorder writing them to this process's stdin (what run --live uses: "
+                   "the graph's topics then have no reader more than without --live)")
     p.set_defaults(func=_cmd_live)
 
     p = sub.add_parser("record", help="record topics to a rosbag2 (like ros2 bag record)")

@@ -387,3 +387,86 @@ def test_forwarded_after_the_soi_command(monkeypatch):
             await c.ws.close()
 
         asyncio.run(client_session())
+
+
+def test_fed_by_the_recorder_without_a_reader_of_its_own(tmp_path, monkeypatch):
+    """``run --live``'s bridge (source stdin) is fed by the run's recorder after each SOI command:
+    with a client subscribed the graph's writers still have the recorder as their only reader,
+    and the client gets the bag's bytes in order once the SOI command has been sent."""
+    import os
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+    from std_msgs.msg import Float64
+
+    from dualfuel_ros.ros import feed
+    from dualfuel_ros.ros.bag import BagRecorder
+    monkeypatch.setattr(feed, "FLUSH_MAX", 1e9)  # only an SOI command sends a batch
+    r, w = os.pipe()
+    monkeypatch.setattr(feed, "ACTIVE", feed.FeedWriter(w))
+    ctx = Context()
+    rclpy.init(context=ctx)
+    stop_event = threading.Event()
+    threads, recorder, bridge, executor = [], None, None, None
+    try:
+        ecu = rclpy.create_node("ecu_like", context=ctx)
+        pub = ecu.create_publisher(Float64, "/engine/ca50", 10)
+        soi = ecu.create_publisher(Float64, "/engine/soi_cmd", 10)
+        recorder = BagRecorder(tmp_path / "bag", context=ctx)
+        bridge = live.LiveBridge("", port=0, source="stdin", context=ctx)
+        executor = EventsExecutor(context=ctx)
+        for node in (ecu, recorder, bridge):
+            executor.add_node(node)
+
+        def spin():
+            while not stop_event.is_set():
+                executor.spin_once(timeout_sec=0.02)
+
+        threads = [threading.Thread(target=spin, daemon=True),
+                   threading.Thread(target=bridge.read_feed, args=(r,), daemon=True)]
+        for t in threads:
+            t.start()
+        assert wait_for(lambda: {"/engine/ca50", "/engine/soi_cmd"} <= set(recorder.subs))
+        assert wait_for(lambda: pub.get_subscription_count() == 1)
+        soi.publish(Float64(data=0.0))  # the first batch (the announcements) goes out
+        assert wait_for(lambda: recorder.counts.get("/engine/soi_cmd") == 1)
+        pub.publish(Float64(data=-1.0))  # with the first message after the SOI command
+        assert wait_for(lambda: {"/engine/ca50", "/engine/soi_cmd"} <= set(bridge.channels))
+
+        async def client_session():
+            c = Client(await connect(bridge.port))
+            assert await c.pump(lambda: "/engine/soi_cmd" in c.channels, 30)
+            await c.subscribe("/engine/ca50", "/engine/soi_cmd")
+            await c.pump(lambda: False, 0.5)  # the subscription reaches the executor
+            for k in range(5):
+                pub.publish(Float64(data=float(k)))
+            await c.pump(lambda: False, 1.0)
+            assert "/engine/ca50" not in c.values  # in the IVC -> SOI window: nothing yet
+            assert pub.get_subscription_count() == 1 and not bridge.subs  # the recorder only
+            soi.publish(Float64(data=-12.5))
+            pub.publish(Float64(data=5.0))  # a message after the SOI command sends the batch
+            assert await c.pump(lambda: "/engine/soi_cmd" in c.values, 30)
+            assert c.values["/engine/ca50"] == [-1.0, 0.0, 1.0, 2.0, 3.0, 4.0]  # to the SOI
+            assert c.values["/engine/soi_cmd"] == [-12.5]
+            stamps = c.stamps["/engine/ca50"]
+            assert stamps == sorted(stamps) and stamps[-1] <= c.stamps["/engine/soi_cmd"][0]
+            await c.ws.close()
+
+        asyncio.run(client_session())
+        assert pub.get_subscription_count() == 1
+    finally:
+        stop_event.set()
+        os.close(w)  # the end of the feed: read_feed returns
+        for t in threads:
+            t.join(10)
+        os.close(r)
+        if recorder is not None:
+            recorder.close()
+        if bridge is not None:
+            bridge.close()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=ctx)
+    data = read_bag(tmp_path / "bag", {"/engine/ca50"})
+    assert [m.data for _, m in data["/engine/ca50"]] == [-1.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0]

@@ -416,10 +416,13 @@ def sweep_scaling(scenario_count: int, duration: float = 10.0, worker_counts=(1,
     return out
 
 
-def graph(case, **kwargs) -> dict:
-    """One lockstep (or real-time) run of the graph without recording; the plant's own timing."""
+def graph(case, record: bool = False, **kwargs) -> dict:
+    """One lockstep (or real-time) run of the graph; the plant's own timing.
+
+    Without a recorder unless ``record`` (as ``dualfuel run`` records).
+    """
     with tempfile.TemporaryDirectory() as tmp:
-        run = run_graph(materialise(case, tmp), "feedforward", Path(tmp) / "bag", record=False,
+        run = run_graph(materialise(case, tmp), "feedforward", Path(tmp) / "bag", record=record,
                         log_dir=Path(tmp), **kwargs)
     st = run.plant_status
     wall = float(st.get("wall_s", run.wall_seconds))
@@ -577,36 +580,34 @@ def _cpu_seconds(pid: int) -> float:
 
 
 LIVE_ARRANGEMENTS = {
-    "without": "the graph alone",
-    "server": "dualfuel live beside it (own process, SCHED_IDLE), no client",
+    "without": "the recorded graph alone (dualfuel run without --live)",
+    "server": "dualfuel live beside it (own process, SCHED_IDLE, fed by the recorder), no client",
     "client": "dualfuel live and a Foxglove client in its own process at nice 0 (the target)",
-    "client_nice10": "the same, the server at nice 10 instead of SCHED_IDLE",
-    "client_at_once": "the same, the server forwarding at once (--forward at-once), not after "
-                      "the SOI",
+    "client_dds": "the same, the server reading the topics over DDS itself (--source dds, "
+                  "after the SOI), not fed by the recorder",
     "client_in_process": "dualfuel live and the client as a thread of the graph's process",
 }
-"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph). The
-client (:mod:`dualfuel_ros.bench.watch`, subscribed to every channel) stands for a user's
-Foxglove: it runs at the benchmark's own niceness (0), as a browser would, not lowered."""
+"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph, recorded
+as ``dualfuel run`` records it: the recorder is what feeds the server). The client
+(:mod:`dualfuel_ros.bench.watch`, subscribed to every channel) stands for a user's Foxglove: it
+runs at the benchmark's own niceness (0), as a browser would, not lowered."""
 
 
 def _live_run(case, arrangement: str, processes: bool = False) -> dict:
-    from dualfuel_ros.ros.live import LIVE_NICE, LiveProcess
+    from dualfuel_ros.ros.live import LiveProcess
     load = os.getloadavg()[0]
     if arrangement == "without":
-        out = graph(case, realtime=True, processes=processes)
+        out = graph(case, realtime=True, processes=processes, record=True)
     else:
         with tempfile.TemporaryDirectory() as tmp:
-            forward = "at-once" if arrangement == "client_at_once" else "after-soi"
-            nice = 10 if arrangement == "client_nice10" else LIVE_NICE
-            with LiveProcess(0, log=Path(tmp) / "live.log", forward=forward,
-                             nice=nice) as server:
+            source = "dds" if arrangement == "client_dds" else "stdin"
+            with LiveProcess(0, log=Path(tmp) / "live.log", source=source) as server:
                 cpu0 = _cpu_seconds(server.proc.pid)
                 client = (WatchingClient(server.port, arrangement == "client_in_process")
                           if arrangement != "server" else contextlib.nullcontext())
                 t0 = time.monotonic()
                 with client:
-                    out = graph(case, realtime=True, processes=processes)
+                    out = graph(case, realtime=True, processes=processes, record=True)
                 wall = time.monotonic() - t0
                 out["server_cpu_share"] = (_cpu_seconds(server.proc.pid) - cpu0) / wall
         if arrangement != "server":
@@ -1058,13 +1059,14 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     """Return whether :func:`realtime_with_live` met the target and why, from its numbers.
 
     The cause of a miss is read from the arrangements: the server's presence alone
-    (``server`` / ``without``), forwarding to a subscribed client (``client`` / ``server``), a
+    (``server`` / ``without``), forwarding to a subscribed client (``client`` / ``server``), the
+    server's own DDS readers instead of the recorder's feed (``client_dds`` / ``client``), a
     client sharing the graph's interpreter lock (``client_in_process`` / ``client``), and the
     run-to-run spread of the graph alone over the rounds (``without``'s max / min): a spread
     above the 10 % band means this machine's load moves the figure more than the target allows.
     """
     ratio, runs = lv["ratio"], lv["runs"]
-    need = ("server", "client", "client_nice10", "client_at_once", "client_in_process")
+    need = ("server", "client", "client_dds", "client_in_process")
     if not all(len(ratio.get(a, {})) == 2 for a in need):
         return False, "no SOI delays measured in some run (too few cycles)"
     targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
@@ -1075,14 +1077,16 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
     for q in ("p50", "p99"):
         alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
         parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
-                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, forwarding at once "
-                     f"instead of after the SOI "
-                     f"x{ratio['client_at_once'][q] / ratio['client'][q]:.2f}, the server at "
-                     f"nice 10 x{ratio['client_nice10'][q] / ratio['client'][q]:.2f}, the "
-                     f"client in the "
+                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, the server's own DDS "
+                     f"readers instead of the recorder's feed "
+                     f"x{ratio['client_dds'][q] / ratio['client'][q]:.2f}, the client in the "
                      f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
                      f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
                      "rounds")
+        paired = [c.get(f"soi_delay_{q}_ms", math.nan) / w.get(f"soi_delay_{q}_ms", math.nan)
+                  for w, c in zip(runs["without"], runs["client"])]
+        parts.append(f"{q} client / graph alone in each round: "
+                     + ", ".join(f"{x:.2f}" for x in paired))
     def median(key):  # nan when no run measured it (a client that had not started)
         got = [r[key] for r in runs["client"] if math.isfinite(r.get(key, math.nan))]
         return float(np.median(got)) if got else math.nan

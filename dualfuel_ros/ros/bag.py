@@ -14,6 +14,10 @@ Topic names in the bag are the absolute names on the wire: a graph run under nam
 recorder keeps only the /diagnostics messages of the nodes under ``/X``, so that a bag holds
 nothing of another graph sharing the domain. Readers resolve names with
 :func:`dualfuel_ros.nodes.topics.resolve`.
+
+While ``dualfuel run --live``'s bridge runs (:data:`dualfuel_ros.ros.feed.ACTIVE`), the recorder
+also hands every message it receives (the same CDR bytes) and every topic it subscribes to to
+the bridge (:mod:`dualfuel_ros.ros.feed`), so the bridge needs no DDS reader of its own.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from rosgraph_msgs.msg import Clock
 
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CycleSubscription, steady_clock
+from dualfuel_ros.ros import feed as live_feed
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
@@ -95,6 +100,7 @@ class BagRecorder(Node):
         self.skipped: set[str] = set()
         self.closed = False
         self.announce = announce
+        self.feed = live_feed.ACTIVE  # dualfuel run --live: each message to the bridge too
         for name, msgtype in (known_types or {}).items():
             name = T.resolve(name, self.namespace)
             self._subscribe(name, msgtype, per_cycle=name in self.per_cycle)
@@ -125,6 +131,8 @@ class BagRecorder(Node):
             return
         self.types[name] = msgtype
         self.counts[name] = 0
+        if self.feed is not None:
+            self.feed.announce(name, msgtype)
         if self.announce:
             self.announce(f"subscribed to {name} ({msgtype})")
         callback = lambda raw, n=name: self._on(n, raw)  # noqa: E731
@@ -167,6 +175,8 @@ class BagRecorder(Node):
             return
         if name == T.DIAGNOSTICS and self.namespace and not self._own_diagnostics(raw):
             return
+        if self.feed is not None:
+            self.feed.put(name, raw)
         k = self.counts[name]
         self.counts[name] = k + 1
         if name == self.clock_topic:
@@ -206,6 +216,8 @@ class BagRecorder(Node):
         if self.closed:
             return
         self.closed = True
+        if self.feed is not None:
+            self.feed.flush()
         last = self.clock_times[-1] if self.clock_times else time.time_ns()
         for name, items in self.pending.items():
             for k, raw in items:

@@ -30,19 +30,27 @@ with it):
 - ``dualfuel run --live`` runs the bridge in its own process (:class:`LiveProcess`), so it never
   holds the interpreter lock of an ECU node, at the lowest CPU priority (:data:`LIVE_NICE`,
   SCHED_IDLE): on a busy machine the ECU's processes run first;
-- the bridge subscribes over DDS only to the topics a client has subscribed to (and drops the
-  subscription when the last client leaves or unsubscribes): with no client connected the
-  graph's writers have no extra reader, with a client only the channels it shows cost the
-  graph anything (one more best-effort delivery of the already serialized message);
+- with ``dualfuel run --live`` the bridge is no DDS reader of the graph's topics at all
+  (:data:`SOURCES` ``stdin``): the run's bag recorder, which reads every topic anyway, hands it
+  each message's CDR bytes through the bridge's stdin in one batch after each SOI command
+  (:mod:`dualfuel_ros.ros.feed`; non-blocking, so a bridge that lags drops, never delays), so a
+  publish on the ECU's path has no reader more than without ``--live`` and no thread of the
+  bridge wakes per message;
+- attached to any graph (``dualfuel live``, source ``dds``) the bridge subscribes over DDS only
+  to the topics a client has subscribed to (and drops the subscription when the last client
+  leaves or unsubscribes): with no client connected the graph's writers have no extra reader,
+  with a client only the channels it shows cost the graph anything (one more best-effort
+  delivery of the already serialized message);
 - its subscriptions are best-effort and volatile, so a DDS writer of the graph never waits for
   it; the server queues at most :data:`BACKLOG` messages per client and drops the oldest for a
   client that reads too slowly or stalls;
-- it works after the SOI, not in the IVC -> SOI window the ECU is timed in (:data:`FORWARD_MODES`,
-  default ``after-soi``): what it receives waits in its DDS readers (a node no executor spins)
-  until the cycle's SOI command (``.../engine/soi_cmd``, to which it subscribes while a client
-  subscribes to anything) has been seen and :data:`DRAIN_DELAY` has passed; then it takes
-  everything, sends it in order with the publishers' timestamps, and looks for new topics; the
-  clients then decode out of the window too. Without an SOI it forwards every :data:`HOLD_MAX` s;
+- it works after the SOI, not in the IVC -> SOI window the ECU is timed in (the feed's batches;
+  with DDS :data:`FORWARD_MODES`, default ``after-soi``): what it receives waits in its DDS
+  readers (a node no executor spins) until the cycle's SOI command (``.../engine/soi_cmd``, to
+  which it subscribes while a client subscribes to anything) has been seen and
+  :data:`DRAIN_DELAY` has passed; then it takes everything, sends it in order with the
+  publishers' timestamps, and looks for new topics; the clients then decode out of the window
+  too. Without an SOI it forwards every :data:`HOLD_MAX` s;
 - no per-message work beyond that: the CDR bytes go out unchanged, and the p-theta message (the
   only per-message work in Python) is made at most every :data:`PLOT_PERIOD` s per trace, from
   every k-th sample (:data:`PLOT_POINTS`).
@@ -61,6 +69,7 @@ import queue
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -76,6 +85,7 @@ from dualfuel_ros.control import characteristics as chars
 from dualfuel_ros.engine.pressure_sensor import grid_from_label
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.nodes.common import CALIBRATION_QOS, Health
+from dualfuel_ros.ros import feed
 from dualfuel_ros.ros.bag import TYPESTORE, message_class
 from dualfuel_ros.ros.echo import to_plain
 
@@ -91,7 +101,8 @@ LIVE_NICE = "idle"
 """CPU priority ``dualfuel run --live`` gives the bridge process (``dualfuel live --nice``):
 SCHED_IDLE (:func:`lower_priority`; niceness 19 where not allowed), so it runs on what the
 graph's processes leave. Measured against niceness 10 with ``dualfuel bench --only live``
-(arrangement ``client_nice10``): lower SOI delays, the client receiving as many messages."""
+(an arrangement of an earlier version, 2026-12-17): lower SOI delays in 5 of 6 paired rounds,
+the client receiving as many messages."""
 
 FLUSH_PERIOD = 0.05
 """Seconds between two looks of the executor at what the server's threads queued (calibration
@@ -118,6 +129,13 @@ DRAIN_DELAY = 0.003
 """Seconds the bridge waits after seeing an SOI command before it forwards (``after-soi``): the
 plant receives the same message at the same moment, and its arrival there ends the window the
 ECU is timed in; the bridge's work then starts after it, not beside it."""
+
+SOURCES = ("dds", "stdin")
+"""Where the bridge gets the graph's messages: ``dds`` (``dualfuel live`` attached to any
+graph) its own DDS readers, one per channel a client subscribes to; ``stdin`` (``dualfuel run
+--live``) the run's bag recorder, which already reads every topic, writes them to the bridge's
+stdin after each SOI (:mod:`dualfuel_ros.ros.feed`), so the graph's publishers have no reader
+more than without ``--live``."""
 
 SOI_SUFFIX = "/" + T.SOI_CMD
 
@@ -401,15 +419,22 @@ class LiveBridge(Node):
     port, host : int, str
         Where the server listens (port 0: a free one, see :attr:`port`).
     forward : str
-        When received messages go to the clients (:data:`FORWARD_MODES`).
+        When received messages go to the clients (:data:`FORWARD_MODES`; with ``source``
+        ``stdin`` always after the SOI).
+    source : str
+        Where the messages come from (:data:`SOURCES`); ``stdin``: call :meth:`read_feed`.
     **kwargs
         Passed to ``rclpy.node.Node`` (e.g. ``context``).
     """
 
     def __init__(self, graph_namespace: str = "", port: int = DEFAULT_PORT,
-                 host: str = DEFAULT_HOST, forward: str = FORWARD_MODES[0], **kwargs):
+                 host: str = DEFAULT_HOST, forward: str = FORWARD_MODES[0],
+                 source: str = SOURCES[0], **kwargs):
         if forward not in FORWARD_MODES:
             raise ValueError(f"forward: {forward!r} is not one of {', '.join(FORWARD_MODES)}")
+        if source not in SOURCES:
+            raise ValueError(f"source: {source!r} is not one of {', '.join(SOURCES)}")
+        self.source = source
         ns = graph_namespace.strip("/")
         super().__init__("dualfuel_live", namespace=f"/{ns}", start_parameter_services=False,
                          **kwargs)
@@ -449,8 +474,9 @@ class LiveBridge(Node):
         self.health = Health(self)
         self.health.set("ok", f"serving ws://{host}:{self.port}", port=self.port)
         self.last_discover = -math.inf
-        self.create_timer(DISCOVERY_PERIOD, self._discover_tick)
-        self.discover()
+        if source == "dds":
+            self.create_timer(DISCOVERY_PERIOD, self._discover_tick)
+            self.discover()
 
     # -- channels -------------------------------------------------------------------------
     def _discover_tick(self) -> None:
@@ -493,7 +519,7 @@ class LiveBridge(Node):
             self.plot_sent[topic] = -math.inf
         self.get_logger().info(f"advertised {topic} ({msgtype})"
                                + (f" and {topic}{PLOT_SUFFIX}" if topic in self.plots else ""))
-        if self._needed(topic):  # a client subscribed before the topic was served
+        if self.source == "dds" and self._needed(topic):  # subscribed before it was served
             self._subscribe(topic)
 
     def _is_soi(self, topic: str) -> bool:
@@ -595,6 +621,8 @@ class LiveBridge(Node):
         while not self.demands.empty():
             topic, change = self.demands.get()
             self.wanted[topic] = max(self.wanted.get(topic, 0) + change, 0)
+        if self.source != "dds":
+            return  # the feed brings every topic; no DDS reader to make or drop
         for topic, channel in self.channels.items():
             if channel is None:
                 continue
@@ -602,6 +630,38 @@ class LiveBridge(Node):
                 self._subscribe(topic)
             elif not self._needed(topic) and topic in self.subs:
                 self._unsubscribe(topic)
+
+    # -- the recorder's feed (source stdin) ------------------------------------------------
+    def read_feed(self, fd: int) -> None:
+        """Serve what the run's recorder writes to ``fd`` until it closes (a thread's loop).
+
+        Each read is one or more batches (the recorder writes one after each SOI command,
+        :mod:`dualfuel_ros.ros.feed`); one holding an SOI command waits :data:`DRAIN_DELAY`
+        first, as the DDS readers' drain does. Announcements advertise channels; messages go
+        out with the recorder's receive time as log time. The executor thread only counts the
+        clients' subscriptions meanwhile, so this thread alone changes the channels.
+        """
+        buf = bytearray()
+        while True:
+            try:
+                chunk = os.read(fd, 1 << 20)
+            except OSError:
+                chunk = b""
+            if not chunk:
+                return
+            buf += chunk
+            records = feed.parse(buf)
+            if any(kind == feed.MESSAGE and feed.is_soi(topic)
+                   for kind, topic, _, _ in records):
+                time.sleep(DRAIN_DELAY)
+            for kind, topic, data, stamp in records:
+                if kind == feed.ANNOUNCE:
+                    if topic not in self.channels and in_graph(topic, self.graph_namespace):
+                        self._serve(topic, data.decode())
+                elif self.channels.get(topic) is not None:
+                    self._send(topic, data, stamp or None)
+            self.health.values.update(channels=str(len(self.channels) + len(self.plots)),
+                                      forwarded=str(self.forwarded))
 
     # -- calibration ----------------------------------------------------------------------
     def submit(self, event: dict) -> None:
@@ -615,7 +675,8 @@ class LiveBridge(Node):
 
     def _flush(self) -> None:
         self._apply_demands()
-        if self.forward_mode == "after-soi" and time.monotonic() - self.last_drain > HOLD_MAX:
+        if (self.source == "dds" and self.forward_mode == "after-soi"
+                and time.monotonic() - self.last_drain > HOLD_MAX):
             self.drain()  # no SOI command for a while: forward what waits anyway
         while not self.events.empty():
             event = self.events.get()
@@ -679,10 +740,12 @@ def lower_priority(nice: int | str) -> str:
 
 def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOST,
           duration: float | None = None, stream=None, nice: int | str = 0,
-          forward: str = FORWARD_MODES[0]) -> int:
+          forward: str = FORWARD_MODES[0], source: str = SOURCES[0]) -> int:
     """Serve the graph under ``namespace`` until Ctrl-C, SIGTERM or ``duration`` s.
 
     ``forward``: when received messages go to the clients (:data:`FORWARD_MODES`).
+    ``source``: where they come from (:data:`SOURCES`; ``stdin``: this process's stdin, fed by
+    ``dualfuel run --live``'s recorder).
 
     ``nice`` lowers this process's CPU priority first (:func:`lower_priority`; :data:`LIVE_NICE`
     from ``dualfuel run --live``). Prints one line ``dualfuel live: serving ws://HOST:PORT ...``
@@ -698,16 +761,20 @@ def serve(namespace: str = "", port: int = DEFAULT_PORT, host: str = DEFAULT_HOS
     with tool_context() as ctx:
         try:
             bridge = LiveBridge(namespace, port=port, host=host, forward=forward,
-                                context=ctx)
+                                source=source, context=ctx)
         except RuntimeError as exc:
             print(f"dualfuel live: error: cannot serve on {host}:{port}: {exc}", file=sys.stderr)
             return 2
         executor = EventsExecutor(context=ctx)  # per message ~1/3 of SingleThreadedExecutor's
         try:
             executor.add_node(bridge)
+            if source == "stdin":
+                threading.Thread(target=bridge.read_feed, args=(sys.stdin.fileno(),),
+                                 daemon=True).start()
             graph = f"/{namespace.strip('/')}" if namespace.strip("/") else "every topic"
+            how = "from the run's recorder" if source == "stdin" else f"forwarding {forward}"
             print(f"dualfuel live: serving ws://{host}:{bridge.port} (graph: {graph}; "
-                  f"{priority}, forwarding {forward}; "
+                  f"{priority}, {how}; "
                   f"open it in Foxglove with config/foxglove/dualfuel.json; Ctrl-C to stop)",
                   file=stream, flush=True)
             spin(executor, duration=duration)
@@ -728,6 +795,9 @@ class LiveProcess:
     Entering starts it at CPU priority ``nice`` (:data:`LIVE_NICE`) and waits until its server
     listens (:attr:`port` is then the port
     bound, also for port 0); leaving stops it with SIGINT. Its output goes to ``log``.
+    ``source`` ``stdin`` (the default, :data:`SOURCES`): while it runs, every bag recorder this
+    process creates (``dualfuel run``'s) feeds the bridge through its stdin
+    (:data:`dualfuel_ros.ros.feed.ACTIVE`); ``dds``: the bridge reads the topics itself.
 
     Raises
     ------
@@ -738,9 +808,12 @@ class LiveProcess:
 
     def __init__(self, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST, namespace: str = "",
                  log: Path | str = "live.log", nice: int | str = LIVE_NICE,
-                 forward: str = FORWARD_MODES[0]):
+                 forward: str = FORWARD_MODES[0], source: str = "stdin"):
+        if source not in SOURCES:
+            raise ValueError(f"source: {source!r} is not one of {', '.join(SOURCES)}")
         self.requested, self.host, self.namespace, self.nice = port, host, namespace, nice
-        self.forward = forward
+        self.forward, self.source = forward, source
+        self.feed = None
         self.log_path = Path(log)
         self.proc = None
         self.port = None
@@ -749,11 +822,14 @@ class LiveProcess:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         self._log = open(self.log_path, "w")
         cmd = [sys.executable, "-m", "dualfuel_ros.cli", "live", "--port", str(self.requested),
-               "--host", self.host, "--nice", str(self.nice), "--forward", self.forward]
+               "--host", self.host, "--nice", str(self.nice), "--forward", self.forward,
+               "--source", self.source]
         if self.namespace.strip("/"):
             cmd += ["--namespace", self.namespace.strip("/")]
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True,
+                                     stdin=(subprocess.PIPE if self.source == "stdin"
+                                            else subprocess.DEVNULL),
+                                     start_new_session=True,
                                      env={**os.environ, "PYTHONUNBUFFERED": "1"})
         deadline = time.monotonic() + READY_TIMEOUT
         while self.port is None:
@@ -770,9 +846,18 @@ class LiveProcess:
                 raise RuntimeError(f"the Foxglove server did not start: {last[0]} "
                                    f"(log: {self.log_path})")
             time.sleep(0.05)
+        if self.source == "stdin":
+            self.feed = feed.ACTIVE = feed.FeedWriter(self.proc.stdin.fileno())
         return self
 
     def __exit__(self, *exc) -> None:
+        if self.feed is not None:
+            if feed.ACTIVE is self.feed:
+                feed.ACTIVE = None
+            self.feed.flush()
+            self.feed = None
+        if self.proc is not None and self.proc.stdin is not None:
+            self.proc.stdin.close()  # end of the feed
         if self.proc is not None and self.proc.poll() is None:
             self.proc.send_signal(signal.SIGINT)
             try:

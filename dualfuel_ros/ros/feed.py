@@ -1,0 +1,138 @@
+"""The recorder -> Foxglove bridge hand-off of ``dualfuel run --live`` (no rclpy here).
+
+``dualfuel run`` already has one DDS reader of every topic of the graph: its bag recorder
+(:class:`dualfuel_ros.ros.bag.BagRecorder`). With ``--live`` the recorder also hands each
+message it receives, as the CDR bytes it writes to the bag, to the bridge process
+(``dualfuel live --source stdin``) through that process's stdin, so the bridge needs no DDS
+reader of the graph's topics: a publish on the ECU's critical path (IVC data, demands, the
+estimator, the SOIs) has no reader more than without ``--live``, and no thread of the bridge
+wakes per message.
+
+:class:`FeedWriter` (the graph's process) keeps each message in a list (one append: the only
+work in the ECU's IVC -> SOI window) and writes them as one batch with the first message after
+an SOI command (``.../engine/soi_cmd``): that one was published after the SOI command, so the
+plant, which received the SOI command at the same moment as the recorder, has had it first; or
+when :data:`FLUSH_MAX` s passed without an SOI. The pipe is non-blocking: a bridge that
+reads too slowly never holds up the recorder; beyond :data:`BUFFER_MAX` bytes waiting, a batch's
+messages are dropped (counted in :attr:`FeedWriter.dropped`), never a topic's announcement.
+:func:`parse` (the bridge) splits what it read into records.
+
+Record: ``HEADER`` (kind ``b"A"`` announce / ``b"M"`` message, topic length, data length,
+stamp in ns: the recorder's wall clock at receipt), then the topic name (UTF-8), then the data
+(announce: the ROS message type name, e.g. ``std_msgs/msg/Float64``; message: the CDR bytes).
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import struct
+import time
+
+HEADER = struct.Struct("<cHIQ")
+ANNOUNCE, MESSAGE = b"A", b"M"
+
+SOI_SUFFIX = "/engine/soi_cmd"
+"""Topics whose message ends a batch (the SOI commands, one per cylinder)."""
+
+FLUSH_MAX = 0.5
+"""Most wall seconds a record waits without an SOI command (a graph with no driving controller)."""
+
+BUFFER_MAX = 8 << 20
+"""Bytes that may wait for the bridge to read before a batch's messages are dropped."""
+
+PIPE_SIZE = 1 << 20
+"""Pipe capacity asked for (Linux ``F_SETPIPE_SZ``; about 5 s of a one-cylinder graph)."""
+
+ACTIVE: FeedWriter | None = None
+"""The feed of this process's ``dualfuel run --live`` (set by ``live.LiveProcess`` while it
+runs); each recorder created meanwhile hands its messages to it."""
+
+
+def is_soi(topic: str) -> bool:
+    """Return whether ``topic`` is an SOI command (``/engine/soi_cmd``, ``/X/cyl2/engine/...``)."""
+    return topic.endswith(SOI_SUFFIX)
+
+
+def record(kind: bytes, topic: str, data: bytes, stamp: int = 0) -> bytes:
+    """Return one record's bytes."""
+    name = topic.encode()
+    return HEADER.pack(kind, len(name), len(data), stamp) + name + data
+
+
+def parse(buf: bytearray) -> list[tuple[bytes, str, bytes, int]]:
+    """Split the complete records off the front of ``buf`` (in place).
+
+    Returns ``(kind, topic, data, stamp)`` for each; an incomplete record stays in ``buf``.
+    """
+    out, pos = [], 0
+    while len(buf) - pos >= HEADER.size:
+        kind, n_topic, n_data, stamp = HEADER.unpack_from(buf, pos)
+        end = pos + HEADER.size + n_topic + n_data
+        if end > len(buf):
+            break
+        start = pos + HEADER.size
+        out.append((kind, bytes(buf[start:start + n_topic]).decode(),
+                    bytes(buf[start + n_topic:end]), stamp))
+        pos = end
+    del buf[:pos]
+    return out
+
+
+class FeedWriter:
+    """Writes records to the bridge's stdin (file descriptor ``fd``), batched after each SOI."""
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        os.set_blocking(fd, False)
+        try:
+            fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_SIZE)
+        except (AttributeError, OSError):
+            pass  # the default capacity (64 kB) then
+        self.batch: list[tuple[str, bytes, int]] = []
+        self.announced: list[bytes] = []
+        self.waiting = bytearray()
+        self.after_soi = False
+        self.last_flush = time.time_ns()
+        self.closed = False
+        self.sent = self.dropped = 0
+
+    def announce(self, topic: str, msgtype: str) -> None:
+        """Tell the bridge about ``topic`` (its channel is advertised with the next batch)."""
+        self.announced.append(record(ANNOUNCE, topic, msgtype.encode()))
+
+    def put(self, topic: str, data: bytes) -> None:
+        """Queue one message; write the batch if an SOI command came before it (or it is late)."""
+        now = time.time_ns()
+        if self.after_soi or now - self.last_flush > FLUSH_MAX * 1e9:
+            self.flush()
+        self.batch.append((topic, data, now))
+        self.after_soi = topic.endswith(SOI_SUFFIX)
+
+    def flush(self) -> None:
+        """Write what is queued, as far as the pipe takes it without blocking."""
+        self.last_flush = time.time_ns()
+        self.after_soi = False
+        if self.closed:
+            self.batch.clear()
+            return
+        self.waiting += b"".join(self.announced)
+        self.announced.clear()
+        if len(self.waiting) > BUFFER_MAX:
+            self.dropped += len(self.batch)
+        else:
+            self.sent += len(self.batch)
+            self.waiting += b"".join(record(MESSAGE, topic, data, stamp)
+                                     for topic, data, stamp in self.batch)
+        self.batch.clear()
+        if not self.waiting:
+            return
+        try:
+            n = os.write(self.fd, self.waiting)
+        except BlockingIOError:
+            return
+        except OSError:  # the bridge has gone (EPIPE): stop feeding it
+            self.closed = True
+            self.waiting.clear()
+            return
+        del self.waiting[:n]
