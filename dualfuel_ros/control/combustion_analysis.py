@@ -14,7 +14,12 @@ ratios. Its thermodynamics are its own, on purpose not those of the plant:
    lambda dependence matters for lean engines); gamma = c_p / (c_p - R), plus a per-cylinder
    offset fitted on the motored cycles (:func:`fit_motored`; Klein and Eriksson 2005 fit the
    compression's exponent with the clearance volume for the same reason: an error in gamma
-   goes into the compression ratio).
+   goes into the compression ratio), plus the burned gas's offset times the burned fraction,
+   fitted on the expansion from CA90 so that the gross release stays flat there
+   (:func:`burned_gamma_fit`, averaged over the fired cycles by the analyzer; Klein and
+   Eriksson fit the expansion's exponent too): the products' table and their share are the
+   correlation's least certain part, and their error follows the expansion's temperature,
+   so EGR.
 2. **heat loss** (:func:`hohenberg_heat`): Hohenberg's correlation (Hohenberg 1979, SAE 790825)
    h = 130 V^-0.06 p^0.8 T^-0.4 (S_p + 1.4)^0.8 with a wall temperature the ECU assumes
    (:data:`T_WALL_ECU`), times a multiplier fitted on the motored cycles (the first law closes
@@ -109,15 +114,15 @@ RW_EXPONENT = 1.33
 HR_WINDOW = (-40.0, 120.0)
 """Crank range of the heat-release integration, CAD aTDC."""
 
-COMBUSTION_LOSS = 1.75
+COMBUSTION_LOSS = 1.85
 """Coefficient of the combustion heat-loss term, m/s: k = COMBUSTION_LOSS / S_p (module
 docstring, item 2). Calibrated once, as a production analyzer's heat-transfer calibration is
 set against a reference measurement: the median over 40 Table 2 points of the coefficient that
 makes the gross release of the engine's noise-free trace give its reference CA50, with the
-motored and the converged fired-cycle estimates
-(``studies.analyzer.combustion_loss_calibration``: 1.75, spread 16 %, which moves CA50
-by under 0.1 CAD; 1.69 through the default sensor). It multiplies the motored-fitted
-Hohenberg flux, so it follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
+motored and the converged fired-cycle estimates, the burned gas's gamma offset among them
+(``studies.analyzer.combustion_loss_calibration``: 1.85, spread 5 %; 1.75, spread 16 %,
+before that offset was estimated). It multiplies the motored-fitted Hohenberg flux, so it
+follows a plant whose wall heat is scaled (``plant.wall_heat_scale``)."""
 
 SMOOTH_CAD = 1.0
 """Width of the moving-average filter, CAD."""
@@ -166,6 +171,26 @@ cycle of Table 2 releases 3-15 kJ; a motored one analysed as fired, 100-200 J of
 
 FLAT_RANGE = 5.0
 """bar: a trace whose max - min is below this has no compression (flatline)."""
+
+TAIL_MARGIN = 0.0
+"""CAD after CA90 where the window of :func:`burned_gamma_fit` starts (it ends with
+:data:`HR_WINDOW`). From CA90 itself: the analysed CA50's bias is then the same at EGR 0, 0.25
+and 0.5 (-0.037, -0.038, -0.040 CAD before the recalibration of :data:`COMBUSTION_LOSS`;
+starting 5, 10, 20 CAD later it grows with EGR by +0.07, +0.12, +0.14 CAD per unit EGR, the
+cooler end of the expansion being further from the burn), and the calibration's spread over
+Table 2 is smallest (5 %, against 12 % from CA90 + 10)."""
+
+TAIL_MIN = 20
+"""Steps: a shorter window after combustion gives no burned-gas gamma fit."""
+
+_MODEL = np.array([*CP_AIR, *CP_PRODUCTS, R_CHARGE, T_WALL_ECU, *POLYTROPIC_CHECK, FLAT_RANGE,
+                   RINGING_GAMMA, RINGING_R, RINGING_BETA, *_LEVELS])
+"""The analysis' constants as the compiled :func:`analysis_kernel.analyse` reads them (passed,
+not frozen into numba's cache)."""
+
+_TABLE_ROWS = ("trapezoid", "comp_ratio", "comp_dlv", "volume_hr", "theta_hr", "vm5_hr",
+               "dv5_hr", "hohenberg_hr", "hohenberg_v_hr")
+"""The grid arrays of :attr:`AnalysisGrid.table`, one row each (zero-padded)."""
 
 
 def gamma_minus_one(t, f=0.0):
@@ -277,6 +302,24 @@ class AnalysisGrid:
         set_(self, "comp_ratio", (self.v_ivc / v[comp]) ** 0.35)
         set_(self, "comp_dlv", np.diff(np.log(v[comp])))
         set_(self, "hr_in_comp", slice(lo - comp.start, hi - comp.start))
+        steps = slice(lo, hi - 1)
+        for name in ("vm5", "dv5", "hohenberg", "hohenberg_v"):
+            set_(self, f"{name}_hr", getattr(self, name)[steps])
+        # the compiled analysis' inputs: arrays as rows of one table, indices, floats and a
+        # work space, so that a cycle is one call without allocation (analysis_kernel.analyse)
+        table = np.zeros((len(_TABLE_ROWS), theta.size))
+        for i, name in enumerate(_TABLE_ROWS):
+            row = getattr(self, name)
+            table[i, :row.size] = row
+        set_(self, "table", table)
+        set_(self, "table_rows", np.arange(len(_TABLE_ROWS)))
+        set_(self, "ints", np.array([comp.start, self.peg.stop - self.peg.start, lo, hi, n,
+                                     self.hr_keep, lo - comp.start, self.manifold.stop,
+                                     INDEX_SPAN], dtype=np.int64))
+        set_(self, "floats", np.array([self.peg_log_v_ratio, self.gamma_offset,
+                                       self.manifold_shape, self.dv_total, self.displacement,
+                                       step, self.v_ivc]))
+        set_(self, "work", np.empty((14, theta.size)))
 
 
 def _power(p, e):
@@ -330,7 +373,7 @@ def fit_polytropic(p, grid: AnalysisGrid, t_est: float):
         off, k, n = kern["peg_fit"](np.asarray(p, dtype=float), grid.comp.start, m,
                                     grid.comp_ratio, grid.comp_dlv, float(t_est), a2, a1, a0,
                                     grid.gamma_offset, R_CHARGE, INDEX_SPAN,
-                                    grid.peg_log_v_ratio, p_mot)
+                                    grid.peg_log_v_ratio, p_mot, np.empty(p_mot.size))
         return off, k, n, p_mot
     t = t_est * grid.comp_ratio
     n = 1.0 + gamma_minus_one(t) + grid.gamma_offset
@@ -517,6 +560,7 @@ class CycleAnalysis:
     burned_fraction: np.ndarray
     heat_release: np.ndarray
     ringing_intensity: float = math.nan  # MW/m^2, Eng (2002), engine.limits
+    burned_gamma_fit: float = math.nan  # burned_gamma_fit of this cycle (gross release)
 
 
 def _refuse(reason: str, **known) -> CycleAnalysis:
@@ -540,10 +584,56 @@ def _burned_fraction(q):
     return xb, j0, j_end, total
 
 
+def _analyse_compiled(analyse, p_raw, grid: AnalysisGrid, p_map, t_est, speed, method, fired,
+                      full_scale, peg, lam, heat_scale, combustion_loss,
+                      burned_gamma_offset) -> CycleAnalysis:
+    """Analyse a cycle by the compiled ``analysis_kernel.analyse`` (gross and net methods).
+
+    The same results and refusals as :func:`analyse_cycle`'s numpy code.
+    """
+    sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
+    gross = method == "gross"
+    k_comb = combustion_loss / sp if gross else 0.0
+    curves = np.empty((2, grid.hr_keep))
+    status, v = analyse(p_raw, grid.table, grid.table_rows, grid.ints, grid.floats, _MODEL,
+                        grid.work, curves, float(t_est), float(p_map), float(speed), float(lam),
+                        heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, bool(fired), gross,
+                        peg == "manifold", float(full_scale), MIN_RELEASE,
+                        float(burned_gamma_offset), TAIL_MARGIN, TAIL_MIN)
+    if status == 1:
+        return _refuse("trace holds NaN or inf samples")
+    top = v[0]
+    if status == 2:
+        return _refuse(f"flatline: trace spans only {top - v[1]:.2f} bar")
+    if status == 3:
+        return _refuse(f"saturated: {int(v[2])} samples at {top:.2f} bar")
+    off, n = float(v[3]), float(v[5])
+    if status == 4:
+        return _refuse(f"implausible compression after pegging (offset {off:+.2f} bar, "
+                       f"exponent {n:.3f}): pegging or TDC wrong", offset=off,
+                       polytropic_index=n)
+    known = dict(imep=float(v[6]), p_max=float(v[7]), theta_p_max=float(v[8]),
+                 dp_max=float(v[9]), offset=off, polytropic_index=n,
+                 ringing_intensity=float(v[10]))
+    if status == 5:
+        return _refuse("motored cycle (no fuel)", **known)
+    q_total = float(v[11])
+    known.update(q_total=q_total, combustion_loss=k_comb)
+    if status == 6:
+        return _refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
+    if status == 7:
+        return _refuse(f"burned fraction does not rise through 0.5 once ({int(v[15])} "
+                       "crossings)", **known)
+    return CycleAnalysis(True, "", ca10=float(v[12]), ca50=float(v[13]), ca90=float(v[14]),
+                         theta=grid.theta_hr, burned_fraction=curves[0],
+                         heat_release=curves[1], burned_gamma_fit=float(v[16]), **known)
+
+
 def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,
                   method: str = "gross", fired: bool = True, full_scale: float = FULL_SCALE,
                   peg: str = "polytropic", lam: float = 1.25, heat_scale: float = 0.55,
-                  combustion_loss: float = COMBUSTION_LOSS) -> CycleAnalysis:
+                  combustion_loss: float = COMBUSTION_LOSS,
+                  burned_gamma_offset: float = 0.0) -> CycleAnalysis:
     """Analyse one measured cycle: peg, filter, heat release, burn angles, IMEP, peaks, checks.
 
     Parameters
@@ -571,6 +661,9 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     combustion_loss : float
         Coefficient of the combustion heat-loss term, m/s (:data:`COMBUSTION_LOSS`; 0: the
         motored-fitted Hohenberg flux alone).
+    burned_gamma_offset : float
+        Offset on gamma - 1 of the burned gas, added times the burned fraction (the
+        estimate of :func:`burned_gamma_fit`, averaged over cycles by the analyzer).
 
     Returns
     -------
@@ -584,17 +677,17 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         return _refuse(f"IVC state not usable (p_ivc {p_map!r}, t_ivc {t_est!r}, "
                        f"speed {speed!r})")
     kern = _ak.kernels()
-    if kern is not None:
-        top, bottom, at_top, dot_pv = kern["trace_stats"](p_raw, grid.trapezoid)
-    else:
-        top, bottom = float(p_raw.max()), float(p_raw.min())
+    if kern is not None and method in ("gross", "net"):
+        return _analyse_compiled(kern["analyse"], p_raw, grid, p_map, t_est, speed, method,
+                                 fired, full_scale, peg, lam, heat_scale, combustion_loss,
+                                 burned_gamma_offset)
+    top, bottom = float(p_raw.max()), float(p_raw.min())
     if not (math.isfinite(top) and math.isfinite(bottom)):
         return _refuse("trace holds NaN or inf samples")
     if top - bottom < FLAT_RANGE:
         return _refuse(f"flatline: trace spans only {top - bottom:.2f} bar")
-    if kern is None:
-        at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
-        dot_pv = float(np.dot(p_raw, grid.trapezoid))
+    at_top = int(np.count_nonzero(p_raw >= top - 1e-9))
+    dot_pv = float(np.dot(p_raw, grid.trapezoid))
     if top >= full_scale or at_top > 3:
         return _refuse(f"saturated: {at_top} samples at {top:.2f} bar")
     off, k_poly, n, p_mot = fit_polytropic(p_raw, grid, t_est)
@@ -605,18 +698,14 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     p = smooth_window(p_raw, grid, hr, off)
     n_lo, n_hi = POLYTROPIC_CHECK
     keep = grid.hr_keep
-    if kern is not None:
-        low, i_max, dp_top, pv_max = kern["window_stats"](p, keep, grid.volume_hr)
-    else:
-        low = p.min()
+    low = p.min()
     if not (low > 0.0 and k_poly > 0.0 and n_lo <= n <= n_hi):  # NaN fails too
         return _refuse(f"implausible compression after pegging (offset {off:+.2f} bar, "
                        f"exponent {n:.3f}): pegging or TDC wrong", offset=off,
                        polytropic_index=n)
-    if kern is None:
-        i_max = int(np.argmax(p[:keep]))
-        dp_top = float(np.max(p[1:keep] - p[:keep - 1]))
-        pv_max = float(np.max(p[:keep] * grid.volume_hr))
+    i_max = int(np.argmax(p[:keep]))
+    dp_top = float(np.max(p[1:keep] - p[:keep - 1]))
+    pv_max = float(np.max(p[:keep] * grid.volume_hr))
     theta = grid.theta_hr
     work = dot_pv - off * grid.dv_total
     known = dict(imep=work / grid.displacement, p_max=float(p[i_max]),
@@ -635,24 +724,15 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     pm_mot = p_mot[grid.hr_in_comp]
     sp = 2.0 * grid.engine.stroke * speed / 60.0  # mean piston speed, Heywood Sec. 2.2
     k_comb = combustion_loss / sp if method == "gross" else 0.0
-    if kern is not None and method in ("gross", "net"):  # the passes below compiled
-        steps = slice(hr.start, hr.stop - 1)
-        xb = np.empty(keep)
-        j0, j_end, q_total = kern["release"](
-            p, pm_mot, grid.vm5[steps], grid.dv5[steps], grid.hohenberg[steps],
-            heat_scale * (sp + 1.4) ** 0.8 / speed, k_comb, 1.0 / p_map, mass_r, lam, keep,
-            _CP_ARRAYS[0], _CP_ARRAYS[1], R_CHARGE, T_WALL_ECU, grid.gamma_offset,
-            method == "gross", q, xb, _power(p, 0.4), grid.hohenberg_v[steps])
-        passes = ()
-    elif method == "rassweiler_withrow":
-        dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
-        passes = ()
-    elif method == "pressure_ratio":
+    if method == "pressure_ratio":
         # Sellnau et al. (2000): PR = p / p_mot - 1 against the pegging fit's motored
         # compression continued, normalised like the releases; in J as the constant-volume
         # release of the pressure rise at the window's end, V p_mot PR / (n - 1)
         q[:] = (p / pm_mot - 1.0) * (grid.volume[hr.stop - 1] * pm_mot[-1] * 1e5
                                       / (RW_EXPONENT - 1.0))
+        passes = ()
+    elif method == "rassweiler_withrow":
+        dq, _ = apparent_heat_release(p, grid, mass_r, speed, hr, 0.0, method)
         passes = ()
     else:
         if method not in METHODS:
@@ -671,16 +751,17 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
         else:
             base = pdv
         passes = range(2 if method == "gross" else 1)  # gamma's composition from pass 1
-    f = 0.0
-    for _ in passes:
-        net = work_terms / (gamma_minus_one(t, f) + grid.gamma_offset)
-        dq = net + base
+    f = xbm = 0.0
+    xb = None
+    for j in passes:
+        if j > 0:  # gamma's composition from the previous pass
+            xbm = np.ones(dq.size)
+            xbm[:keep - 1] = 0.5 * (xb[1:] + xb[:-1])
+            f = np.minimum(xbm * (1.0 / lam), 1.0)
+        gm1 = gamma_minus_one(t, f) + grid.gamma_offset + burned_gamma_offset * xbm
+        dq = work_terms / gm1 + base
         np.add.accumulate(dq, out=q[1:])
         xb, j0, j_end, q_total = _burned_fraction(q[:keep].copy())
-        f = np.ones(dq.size)
-        f[:keep - 1] = 0.5 * (xb[1:] + xb[:-1])
-        f *= 1.0 / lam
-        np.minimum(f, 1.0, out=f)
     if method == "rassweiler_withrow":
         np.add.accumulate(dq, out=q[1:])
     if method in ("rassweiler_withrow", "pressure_ratio"):
@@ -688,20 +769,57 @@ def analyse_cycle(p_meas, grid: AnalysisGrid, p_map: float, t_est: float, speed:
     known.update(q_total=q_total, combustion_loss=k_comb)
     if q_total < MIN_RELEASE:
         return _refuse(f"misfire: apparent heat release {q_total:.0f} J", **known)
-    if kern is not None:
-        angles = np.empty(3)
-        crossings = kern["crossings"](theta, xb, _LEVELS, angles)
-    else:
-        crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
+    crossings = int(np.count_nonzero(np.diff(xb >= 0.5)))
     if crossings != 1:
         return _refuse(f"burned fraction does not rise through 0.5 once ({crossings} "
                        "crossings)", **known)
-    if kern is None:
-        angles = crossing_angles(theta, xb, _LEVELS)
-    ca10, ca50, ca90 = angles
+    ca10, ca50, ca90 = crossing_angles(theta, xb, _LEVELS)
     qk = q[:keep] - q[j0]
+    fit = (burned_gamma_fit(dq, work_terms, gm1, theta, ca90 + TAIL_MARGIN,
+                            burned_gamma_offset) if method == "gross" else math.nan)
     return CycleAnalysis(True, "", ca10=float(ca10), ca50=float(ca50), ca90=float(ca90),
-                         theta=theta, burned_fraction=xb, heat_release=qk, **known)
+                         theta=theta, burned_fraction=xb, heat_release=qk,
+                         burned_gamma_fit=fit, **known)
+
+
+def burned_gamma_fit(dq, work, gm1, theta, theta_start: float, offset: float) -> float:
+    """Estimate the burned gas's gamma offset from the expansion after combustion.
+
+    After combustion the gross release (heat loss included) stays flat: what it still gains or
+    loses on the expansion is mostly the error of the burned gas's gamma (a gamma too low
+    makes it fall, Heywood 1988, Eqn 9.27). The analysis' gamma(T, lambda) correlation has its
+    own error there: the products' c_p table and their share (item 1 of the module docstring;
+    Klein and Eriksson 2005 fit the expansion's polytropic exponent for this reason). One
+    Gauss-Newton step from ``offset`` on the cumulative release of the steps from
+    ``theta_start`` to the window's end, less its mean: d(dQ)/d(delta) = -W / (gamma - 1)^2 per
+    step, W the work terms p dV + V dp (Eqn 9.27's numerator).
+
+    Parameters
+    ----------
+    dq, work, gm1 : (n,) arrays
+        Release (J), work terms (J) and gamma - 1 of each step of the last pass.
+    theta : (keep,) array
+        Crank angles of the release's samples, CAD aTDC.
+    theta_start : float
+        First angle of the window, CAD aTDC (CA90 + :data:`TAIL_MARGIN`).
+    offset : float
+        The offset the release was computed with.
+
+    Returns
+    -------
+    float
+        The offset that flattens this cycle's tail; NaN on fewer than :data:`TAIL_MIN` steps.
+    """
+    mid = 0.5 * (theta[1:] + theta[:-1])
+    sel = np.flatnonzero(mid >= theta_start)
+    if sel.size < TAIL_MIN:
+        return math.nan
+    r = np.cumsum(dq[sel])
+    s = np.cumsum(-work[sel] / gm1[sel] ** 2)
+    r -= r.mean()
+    s -= s.mean()
+    var = float(s @ s)
+    return offset - float(r @ s) / var if var > 0.0 else math.nan
 
 
 def motored_residual(p_raw, grid: AnalysisGrid, p_map: float, t_est: float, speed: float,
@@ -761,9 +879,18 @@ def fired_compression_ratio(p_raw, grid: AnalysisGrid, p_map: float, t_est: floa
     lo, hi = (int(i) for i in np.searchsorted(grid.theta, (FIRED_CR_WINDOW[0], theta_end)))
     if hi - lo < 2 or grid.theta[hi - 1] - grid.theta[lo] < FIRED_CR_MIN:
         return math.nan
+    mass_r = p_map * 1e5 * grid.v_ivc / t_est
+    kern = _ak.kernels()
+    if kern is not None:  # the same step compiled (analysis_kernel.fired_cr)
+        sp = float(grid.engine.mean_piston_speed(speed))
+        steps = slice(lo, hi - 1)
+        return kern["fired_cr"](p_raw, lo, hi, grid.kernel.size, float(offset), grid.vm5[steps],
+                                grid.dv5[steps], grid.hohenberg[steps],
+                                heat_scale * (sp + 1.4) ** 0.8 / speed, mass_r, _MODEL,
+                                grid.gamma_offset, grid.engine.clearance_volume,
+                                grid.engine.displacement, grid.work[0])
     sl = slice(lo, hi)
     p = smooth_window(p_raw, grid, sl, offset)
-    mass_r = p_map * 1e5 * grid.v_ivc / t_est
     dq, _ = apparent_heat_release(p, grid, mass_r, speed, sl, 0.0, "gross", heat_scale)
     pm = (p[1:] + p[:-1]) * 0.5
     t = pm * grid.vm5[lo:hi - 1] * (1.0 / mass_r)
@@ -850,7 +977,8 @@ def warm_kernels() -> bool:
     """Compile (or load from numba's disk cache) the compiled analysis before the first cycle.
 
     Analyses a synthetic fired trace (a polytropic compression with a Wiebe-shaped pressure
-    rise) on the default encoder grid, so that every kernel of
+    rise) on the default encoder grid, as fired and as motored, with both pegging methods, and
+    estimates its compression ratio, so that every kernel of
     :mod:`~dualfuel_ros.control.analysis_kernel` gets the argument types of a real cycle.
     Returns True when the compiled kernels are in use (False: the numpy reference runs).
     """
@@ -860,5 +988,9 @@ def warm_kernels() -> bool:
     grid = AnalysisGrid(angles)
     x = np.clip((grid.theta + 5.0) / 40.0, 0.0, None)
     p = 3.0 * (grid.v_ivc / grid.volume) ** 1.36 * (1.0 + 1.5 * (1.0 - np.exp(-6.9 * x ** 2)))
-    analyse_cycle(p, grid, 3.0, 380.0, 1200.0)
-    return all(len(_ak.kernels()[name].signatures) > 0 for name in _ak._KERNELS)
+    for fired in (True, False):
+        for peg in PEG_METHODS:
+            analyse_cycle(p, grid, 3.0, 380.0, 1200.0, fired=fired, peg=peg)
+    fired_compression_ratio(p, grid, 3.0, 380.0, 1200.0, 0.55, 0.0, -10.0)
+    motored_residual(p, grid, 3.0, 380.0, 1200.0, 0.55)
+    return all(len(_ak.kernels()[name].signatures) > 0 for name in _ak.ENTRY_POINTS)
