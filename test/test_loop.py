@@ -58,10 +58,14 @@ def sampled_cases(tmp_path):
 
 
 def _run_graph(case, out):
-    """``dualfuel run`` of the case file as written (run_case in this process: the command's
-    own path from a file, for another process, is test_qos_namespaces' two-namespace test)."""
-    from dualfuel_ros.ros.run import run_case
-    run_case(materialise(case, out).path, out)
+    """The graph runs of ``dualfuel run`` on the case file as written: the file read back, one
+    lockstep graph per controller, in this process (run_case's runs without its metrics and
+    figure, which no trace depends on; the command's own path from a file, for another
+    process, is test_qos_namespaces' two-namespace test)."""
+    from dualfuel_ros.ros.graph import run_graph
+    written = materialise(load_case(materialise(case, out).path), out)   # as run_case does
+    for controller in written.controllers:
+        run_graph(written, controller, out / "bag" / controller, log_dir=out / "logs")
 
 
 @pytest.mark.graph

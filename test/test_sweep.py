@@ -186,9 +186,14 @@ def _kill(proc):
     proc.wait(timeout=30)
 
 
-@pytest.fixture
-def dask_cluster(tmp_path):
-    """A real `dask scheduler` and two `dask worker` processes on 127.0.0.1, random free ports."""
+@pytest.fixture(scope="module")
+def dask_cluster(tmp_path_factory):
+    """A real `dask scheduler` and two `dask worker` processes on 127.0.0.1, random free ports.
+
+    One cluster for this file's two tests (five process start-ups fewer): the two-worker test
+    comes first, then the killed-worker test kills worker w2 (the file's order, which
+    ``make test`` keeps: both tests share this fixture, so they run on one xdist worker)."""
+    tmp_path = tmp_path_factory.mktemp("dask")
     port = free_port()
     address = f"tcp://127.0.0.1:{port}"
     logs = [open(tmp_path / f"dask_{i}.log", "w") for i in range(3)]
@@ -217,7 +222,7 @@ def test_sweep_on_a_separately_started_scheduler_with_two_workers(tmp_path, dask
     out = tmp_path / "out"
     proc = dualfuel("sweep", path, "--out", out, "--scheduler", address)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert f"cluster: {address}, 2 workers" in proc.stderr
+    assert f"cluster: {address}, 2 workers" in proc.stderr, "w2 killed? this test runs first"
     rows = _table(out)
     assert len(rows) == 4 * len(CONTROLLERS) and all(r["error"] == "" for r in rows)
     # the same rows as the scenarios run here, in this process (as on a local worker)
