@@ -545,14 +545,23 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
     tm_out[0] = t_out[0] = t_ivc
     pm_out[0] = p_out[0] = mr * t_ivc / vol[0] * 1e-5
     xb_out[0] = 0.0
-    # 1. the motored trace to EVO; its wall heat of step i into p_out[i + 1] for now
+    # 1. the motored trace to EVO; for now, the running sums of its wall heat and of its work
+    # (to step i + 1) into p_out[i + 1] and t_out[i + 1] (the fired trace's sums start from them)
+    q_wall = 0.0
+    work = 0.0
+    pm0 = pm_out[0]
     for i in range(3):
         tm1, qw = _step_exact(tm_out, pm_out, i, vol[i + 1], dlnv[i], area[i],
                               dtheta[i] * dt_per_cad, mr, 0.0, w_motion, False, 0.0, 0.0, cw,
                               t_wall, 1)
         tm_out[i + 1] = tm1
-        pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
-        p_out[i + 1] = qw
+        pm1 = mr * tm1 / vol[i + 1] * 1e-5
+        pm_out[i + 1] = pm1
+        q_wall += qw
+        work += 0.5 * (pm0 + pm1) * dv[i]
+        p_out[i + 1] = q_wall
+        t_out[i + 1] = work
+        pm0 = pm1
     ta, tb, tc, td = tm_out[3], tm_out[2], tm_out[1], tm_out[0]  # T_i, T_{i-1}, T_{i-2}, T_{i-3}
     for i in range(3, n - 1):
         t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)  # _extrapolate, T_{i-1}'s term last
@@ -563,23 +572,23 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         qw = u * s4
         tm1 = (ta * e) * e - (e * (gm1 * inv_mr)) * qw  # _advance
         tm_out[i + 1] = tm1
-        pm_out[i + 1] = mr * tm1 / vol[i + 1] * 1e-5
-        p_out[i + 1] = qw
+        pm1 = mr * tm1 / vol[i + 1] * 1e-5
+        pm_out[i + 1] = pm1
+        q_wall += qw
+        work += 0.5 * (pm0 + pm1) * dv[i]
+        p_out[i + 1] = q_wall
+        t_out[i + 1] = work
+        pm0 = pm1
         td, tc, tb, ta = tc, tb, ta, tm1
     # 2. Eqn 7 on the motored trace: methane alone before SOI, the pilot in the charge after it.
-    # The steps that start before SOI: methane's Arrhenius factor into t_out[i + 1]; those that
-    # end before it: their whole increment into xb_out[i + 1] (both loops vectorised)
-    n_ng = 0
-    while n_ng < n - 1 and theta[n_ng] < soi:
-        n_ng += 1
+    # The steps that end before SOI: their whole increment into xb_out[i + 1] (vectorised)
     n_pre = 0
-    while n_pre < n_ng and theta[n_pre + 1] < soi:
+    while n_pre < n - 1 and theta[n_pre + 1] < soi:
         n_pre += 1
-    for i in range(n_ng):
-        t_out[i + 1] = _exp_poly(-min(_NG_T_ACT / (0.5 * (tm_out[i] + tm_out[i + 1])), 700.0))
     for i in range(n_pre):
         pm = 0.5 * (pm_out[i] + pm_out[i + 1])
-        xb_out[i + 1] = dtheta[i] * dt_per_cad * 1e3 * (c_ng * pm * t_out[i + 1])
+        e_ng = _exp_poly(-min(_NG_T_ACT / (0.5 * (tm_out[i] + tm_out[i + 1])), 700.0))
+        xb_out[i + 1] = dtheta[i] * dt_per_cad * 1e3 * (c_ng * pm * e_ng)
     cum = 0.0
     soc = np.nan
     ng_share = np.nan
@@ -595,7 +604,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             after = min(max((hi - max(lo, soi)) / (hi - lo), 0.0), 1.0)
             rate = 0.0
             if after < 1.0:
-                rate += (1.0 - after) * c_ng * pm * t_out[i + 1]
+                rate += (1.0 - after) * c_ng * pm * _exp_poly(-min(_NG_T_ACT / tm, 700.0))
             if after > 0.0:
                 rate += after * c_df * math.exp(-_ASSANIS_P_EXP * math.log(pm)
                                                 - _ASSANIS_T_ACT / tm)
@@ -617,9 +626,8 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
                                 phi_ng, x_o2, q_fuel, diesel_share, soi, delay_scale,
                                 burn_scale, t_wall, wall_scale, corrections, p_out, t_out,
                                 pm_out, xb_out, tm_out)
-    q_wall = 0.0
-    for i in range(ib):
-        q_wall += p_out[i + 1]
+    q_wall = p_out[ib] if ib > 0 else 0.0
+    work = t_out[ib] if ib > 0 else 0.0
     for i in range(ib):  # before SOC the fired trace is the motored one
         t_out[i + 1] = tm_out[i + 1]
         p_out[i + 1] = pm_out[i + 1]
@@ -649,14 +657,13 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             qw = u * s4
             tf1 = ((ta * e) * e + b * dq) - b * qw
             t_out[i + 1] = tf1
-            p_out[i + 1] = mr * tf1 / vol[i + 1] * 1e-5
+            p1 = mr * tf1 / vol[i + 1] * 1e-5
+            p_out[i + 1] = p1
             q_wall += qw
+            work += 0.5 * (p_out[i] + p1) * dv[i]
             td, tc, tb, ta = tc, tb, ta, tf1
     if not fired:
         soc = np.nan
-    work = 0.0
-    for i in range(n - 1):
-        work += 0.5 * (p_out[i] + p_out[i + 1]) * dv[i]
     x_end = max(xb_out[n - 1], 1e-12)
     ca50 = np.nan
     if fired and xb_out[n - 1] / x_end >= 0.5:
