@@ -638,6 +638,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             xb_out[i + 1] = _wiebe_poly(theta[i + 1], soc, beta_p, dth_p, dth_d)
         z = 1.0  # the last step's a^(-1/5)
         ta, tb, tc, td = t_out[ib], t_out[ib - 1], t_out[ib - 2], t_out[ib - 3]
+        ma, mb, mc = tm_out[ib - 1], tm_out[ib - 2], tm_out[ib - 3]  # motored T_{i-1..i-3}
         for i in range(ib, n - 1):
             dq = q_fuel * (xb_out[i + 1] - xb_out[i])
             t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)
@@ -647,7 +648,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             e = _exp_small2(gm1 * (-0.5 * dlnv[i]))
             b = e * (gm1 * inv_mr)
             if mid[i] > soc:  # Woschni's combustion term
-                x = (c_rise * inv_v_mid[i]) * (t_mid - _extrapolate(tm_out, i))
+                x = (c_rise * inv_v_mid[i]) * (t_mid - (4.375 * ma - 5.25 * mb + 1.875 * mc))
                 if x > 0.0:
                     a = 1.0 + x
                     z = _rise_root(a, z)
@@ -662,6 +663,7 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
             q_wall += qw
             work += 0.5 * (p_out[i] + p1) * dv[i]
             td, tc, tb, ta = tc, tb, ta, tf1
+            mc, mb, ma = mb, ma, tm_out[i]
     if not fired:
         soc = np.nan
     x_end = max(xb_out[n - 1], 1e-12)
