@@ -5,7 +5,6 @@ import json
 import math
 import os
 import signal
-import socket
 import subprocess
 import sys
 import time
@@ -169,10 +168,12 @@ def test_ctrl_c_then_rerun_finishes_without_recomputing(tmp_path):
     assert len({r["scenario"] for r in rows}) == 12 and len(rows) == 12 * len(CONTROLLERS)
 
 
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
+def _address(scheduler_file):
+    """The scheduler's address from its ``--scheduler-file``, None until it is written whole."""
+    try:
+        return json.loads(scheduler_file.read_text())["address"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 def _start(args, log):
@@ -194,13 +195,16 @@ def dask_cluster(tmp_path_factory):
     comes first, then the killed-worker test kills worker w2 (the file's order, which
     ``make test`` keeps: both tests share this fixture, so they run on one xdist worker)."""
     tmp_path = tmp_path_factory.mktemp("dask")
-    port = free_port()
-    address = f"tcp://127.0.0.1:{port}"
     logs = [open(tmp_path / f"dask_{i}.log", "w") for i in range(3)]
     procs = []
     try:
-        procs.append(_start(["scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                            logs[0]))
+        # port 0: the scheduler binds a free port itself and writes its address to the file (a
+        # port picked here first could be taken by another process before the scheduler binds)
+        info = tmp_path / "scheduler.json"
+        procs.append(_start(["scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+                             "--scheduler-file", str(info)], logs[0]))
+        assert _wait(lambda: _address(info), 120, procs[0]), (tmp_path / "dask_0.log").read_text()
+        address = _address(info)
         for i in (1, 2):
             procs.append(_start(["worker", address, "--host", "127.0.0.1", "--nthreads", "1",
                                  "--nworkers", "1", "--no-dashboard", "--name", f"w{i}"], logs[i]))
