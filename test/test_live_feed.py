@@ -99,3 +99,20 @@ def test_a_bridge_that_has_gone_stops_the_feed():
     writer.flush()
     assert not writer.batch
     os.close(w)
+
+
+def test_the_write_waits_for_defer():
+    """With ``defer`` (run --live: AfterSoi.run) the batch's write happens when defer runs it."""
+    r, w = os.pipe()
+    held = []
+    try:
+        writer = feed.FeedWriter(w, defer=held.append)
+        writer.put("/engine/soi_cmd", b"soi")
+        writer.put("/engine/ca50", b"after")
+        assert len(held) == 1 and not _readable(r)  # the plant has not booked the SOI yet
+        held.pop()()
+        assert [t for _, t, _, _ in feed.parse(bytearray(os.read(r, 1 << 20)))] == [
+            "/engine/soi_cmd", "/engine/ca50"]  # what is queued when it runs
+    finally:
+        os.close(r)
+        os.close(w)

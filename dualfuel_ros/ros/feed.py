@@ -12,9 +12,12 @@ wakes per message.
 work in the ECU's IVC -> SOI window) and writes them as one batch with the first message after
 an SOI command (``.../engine/soi_cmd``): that one was published after the SOI command, so the
 plant, which received the SOI command at the same moment as the recorder, has had it first; or
-when :data:`FLUSH_MAX` s passed without an SOI. The pipe is non-blocking: a bridge that
-reads too slowly never holds up the recorder; beyond :data:`BUFFER_MAX` bytes waiting, a batch's
-messages are dropped (counted in :attr:`FeedWriter.dropped`), never a topic's announcement.
+when :data:`FLUSH_MAX` s passed without an SOI. ``defer`` (``dualfuel run --live``:
+``nodes.common.AfterSoi.run``) holds that write, in a graph run in one process, until the plant
+has booked the SOI command in flight, like the nodes' own work that no SOI needs. The pipe is
+non-blocking: a bridge that reads too slowly never holds up the recorder; beyond
+:data:`BUFFER_MAX` bytes waiting, a batch's messages are dropped (counted in
+:attr:`FeedWriter.dropped`), never a topic's announcement.
 :func:`parse` (the bridge) splits what it read into records.
 
 Record: ``HEADER`` (kind ``b"A"`` announce / ``b"M"`` message, topic length, data length,
@@ -80,10 +83,14 @@ def parse(buf: bytearray) -> list[tuple[bytes, str, bytes, int]]:
 
 
 class FeedWriter:
-    """Writes records to the bridge's stdin (file descriptor ``fd``), batched after each SOI."""
+    """Writes records to the bridge's stdin (file descriptor ``fd``), batched after each SOI.
 
-    def __init__(self, fd: int):
+    ``defer(fn)`` calls the batch's write ``fn`` now or later (default: now).
+    """
+
+    def __init__(self, fd: int, defer=None):
         self.fd = fd
+        self.defer = defer or (lambda fn: fn())
         os.set_blocking(fd, False)
         try:
             fcntl.fcntl(fd, fcntl.F_SETPIPE_SZ, PIPE_SIZE)
@@ -105,7 +112,8 @@ class FeedWriter:
         """Queue one message; write the batch if an SOI command came before it (or it is late)."""
         now = time.time_ns()
         if self.after_soi or now - self.last_flush > FLUSH_MAX * 1e9:
-            self.flush()
+            self.last_flush, self.after_soi = now, False
+            self.defer(self.flush)
         self.batch.append((topic, data, now))
         self.after_soi = topic.endswith(SOI_SUFFIX)
 

@@ -84,7 +84,7 @@ from std_msgs.msg import Float64MultiArray, String
 from dualfuel_ros.control import characteristics as chars
 from dualfuel_ros.engine.pressure_sensor import grid_from_label
 from dualfuel_ros.nodes import topics as T
-from dualfuel_ros.nodes.common import CALIBRATION_QOS, Health
+from dualfuel_ros.nodes.common import CALIBRATION_QOS, AfterSoi, Health
 from dualfuel_ros.ros import feed
 from dualfuel_ros.ros.bag import TYPESTORE, message_class
 from dualfuel_ros.ros.echo import to_plain
@@ -847,7 +847,8 @@ class LiveProcess:
                                    f"(log: {self.log_path})")
             time.sleep(0.05)
         if self.source == "stdin":
-            self.feed = feed.ACTIVE = feed.FeedWriter(self.proc.stdin.fileno())
+            self.feed = feed.ACTIVE = feed.FeedWriter(self.proc.stdin.fileno(),
+                                                      defer=AfterSoi.run)
         return self
 
     def __exit__(self, *exc) -> None:
