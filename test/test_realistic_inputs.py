@@ -21,6 +21,7 @@ from dualfuel_ros.control.combined import (
 from dualfuel_ros.control.input_guard import InputGuard
 from dualfuel_ros.control.steps import CombinedStep, FeedforwardStep
 from dualfuel_ros.engine.sensors import DEFAULT_SENSORS, SensorSpec
+from dualfuel_ros.model.coefficients import ModelCoefficients
 from dualfuel_ros.sim.loop import SignalError, case_coefficients, run_loop
 from dualfuel_ros.sim.metrics import run_metrics
 from dualfuel_ros.resources import config_path
@@ -287,16 +288,38 @@ def test_a_lag_compensated_move_ends_at_a_noise_sized_move_and_the_lag_model_car
     assert abs(out - x) < 1e-9, out  # the lag model predicted the reading: no fall-back to it
 
 
-def _settling(name, seed):
+def _settling(name, seed, condition=1):
     """The combined controller on an unseen case with the default sensors (pin removed), seed
-    ``seed``: its EGR step's (condition 2) settling cycles after the ramp, overshoot, error."""
+    ``seed``: its condition's (default 2: the EGR step) settling cycles after the ramp,
+    overshoot, error."""
     doc = case_document(load_case(config_path("cases", "unseen", f"{name}.yaml")))
     doc["plant"].pop("sensors")
     case = dataclasses.replace(parse_case(doc), seed=seed)
     tr = run_loop(case, "combined").traces
     m = run_metrics(tr["time"], tr["ca50"], tr["ca50_ref"], tr["soi"], np.isfinite(tr["ca50"]),
                     case)
-    return m["conditions"][1]
+    return m["conditions"][condition]
+
+
+def test_a_speed_step_onto_unlearned_map_cells_keeps_the_offset_learned_at_the_old_speed():
+    """``egr_step_speed_step`` with the default sensors, seed 6: the speed step 1200 -> 1500 rpm
+    (condition 3) overshoots <= 0.5 CAD (0.536 when the first cycle at 1500 rpm ran on the
+    filter's share of the offset alone, the 1200-rpm map value left behind); the EGR step
+    (condition 2) still settles in 5 cycles. And the carry itself: all of a learned value along
+    speed onto cells that never learned, nothing onto learned ones or for an EGR move."""
+    speed_step = _settling("egr_step_speed_step", 6, condition=2)
+    assert speed_step["overshoot"] <= 0.5, speed_step
+    assert speed_step["settling_cycles"] is not None and speed_step["settling_cycles"] <= 5
+    law = CombinedController(ModelCoefficients())
+    law.map.learn(1200.0, 0.1, 1.0)
+    assert law.map.known(1200.0, 0.1) == 1.0 and law.map.known(1500.0, 0.1) == 0.0
+    assert law.map.known(1275.0, 0.1) == pytest.approx(0.5)
+    law.filter.offset = 0.2
+    law._carry_speed(1200.0, (1500.0, 0.1))
+    assert law.filter.offset == pytest.approx(0.2 + law.map.value(1200.0, 0.1))
+    law.map.learn(1500.0, 0.1, 1.0)
+    law._carry_speed(1200.0, (1500.0, 0.1))  # learned cells: the map takes over
+    assert law.filter.offset == pytest.approx(0.2 + law.map.value(1200.0, 0.1))
 
 
 @pytest.mark.parametrize("name,seed", [("egr_step_speed_step", 1), ("egr_step_down", 0)])

@@ -668,7 +668,9 @@ class ModelErrorMap:
     estimate r at the point z changes the four cells around z by their bilinear weights b so
     that the map at z rises by ``rate`` r (cell ij += b_ij rate r / sum b^2), each cell kept
     within +-``limit`` CAD; the combined controller subtracts what the map gained from its
-    filter, so their sum, the offset it applies, is unchanged by learning. ``frozen``: the map is
+    filter, so their sum, the offset it applies, is unchanged by learning (and a speed move onto
+    cells that never learned keeps the old speed's learned value in the filter:
+    :meth:`CombinedController._carry_speed`). ``frozen``: the map is
     applied but learns nothing; :meth:`reset` forgets everything.
     """
 
@@ -694,6 +696,15 @@ class ModelErrorMap:
     def value(self, speed: float, egr: float) -> float:
         """Return the map's model error at (speed rpm, EGR fraction), CAD."""
         return sum(w * self.values[i][j] for (i, j), w in self._cells(speed, egr))
+
+    def known(self, speed: float, egr: float) -> float:
+        """How much of the map's value at the point comes from learned cells, 0 .. 1.
+
+        The bilinear weight of the cells around the point that have learned anything
+        (sum of b_ij over cells with a learning weight > 0): 0 where no cell around the
+        point has learned, 1 where all four have.
+        """
+        return sum(w for (i, j), w in self._cells(speed, egr) if self.learned[i][j] > 0.0)
 
     def learn(self, speed: float, egr: float, estimate: float) -> float:
         """Move ``rate`` x ``estimate`` (CAD) into the map at the point; return what it gained.
@@ -813,13 +824,37 @@ class CombinedController:
             self.inputs[k].update(v, dt)
         self.filter.predict(change)
         self.feedforward = u_ff
-        self._map_point = (point[0], point[3])
+        new_point = (point[0], point[3])
+        if self._map_point is not None and new_point[0] != self._map_point[0]:
+            # A speed move onto cells that never learned: see :meth:`_carry_speed`.
+            self._carry_speed(self._map_point[0], new_point)
+        self._map_point = new_point
         self._moving = any(self.inputs[k].moving and excess
                            for k, (_, _, excess) in zip(CONDITIONED, looks))
         soi, saturated = self.actuator.apply(u_ff - self.offset)
         self.soi_prev = soi
         self._pending = (h, soi)
         return soi, saturated
+
+    def _carry_speed(self, speed_old: float, point: tuple) -> None:
+        """Keep in the filter the learned map value that a speed move leaves behind.
+
+        ``point``: the new (speed rpm, EGR). Map cells that never learned know nothing of the
+        model error at their speed; the best guess there is the error learned at the old
+        speed. So the share ``1 - known`` (:meth:`ModelErrorMap.known`) of the map's change
+        along speed alone, map(speed_old, egr) - map(point), moves into the filter offset: a
+        step onto unlearned cells leaves the offset applied as it was, onto learned cells the
+        map takes over. A move of the EGR estimate carries nothing (its model error changes
+        with EGR far more than with speed: carrying the map value at EGR 0.5 into the step
+        to EGR 0.1 raised ``egr_step_speed_step``'s overshoot from 0.37-0.47 to 0.57-0.67 on
+        seeds 6-9). Measured on ``egr_step_speed_step`` (default sensors, seeds 6 and 9):
+        without it the speed step's first cycle at 1500 rpm ran on the filter's share of the
+        1200-rpm offset alone (0.039 of 0.078 CAD) and overshot 0.54 CAD (docs/controllers.md).
+        """
+        unknown = 1.0 - self.map.known(*point)
+        if unknown > 0.0:
+            self.filter.offset += unknown * (self.map.value(speed_old, point[1])
+                                             - self.map.value(*point))
 
     def stand_in(self, x: dict) -> tuple[dict, list]:
         """Replace model inputs that have had no valid value yet by :data:`STAND_IN` values.
