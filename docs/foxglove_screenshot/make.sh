@@ -31,7 +31,9 @@ until [ -f "$OUT.ready" ]; do   # the viewer is up and connected
 done
 : > "$VIEWER/run.log"
 .venv/bin/python "$HERE/setparam.py" "$PORT" 1.0 120 "$VIEWER/run.log" > "$VIEWER/setparam.log" 2>&1 &
+SETPARAM=$!
 .venv/bin/dualfuel run "$CASE" --realtime --out "$VIEWER/run" > "$VIEWER/run.log" 2>&1
 wait $SHOT || true
+kill $SETPARAM 2>/dev/null || true   # a run shorter than 120 cycles: it would wait forever
 kill $HTTP; kill -INT $LIVE; wait $LIVE || true
 echo "screenshots: ${OUT%.png}_<i>.png every 5 s (the run: $VIEWER/run.log)"
