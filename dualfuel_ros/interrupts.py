@@ -8,9 +8,10 @@ return value to a Python type!`` with a traceback instead of a clean stop. So:
 - the ``dualfuel`` command calls :func:`install`; a signal that arrives while an executor spins
   (:func:`spin_once`) is only noted and raised as ``KeyboardInterrupt`` once ``spin_once`` has
   returned; anywhere else (calibration, writing figures) it is raised at once as usual;
-- a node executable calls :func:`install` with ``always_defer=True`` *before* ``rclpy.init()``:
-  rclpy's own handler, which chains to this one, shuts the context down, and ``rclpy.spin`` ends
-  with ``ExternalShutdownException`` between callbacks.
+- a node executable calls :func:`install` with ``always_defer=True`` and starts rclpy without
+  its own handlers (``SignalHandlerOptions.NO``): a signal is only noted, raised when a spin
+  returns (:func:`spin_until`), and the context is shut down after that. rclpy's handler would
+  shut the context down from the signal handler, under a callback that may be running.
 
 This module imports no ROS; it only knows signals.
 """

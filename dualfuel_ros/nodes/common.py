@@ -15,7 +15,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -24,6 +24,7 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.signals import SignalHandlerOptions
 
 from dualfuel_ros import interrupts
 from dualfuel_ros.model.coefficients import (
@@ -663,7 +664,7 @@ def _unit(name: str) -> str:
 
 NODE_EXECUTOR = "events"
 """Executor of a node executable: ``events`` (rclpy's EventsExecutor) or ``single`` (the
-SingleThreadedExecutor of ``rclpy.spin``). ``dualfuel bench`` measures the graph with
+SingleThreadedExecutor, as ``rclpy.spin``). ``dualfuel bench`` measures the graph with
 ``--processes`` with both (``graph_processes`` and ``graph_processes_single``); the
 EventsExecutor runs it about twice as fast."""
 
@@ -675,20 +676,21 @@ def spin(node: Node, kind: str | None = None) -> None:
     DUALFUEL_NODE_EXECUTOR overrides it).
     """
     kind = kind or os.environ.get("DUALFUEL_NODE_EXECUTOR", NODE_EXECUTOR)
-    if kind == "single":
-        rclpy.spin(node)
-        return
-    if kind != "events":
+    if kind not in ("events", "single"):
         raise ValueError(f"DUALFUEL_NODE_EXECUTOR={kind!r} must be events or single")
-    from rclpy.experimental import EventsExecutor
+    if kind == "single":
+        executor = SingleThreadedExecutor(context=node.context)
+    else:
+        from rclpy.experimental import EventsExecutor
+        executor = EventsExecutor(context=node.context)
     from rclpy.task import Future
-    executor = EventsExecutor(context=node.context)
     never = Future()
     try:
         executor.add_node(node)
         # 0.1-s spins in a loop: EventsExecutor.spin() of rclpy 7.1 does not return when the
-        # context shuts down (Ctrl-C), and a signal is handled between callbacks as rclpy.spin
-        # does; inside a spin every callback runs in the executor's own (C++) loop
+        # context shuts down; a Ctrl-C or SIGTERM noted meanwhile (run_node installs no rclpy
+        # handler) is raised as KeyboardInterrupt when a spin returns, between callbacks, and
+        # the context is shut down only after that, never under a running callback
         while node.context.ok():
             interrupts.spin_until(executor, never, 0.1)
     finally:
@@ -715,11 +717,13 @@ def run_node(factory: Callable[..., Node], name: str, args=None) -> int:
     int
         Exit status: 0, or 2 for an invalid configuration.
     """
-    # Ctrl-C / SIGTERM: rclpy's handler (chained to this one) shuts the context down and spin
-    # returns between callbacks, never with an interrupt raised inside one
+    # Ctrl-C / SIGTERM are only noted (interrupts.install) and raised when a spin returns; rclpy's
+    # own handler is not installed: it shuts the context down from the signal handler, under a
+    # callback that may be running (a node once segfaulted creating a subscription on that
+    # shut-down context on Ctrl-C)
     interrupts.install(always_defer=True)
     try:
-        rclpy.init(args=args)
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     # rcl failures arrive as RCLError, which rclpy does not export; its base class RuntimeError
     # is public (rclpy's Context.init raises RuntimeError itself for other start-up errors)
     except RuntimeError as exc:  # e.g. a --params-file that is not valid YAML
