@@ -73,14 +73,22 @@ def peg_fit(p, comp_start, peg_len, comp_ratio, comp_dlv, t_est, a2, a1, a0, gam
     off = (sy - k * sx) / peg_len
     for i in range(m):
         p_mot[i] *= k
+    return off, k, polytropic_index(p, comp_start, peg_len, span, off, log_v_ratio)
+
+
+def polytropic_index(p, comp_start, peg_len, span, off, log_v_ratio):
+    """Polytropic index between the first and the last ``span`` samples of the pegging window.
+
+    n = ln(p2 / p1) / ln(V1 / V2) (``log_v_ratio``), the window means less the pegging offset
+    ``off`` (bar); NaN if either is not positive.
+    """
     s1 = s2 = 0.0
     for i in range(span):
         s1 += p[comp_start + i]
         s2 += p[comp_start + peg_len - span + i]
     p1 = s1 / span - off
     p2 = s2 / span - off
-    n = math.log(p2 / p1) / log_v_ratio if p1 > 0.0 and p2 > 0.0 else math.nan
-    return off, k, n
+    return math.log(p2 / p1) / log_v_ratio if p1 > 0.0 and p2 > 0.0 else math.nan
 
 
 def smooth(p, start, stop, width, offset, out):
@@ -377,13 +385,7 @@ def analyse(p_raw, table, rows, ints, gf, model, ws, curves, t_est, p_map, speed
         for i in range(n_man):
             s += p_raw[i]
         off = s / n_man - p_map * gf[2]
-        s1 = s2 = 0.0
-        for i in range(span):
-            s1 += p_raw[comp_start + i]
-            s2 += p_raw[comp_start + peg_len - span + i]
-        p1 = s1 / span - off
-        p2 = s2 / span - off
-        n = math.log(p2 / p1) / gf[0] if p1 > 0.0 and p2 > 0.0 else nan
+        n = polytropic_index(p_raw, comp_start, peg_len, span, off, gf[0])
     vals[3], vals[4], vals[5] = off, k_poly, n
     m = hr_stop - hr_start
     p = ws[1, :m]
@@ -463,8 +465,8 @@ def fired_cr(p_raw, lo, hi, width, offset, vm5, dv5, hohenberg, heat_factor, mas
     return cr if math.isfinite(cr) else math.nan
 
 
-_KERNELS = ("pow04_step", "peg_fit", "smooth", "release", "tail_fit", "trace_stats",
-            "window_stats", "crossings", "analyse", "fired_cr")
+_KERNELS = ("pow04_step", "polytropic_index", "peg_fit", "smooth", "release", "tail_fit",
+            "trace_stats", "window_stats", "crossings", "analyse", "fired_cr")
 """The functions above that numba compiles on first use."""
 
 ENTRY_POINTS = ("analyse", "fired_cr", "peg_fit", "smooth")
