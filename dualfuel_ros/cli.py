@@ -135,7 +135,8 @@ def _cmd_bench(args) -> int:
     if args.only == "live":
         results = benchmark.run_live(args.out, args.realtime_cycles or (250 if args.quick
                                                                         else 500),
-                                     progress=progress)
+                                     progress=progress,
+                                     rounds=1 if args.quick else benchmark.LIVE_ROUNDS)
         print(benchmark.live_table(results))
         print(f"saved {args.out} ({progress.elapsed():.0f} s)")
         return 0
@@ -406,8 +407,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="JSON file (default out/bench/bench.json)")
     p.add_argument("--only", choices=["analyzer", "live", "plant"], default=None,
                    help="live: only the real-time SOI delays without and with --live and a "
-                   "subscribed Foxglove client (3 rounds of 5 arrangements and 2 runs with "
-                   "--processes, 500 cycles each, --quick 250, or --realtime-cycles); plant: "
+                   "subscribed Foxglove client (5 rounds of 7 arrangements, 2 of them with "
+                   "--processes, in alternating order, 500 cycles each, --quick 250, or "
+                   "--realtime-cycles; the verdict on medians of per-round paired ratios); plant: "
                    "only the plant's figures (cycles/s, kernel alone, operation-count floor, "
                    "plant / kernel alone and the cycle's parts); analyzer: only the combustion "
                    "analyzer's (compiled and numpy reference in alternation, and the plant's "

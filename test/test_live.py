@@ -470,3 +470,74 @@ def test_fed_by_the_recorder_without_a_reader_of_its_own(tmp_path, monkeypatch):
         rclpy.try_shutdown(context=ctx)
     data = read_bag(tmp_path / "bag", {"/engine/ca50"})
     assert [m.data for _, m in data["/engine/ca50"]] == [-1.0, 0.0, 1.0, 2.0, 3.0, 4.0, 5.0]
+
+
+def test_the_feed_is_sent_only_in_the_send_window_after_an_soi(tmp_path):
+    """``run --live``'s bridge sends what it read only in the first half of the SOI interval
+    (feed.SendPacer): a batch read too long after its SOI command waits, in order, for the
+    next batch, so a bridge that got the CPU late sends nothing while the next cycle's IVC ->
+    SOI window may be open."""
+    import os
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.experimental import EventsExecutor
+
+    from dualfuel_ros.ros import feed
+
+    def float64(v):
+        return b"\x00\x01\x00\x00" + struct.pack("<d", v)
+
+    ms = 1_000_000
+    r, w = os.pipe()
+    ctx = Context()
+    rclpy.init(context=ctx)
+    stop_event = threading.Event()
+    threads, bridge, executor = [], None, None
+    try:
+        bridge = live.LiveBridge("", port=0, source="stdin", context=ctx)
+        executor = EventsExecutor(context=ctx)
+        executor.add_node(bridge)
+
+        def spin():
+            while not stop_event.is_set():
+                executor.spin_once(timeout_sec=0.02)
+
+        threads = [threading.Thread(target=spin, daemon=True),
+                   threading.Thread(target=bridge.read_feed, args=(r,), daemon=True)]
+        for t in threads:
+            t.start()
+        os.write(w, feed.record(feed.ANNOUNCE, "/engine/ca50", b"std_msgs/msg/Float64")
+                 + feed.record(feed.ANNOUNCE, "/engine/soi_cmd", b"std_msgs/msg/Float64"))
+
+        async def client_session():
+            c = Client(await connect(bridge.port))
+            assert await c.pump(lambda: "/engine/soi_cmd" in c.channels, 30)
+            await c.subscribe("/engine/ca50", "/engine/soi_cmd")
+            await c.pump(lambda: False, 0.5)  # the subscription reaches the executor
+            now = time.time_ns()  # SOIs 100 ms apart, the last 200 ms ago: past its window
+            os.write(w, feed.record(feed.MESSAGE, "/engine/soi_cmd", float64(-1.0), now - 300 * ms)
+                     + feed.record(feed.MESSAGE, "/engine/soi_cmd", float64(-2.0), now - 200 * ms)
+                     + feed.record(feed.MESSAGE, "/engine/ca50", float64(1.0), now - 199 * ms))
+            await c.pump(lambda: False, 1.0)
+            assert not c.values  # held: read outside the window
+            now = time.time_ns()  # the next SOI: everything goes out after it, in order
+            os.write(w, feed.record(feed.MESSAGE, "/engine/soi_cmd", float64(-3.0), now)
+                     + feed.record(feed.MESSAGE, "/engine/ca50", float64(2.0), now + ms))
+            assert await c.pump(lambda: len(c.values.get("/engine/ca50", [])) == 2, 30)
+            assert c.values["/engine/soi_cmd"] == [-1.0, -2.0, -3.0]
+            assert c.values["/engine/ca50"] == [1.0, 2.0]
+            await c.ws.close()
+
+        asyncio.run(client_session())
+    finally:
+        stop_event.set()
+        os.close(w)
+        for t in threads:
+            t.join(10)
+        os.close(r)
+        if bridge is not None:
+            bridge.close()
+        if executor is not None:
+            executor.shutdown()
+        rclpy.try_shutdown(context=ctx)

@@ -116,3 +116,24 @@ def test_the_write_waits_for_defer():
     finally:
         os.close(r)
         os.close(w)
+
+
+def test_the_pacer_sends_only_in_the_first_part_of_the_soi_interval():
+    """SendPacer: the window is SEND_SHARE of the median SOI interval after the latest SOI.
+
+    Six cylinders' SOIs 13.3 ms apart, one stamp out of order (a second controller's topic
+    read later) ignored; before two SOIs, and once they have stopped, it always may send.
+    """
+    ms = 1_000_000
+    pacer = feed.SendPacer(share=0.5)
+    assert pacer.may_send(0)
+    pacer.soi(1000 * ms)
+    assert pacer.may_send(5000 * ms)  # one SOI: no interval known yet
+    for k in range(1, 7):
+        pacer.soi(int((1000 + 13.3 * k) * ms))
+    pacer.soi(1010 * ms)  # older than the latest: not an interval
+    last = int((1000 + 13.3 * 6) * ms)
+    assert pacer.last == last
+    assert pacer.may_send(last + 6 * ms) and not pacer.may_send(last + 7 * ms)
+    assert not pacer.may_send(last + int(13.3 * ms))  # the next window may be open
+    assert pacer.may_send(last + int((0.0133 + feed.FLUSH_MAX) * 1e9) + ms)  # SOIs stopped

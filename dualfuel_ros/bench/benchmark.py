@@ -585,16 +585,46 @@ def _cpu_seconds(pid: int) -> float:
 
 LIVE_ARRANGEMENTS = {
     "without": "the recorded graph alone (dualfuel run without --live)",
-    "server": "dualfuel live beside it (own process, SCHED_IDLE, fed by the recorder), no client",
     "client": "dualfuel live and a Foxglove client in its own process at nice 0 (the target)",
+    "server": "dualfuel live beside it (own process, SCHED_IDLE, fed by the recorder), no client",
     "client_dds": "the same, the server reading the topics over DDS itself (--source dds, "
                   "after the SOI), not fed by the recorder",
     "client_in_process": "dualfuel live and the client as a thread of the graph's process",
 }
-"""What :func:`realtime_with_live` runs, in this order, in each round (in-process graph, recorded
-as ``dualfuel run`` records it: the recorder is what feeds the server). The client
+"""What :func:`realtime_with_live` runs in each round (in-process graph, recorded as ``dualfuel
+run`` records it: the recorder is what feeds the server). The client
 (:mod:`dualfuel_ros.bench.watch`, subscribed to every channel) stands for a user's Foxglove: it
-runs at the benchmark's own niceness (0), as a browser would, not lowered."""
+runs at the benchmark's own niceness (0), as a browser would, not lowered. ``without`` and
+``client`` (the target's pair) run next to each other in every round."""
+
+LIVE_STATISTIC = (
+    "each ratio is the median over the rounds of that round's paired ratio (the arrangement's "
+    "p50 or p99 over that of the graph alone, run in the same round; the order of a round "
+    "reversed every other round), so that a change of the machine's load, which moves both "
+    "runs of a round alike, cancels, and one round hit by a burst of other work does not decide "
+    "the verdict; each p50 / p99 is one run's percentile of its on-time SOI delays")
+"""How :func:`live_verdict` decides, printed with it. Chosen before measuring (issue 23 item 4),
+for validity: the runs are blocked in rounds because the load of a shared machine drifts; a
+pooled percentile over all rounds would let the round with the most load decide the tail of an
+arrangement, and a ratio of medians would not use the pairing."""
+
+
+def live_order(processes: bool = True) -> list[str]:
+    """Return the arrangements of one round of :func:`realtime_with_live`, in order.
+
+    :data:`LIVE_ARRANGEMENTS`, then with ``processes`` ``processes_without`` and
+    ``processes_client`` (every ECU node its own process), each pair next to each other.
+
+    >>> live_order(False)
+    ['without', 'client', 'server', 'client_dds', 'client_in_process']
+    """
+    return list(LIVE_ARRANGEMENTS) + (["processes_without", "processes_client"] if processes
+                                      else [])
+
+
+def _live_baseline(arrangement: str) -> str:
+    """Return the arrangement ``arrangement`` is compared with: the graph alone, run alike."""
+    return "processes_without" if arrangement.startswith("processes_") else "without"
 
 
 def _live_run(case, arrangement: str, processes: bool = False) -> dict:
@@ -622,35 +652,58 @@ def _live_run(case, arrangement: str, processes: bool = False) -> dict:
     return out
 
 
+def live_summary(runs: dict[str, list]) -> dict:
+    """Return the medians and the paired ratios of :func:`realtime_with_live`'s ``runs``.
+
+    ``runs[arrangement][k]``: the figures of round ``k``. Returns ``median[a][q]`` (the median
+    over the rounds of p50 / p99, ms), ``paired[a][q]`` (each round's ratio to the same round's
+    :func:`_live_baseline`) and ``ratio[a][q]`` (the median of ``paired``: the verdict's
+    statistic, :data:`LIVE_STATISTIC`). A round without a figure (no on-time SOI) is left out.
+
+    >>> s = live_summary({"without": [{"soi_delay_p50_ms": 1.0, "soi_delay_p99_ms": 2.0},
+    ...                               {"soi_delay_p50_ms": 2.0, "soi_delay_p99_ms": 4.0}],
+    ...                   "client": [{"soi_delay_p50_ms": 1.1, "soi_delay_p99_ms": 3.0},
+    ...                              {"soi_delay_p50_ms": 2.0, "soi_delay_p99_ms": 4.0}]})
+    >>> s["paired"]["client"]["p99"], round(s["ratio"]["client"]["p99"], 3)
+    ([1.5, 1.0], 1.25)
+    """
+    median, paired, ratio = {}, {}, {}
+    for arrangement, rs in runs.items():
+        base = runs.get(_live_baseline(arrangement), [])
+        median[arrangement], paired[arrangement], ratio[arrangement] = {}, {}, {}
+        for q in ("p50", "p99"):
+            key = f"soi_delay_{q}_ms"
+            got = [r[key] for r in rs if key in r]
+            if got:
+                median[arrangement][q] = float(np.median(got))
+            pairs = [r[key] / b[key] for r, b in zip(rs, base) if key in r and key in b]
+            if pairs:
+                paired[arrangement][q] = pairs
+                ratio[arrangement][q] = float(np.median(pairs))
+    return {"median": median, "paired": paired, "ratio": ratio}
+
+
 def realtime_with_live(seconds: float, rounds: int = 2, processes: bool = True) -> dict:
     """SOI delays in real time at 1500 rpm without and with the Foxglove server and a client.
 
-    ``rounds`` times, in turn, the arrangements of :data:`LIVE_ARRANGEMENTS` (so that a change
-    of the machine's load falls on all of them alike); with ``processes`` also one round of
-    ``without`` and ``client`` with ``--processes`` (every ECU node its own process). Returns
-    each run's figures (``runs[arrangement]``: a list), the medians over the rounds of p50 and
-    p99 (``median[arrangement]``) and their ratios to ``without`` (``ratio[arrangement]``;
-    ``client`` is the target's). Each run also holds the live server's and the client process's
-    CPU use (fraction of one core over the run) and the load average during it.
+    ``rounds`` times the arrangements of :func:`live_order` (:data:`LIVE_ARRANGEMENTS`; with
+    ``processes`` also ``without`` and ``client`` with ``--processes``, every ECU node its own
+    process), in reverse order every other round, so that a change of the machine's load falls
+    on all of them alike. Returns each run's figures (``runs[arrangement]``: one per round), the
+    medians over the rounds, each round's paired ratios and their medians (:func:`live_summary`;
+    ``ratio["client"]`` is the target's, :data:`LIVE_STATISTIC`). Each run also holds the live
+    server's and the client process's CPU use (fraction of one core over the run) and the load
+    average during it.
     """
     case = bench_case(seconds, speed=1500.0)
-    runs: dict[str, list] = {a: [] for a in LIVE_ARRANGEMENTS}
-    for _ in range(rounds):
-        for arrangement in LIVE_ARRANGEMENTS:
-            runs[arrangement].append(_live_run(case, arrangement))
-    if processes:
-        for arrangement in ("without", "client"):
-            runs[f"processes_{arrangement}"] = [_live_run(case, arrangement, processes=True)]
-    out = {"seconds": seconds, "rounds": rounds, "runs": runs, "median": {}, "ratio": {}}
-    for arrangement, rs in runs.items():
-        out["median"][arrangement] = {
-            q: float(np.median([r[f"soi_delay_{q}_ms"] for r in rs]))
-            for q in ("p50", "p99") if all(f"soi_delay_{q}_ms" in r for r in rs)}
-    for arrangement, med in out["median"].items():
-        base = out["median"]["processes_without" if arrangement.startswith("processes")
-                             else "without"]
-        out["ratio"][arrangement] = {q: med[q] / base[q] for q in med if q in base}
-    return out
+    order = live_order(processes)
+    runs: dict[str, list] = {a: [] for a in order}
+    for k in range(rounds):
+        for arrangement in (order if k % 2 == 0 else order[::-1]):
+            plain = arrangement.removeprefix("processes_")
+            runs[arrangement].append(_live_run(case, plain, processes=plain != arrangement))
+    return {"seconds": seconds, "rounds": rounds, "runs": runs, **live_summary(runs),
+            "statistic": LIVE_STATISTIC}
 
 
 def graph_with_node_executor(case, kind: str) -> dict:
@@ -703,8 +756,12 @@ def six_cylinders(quick: bool, say) -> dict:
     return out
 
 
-LIVE_ROUNDS = 3
-"""Rounds of ``dualfuel bench --only live`` (the full bench: 2, --quick 1)."""
+LIVE_ROUNDS = 5
+"""Rounds of ``dualfuel bench --only live`` (the full bench: :data:`LIVE_ROUNDS_FULL`, --quick
+1): enough for a median of paired ratios that one disturbed round does not move."""
+
+LIVE_ROUNDS_FULL = 4
+"""Rounds of the live part of the full ``dualfuel bench`` (500 cycles each)."""
 
 
 def run_live(out_path, cycles: int, progress=None, rounds: int = LIVE_ROUNDS) -> dict:
@@ -915,7 +972,8 @@ def run(out_path, quick: bool = False, realtime_cycles: int | None = None, progr
     say(f"real time at 1500 rpm, {n_live} cycles, without and with --live and a subscribed "
         "Foxglove client")
     results["realtime_live"] = realtime_with_live(n_live * CYCLE_MS_1500 / 1000.0,
-                                                  rounds=1 if quick else 2, processes=not quick)
+                                                  rounds=1 if quick else LIVE_ROUNDS_FULL,
+                                                  processes=not quick)
     results.update(six_cylinders(quick, say))
     say("calibration: data set and fits for 1054 points")
     from dualfuel_ros.model import fitting as cal
@@ -1108,35 +1166,40 @@ LIVE_TARGET_RATIO = 1.10
 def live_verdict(lv: dict) -> tuple[bool, str]:
     """Return whether :func:`realtime_with_live` met the target and why, from its numbers.
 
-    The cause of a miss is read from the arrangements: the server's presence alone
-    (``server`` / ``without``), forwarding to a subscribed client (``client`` / ``server``), the
-    server's own DDS readers instead of the recorder's feed (``client_dds`` / ``client``), a
-    client sharing the graph's interpreter lock (``client_in_process`` / ``client``), and the
-    run-to-run spread of the graph alone over the rounds (``without``'s max / min): a spread
-    above the 10 % band means this machine's load moves the figure more than the target allows.
+    The verdict is on the medians of the paired ratios (:data:`LIVE_STATISTIC`, stated in the
+    text) of ``client`` (and ``processes_client`` when measured) for p50 and p99. The cause of
+    a miss is read from the arrangements, each as the same median of paired ratios: the
+    server's presence alone (``server``), the server's own DDS readers instead of the
+    recorder's feed (``client_dds``), a client sharing the graph's interpreter lock
+    (``client_in_process``), and the run-to-run spread of the graph alone over the rounds
+    (``without``'s max / min): a spread above the 10 % band means this machine's load moves the
+    figure more than the target allows.
     """
-    ratio, runs = lv["ratio"], lv["runs"]
-    need = ("server", "client", "client_dds", "client_in_process")
-    if not all(len(ratio.get(a, {})) == 2 for a in need):
+    ratio, paired, runs = lv["ratio"], lv.get("paired", {}), lv["runs"]
+    rounds = len(runs["without"])
+    if len(ratio.get("client", {})) != 2:
         return False, "no SOI delays measured in some run (too few cycles)"
     targets = [a for a in ("client", "processes_client") if len(ratio.get(a, {})) == 2]
     missed = [f"{a} {q} x{ratio[a][q]:.2f}" for a in targets for q in ("p50", "p99")
               if not ratio[a][q] <= LIVE_TARGET_RATIO]
     met = not missed
+    cycles = int(runs["without"][0].get("cycles", 0))
     parts = [f"by {', '.join(missed)}"] if missed else []
+    parts.append(f"statistic: {LIVE_STATISTIC}; {rounds} round{'s' * (rounds != 1)} of "
+                 f"{cycles} cycles (a p99 of {cycles} cycles is about its "
+                 f"{max(1, round(cycles / 100))}-th largest delay)"
+                 + ("; fewer than 3 rounds: indicative only" if rounds < 3 else ""))
     for q in ("p50", "p99"):
-        alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"]]
-        parts.append(f"{q}: server alone x{ratio['server'][q]:.2f}, a subscribed client "
-                     f"x{ratio['client'][q] / ratio['server'][q]:.2f} more, the server's own DDS "
-                     f"readers instead of the recorder's feed "
-                     f"x{ratio['client_dds'][q] / ratio['client'][q]:.2f}, the client in the "
-                     f"graph's process x{ratio['client_in_process'][q] / ratio['client'][q]:.2f} "
-                     f"more; the graph alone varies x{max(alone) / min(alone):.2f} between "
-                     "rounds")
-        paired = [c.get(f"soi_delay_{q}_ms", math.nan) / w.get(f"soi_delay_{q}_ms", math.nan)
-                  for w, c in zip(runs["without"], runs["client"])]
-        parts.append(f"{q} client / graph alone in each round: "
-                     + ", ".join(f"{x:.2f}" for x in paired))
+        alone = [r[f"soi_delay_{q}_ms"] for r in runs["without"] if f"soi_delay_{q}_ms" in r]
+        others = ", ".join(f"{a} x{ratio[a][q]:.2f}" for a in runs
+                           if a not in ("without", "processes_without") and q in ratio.get(a, {}))
+        spread = max(alone) / min(alone) if alone else math.nan
+        parts.append(f"{q} medians of paired ratios: {others}; the graph alone varies "
+                     f"x{spread:.2f} between rounds")
+        for a in targets:
+            parts.append(f"{q} {a} / graph alone in each round: "
+                         + ", ".join(f"{x:.2f}" for x in paired.get(a, {}).get(q, [])))
+
     def median(key):  # nan when no run measured it (a client that had not started)
         got = [r[key] for r in runs["client"] if math.isfinite(r.get(key, math.nan))]
         return float(np.median(got)) if got else math.nan
@@ -1152,15 +1215,16 @@ def live_verdict(lv: dict) -> tuple[bool, str]:
 def live_rows(lv: dict) -> list[tuple]:
     """Rows of :func:`table` for :func:`realtime_with_live`: p50 and p99 per arrangement.
 
-    Each row: the median over the rounds (each round's value in brackets) and the ratio to the
-    graph alone; the target row (:data:`LIVE_TARGET_RATIO`) is the ``client`` arrangement's.
+    Each row: the median over the rounds (each round's value in brackets) and the median of
+    the paired ratios to the graph alone (:data:`LIVE_STATISTIC`); the target rows
+    (:data:`LIVE_TARGET_RATIO`) are ``client``'s and ``processes_client``'s.
     """
     rows = []
     cycles = lv["runs"]["without"][0]["cycles"]
     for arrangement, rs in lv["runs"].items():
         nan = float("nan")
-        med = {"p50": nan, "p99": nan, **lv["median"][arrangement]}
-        ratio = {"p50": nan, "p99": nan, **lv["ratio"][arrangement]}
+        med = {"p50": nan, "p99": nan, **lv["median"].get(arrangement, {})}
+        ratio = {"p50": nan, "p99": nan, **lv["ratio"].get(arrangement, {})}
         label = LIVE_ARRANGEMENTS.get(arrangement.removeprefix("processes_"), arrangement)
         if arrangement.startswith("processes_"):
             label += ", --processes"
@@ -1169,7 +1233,7 @@ def live_rows(lv: dict) -> list[tuple]:
         target = "-"
         verdict = "-"
         if arrangement in ("client", "processes_client"):
-            target = f"ratios <= {LIVE_TARGET_RATIO:.2f}"
+            target = f"paired ratios <= {LIVE_TARGET_RATIO:.2f}"
             ok = all(v <= LIVE_TARGET_RATIO for v in ratio.values())
             verdict = "met" if ok else "missed"
         extra = ""
@@ -1178,7 +1242,7 @@ def live_rows(lv: dict) -> list[tuple]:
         late = "/".join(str(r["late_soi"]) for r in rs)
         rows.append((f"real time 1500 rpm, {cycles} cycles, {label}{extra}: SOI delay "
                      f"p50 / p99 ms (each round: {each}; late SOIs {late})",
-                     f"{med['p50']:.3f} / {med['p99']:.3f} (ratio {ratio['p50']:.2f} / "
+                     f"{med['p50']:.3f} / {med['p99']:.3f} (paired ratio {ratio['p50']:.2f} / "
                      f"{ratio['p99']:.2f})", target, verdict))
     return rows
 

@@ -22,7 +22,9 @@ SUBPROTOCOL = "foxglove.sdk.v1"
 async def session(port: int, stop: asyncio.Event, counts: dict, connect_timeout: float = 60.0):
     """Connect to ``ws://127.0.0.1:port``; subscribe to every channel; read until ``stop``.
 
-    ``counts["messages"]`` and ``counts["channels"]`` are updated as it reads.
+    ``counts["messages"]`` and ``counts["channels"]`` are updated as it reads. It waits on the
+    socket alone (no polling timer, no task per frame), so it wakes only when the server sends,
+    as an event-driven viewer does.
     """
     import websockets
     deadline = time.monotonic() + connect_timeout
@@ -36,14 +38,14 @@ async def session(port: int, stop: asyncio.Event, counts: dict, connect_timeout:
                 return
             await asyncio.sleep(0.1)
     subscribed = set()
-    async with ws:
-        while not stop.is_set():
-            try:
-                raw = await asyncio.wait_for(ws.recv(), 0.2)
-            except asyncio.TimeoutError:
-                continue
-            except websockets.ConnectionClosed:
-                return
+
+    async def close_on_stop():
+        await stop.wait()
+        await ws.close()
+
+    closer = asyncio.create_task(close_on_stop())
+    try:
+        async for raw in ws:  # no per-frame timeout: the client wakes only for what it receives
             if isinstance(raw, bytes):
                 counts["messages"] = counts.get("messages", 0) + 1
                 continue
@@ -54,6 +56,11 @@ async def session(port: int, stop: asyncio.Event, counts: dict, connect_timeout:
                 counts["channels"] = len(subscribed)
                 await ws.send(json.dumps({"op": "subscribe", "subscriptions": [
                     {"id": c["id"], "channelId": c["id"]} for c in new]}))
+    except websockets.ConnectionClosed:
+        pass
+    finally:
+        closer.cancel()
+        await ws.close()
 
 
 async def _main(port: int) -> dict:

@@ -18,7 +18,10 @@ has booked the SOI command in flight, like the nodes' own work that no SOI needs
 non-blocking: a bridge that reads too slowly never holds up the recorder; beyond
 :data:`BUFFER_MAX` bytes waiting, a batch's messages are dropped (counted in
 :attr:`FeedWriter.dropped`), never a topic's announcement.
-:func:`parse` (the bridge) splits what it read into records.
+:func:`parse` (the bridge) splits what it read into records, and :class:`SendPacer` tells it
+when it may send them: only in the first :data:`SEND_SHARE` of the interval after an SOI
+command, so that a bridge (or a viewer) that got the CPU late does not do its work in the next
+cycle's IVC -> SOI window.
 
 Record: ``HEADER`` (kind ``b"A"`` announce / ``b"M"`` message, topic length, data length,
 stamp in ns: the recorder's wall clock at receipt), then the topic name (UTF-8), then the data
@@ -29,8 +32,10 @@ from __future__ import annotations
 
 import fcntl
 import os
+import statistics
 import struct
 import time
+from collections import deque
 
 HEADER = struct.Struct("<cHIQ")
 ANNOUNCE, MESSAGE = b"A", b"M"
@@ -144,3 +149,58 @@ class FeedWriter:
             self.waiting.clear()
             return
         del self.waiting[:n]
+
+
+SEND_SHARE = 0.5
+"""Share of the interval between two SOI commands, counted from an SOI command, in which the
+bridge sends what it read (:class:`SendPacer`): at 1500 rpm, one cylinder, the first 40 ms of
+the 80-ms cycle, while the next IVC comes 80 ms after the last one and its SOI window takes
+about 1 ms. A bridge at SCHED_IDLE on a loaded machine may get the CPU at any moment; what it
+has not sent by then waits for the next SOI command's batch instead of going out (and being
+decoded by the viewer, at the viewer's priority) while the next window may be open."""
+
+PACER_HISTORY = 8
+"""SOI intervals the pacer takes the median of."""
+
+
+class SendPacer:
+    """When the bridge may send: inside :data:`SEND_SHARE` of the SOI interval after an SOI.
+
+    :meth:`soi` books each SOI command's stamp (ns, the recorder's wall clock at receipt, the
+    clock of :func:`time.time_ns`); the interval is the median of the last
+    :data:`PACER_HISTORY` differences between them (the firing interval with several
+    cylinders). Before the second SOI command, and once no SOI command has come for
+    :data:`FLUSH_MAX` s beyond an interval (a graph with no driving controller, the end of a
+    run), it always may.
+
+    >>> p = SendPacer()
+    >>> for k in range(3):
+    ...     p.soi(k * 80_000_000)
+    >>> [p.may_send(t * 1_000_000) for t in (161, 199, 201, 239)]
+    [True, True, False, False]
+    >>> p.may_send(160_000_000 + int((0.08 + FLUSH_MAX) * 1e9) + 1)
+    True
+    """
+
+    def __init__(self, share: float = SEND_SHARE, history: int = PACER_HISTORY):
+        self.share = share
+        self.last: int | None = None
+        self.intervals: deque[int] = deque(maxlen=history)
+
+    def soi(self, stamp: int) -> None:
+        """Book an SOI command received (by the recorder) at ``stamp`` ns."""
+        if self.last is not None:
+            if stamp <= self.last:
+                return
+            self.intervals.append(stamp - self.last)
+        self.last = stamp
+
+    def may_send(self, now: int | None = None) -> bool:
+        """Whether ``now`` (ns, default :func:`time.time_ns`) is inside the send window."""
+        if self.last is None or not self.intervals:
+            return True
+        now = time.time_ns() if now is None else now
+        interval = statistics.median(self.intervals)
+        if now - self.last > interval + FLUSH_MAX * 1e9:
+            return True  # the SOI commands have stopped: nothing to keep clear of
+        return now - self.last <= self.share * interval

@@ -35,7 +35,10 @@ with it):
   each message's CDR bytes through the bridge's stdin in one batch after each SOI command
   (:mod:`dualfuel_ros.ros.feed`; non-blocking, so a bridge that lags drops, never delays), so a
   publish on the ECU's path has no reader more than without ``--live`` and no thread of the
-  bridge wakes per message;
+  bridge wakes per message; the bridge sends only in the first half of the interval after an
+  SOI command (:class:`~dualfuel_ros.ros.feed.SendPacer`): a bridge that got the CPU late
+  keeps what it read for after the next SOI, instead of sending it, and having a viewer decode
+  it, while the next cycle's window may be open;
 - attached to any graph (``dualfuel live``, source ``dds``) the bridge subscribes over DDS only
   to the topics a client has subscribed to (and drops the subscription when the last client
   leaves or unsubscribes): with no client connected the graph's writers have no extra reader,
@@ -62,6 +65,7 @@ server's own threads (Rust) call :class:`LiveListener`, which queues calibration
 
 from __future__ import annotations
 
+import collections
 import functools
 import math
 import os
@@ -129,6 +133,11 @@ DRAIN_DELAY = 0.003
 """Seconds the bridge waits after seeing an SOI command before it forwards (``after-soi``): the
 plant receives the same message at the same moment, and its arrival there ends the window the
 ECU is timed in; the bridge's work then starts after it, not beside it."""
+
+FEED_BACKLOG = 20000
+"""Most messages of the recorder's feed the bridge keeps waiting for its send window
+(:meth:`LiveBridge.read_feed`; about 45 s of the one-cylinder benchmark graph at 1500 rpm, 34
+messages a cycle), the oldest dropped beyond."""
 
 SOURCES = ("dds", "stdin")
 """Where the bridge gets the graph's messages: ``dds`` (``dualfuel live`` attached to any
@@ -637,31 +646,46 @@ class LiveBridge(Node):
 
         Each read is one or more batches (the recorder writes one after each SOI command,
         :mod:`dualfuel_ros.ros.feed`); one holding an SOI command waits :data:`DRAIN_DELAY`
-        first, as the DDS readers' drain does. Announcements advertise channels; messages go
-        out with the recorder's receive time as log time. The executor thread only counts the
-        clients' subscriptions meanwhile, so this thread alone changes the channels.
+        first, as the DDS readers' drain does. Announcements advertise channels at once;
+        messages go out in order with the recorder's receive time as log time, but only while
+        :class:`~dualfuel_ros.ros.feed.SendPacer` allows (the first half of the SOI interval):
+        what is left waits for the next batch, and beyond :data:`FEED_BACKLOG` waiting
+        messages the oldest are dropped (counted as ``feed_dropped`` on /diagnostics). The
+        executor thread only counts the clients' subscriptions meanwhile, so this thread alone
+        changes the channels.
         """
         buf = bytearray()
+        pending: collections.deque = collections.deque()
+        pacer = feed.SendPacer()
+        dropped = 0
         while True:
             try:
                 chunk = os.read(fd, 1 << 20)
             except OSError:
                 chunk = b""
-            if not chunk:
-                return
             buf += chunk
             records = feed.parse(buf)
-            if any(kind == feed.MESSAGE and feed.is_soi(topic)
-                   for kind, topic, _, _ in records):
-                time.sleep(DRAIN_DELAY)
+            soi = False
             for kind, topic, data, stamp in records:
                 if kind == feed.ANNOUNCE:
                     if topic not in self.channels and in_graph(topic, self.graph_namespace):
                         self._serve(topic, data.decode())
                 elif self.channels.get(topic) is not None:
-                    self._send(topic, data, stamp or None)
+                    pending.append((topic, data, stamp))
+                    if feed.is_soi(topic):
+                        pacer.soi(stamp)
+                        soi = True
+            while len(pending) > FEED_BACKLOG:
+                pending.popleft()
+                dropped += 1
+            if soi and chunk:
+                time.sleep(DRAIN_DELAY)
+            while pending and (not chunk or pacer.may_send()):
+                self._send(*pending.popleft())
             self.health.values.update(channels=str(len(self.channels) + len(self.plots)),
-                                      forwarded=str(self.forwarded))
+                                      forwarded=str(self.forwarded), feed_dropped=str(dropped))
+            if not chunk:
+                return
 
     # -- calibration ----------------------------------------------------------------------
     def submit(self, event: dict) -> None:
