@@ -49,6 +49,8 @@ A case file is YAML::
                                    # path (relative to the case file's folder); default table1
     ca50_source: sensor            # or analyzer: the combustion_analyzer node computes the
                                    # measured CA50 from /engine/cylinder_pressure_measured
+    egr_estimate: this_cycle       # or previous_cycle: cycle k's controllers use the EGR
+                                   # estimate of cycle k-1's O2 readings (cycle 0: 0.0)
     faults:                        # optional fault injection, in simulated time
       - {type: nan, sensor: ca50, start: 4.0, end: 6.0}      # also: inf, stuck, bias (+ value)
       - {type: soi_loss, start: 3.0, end: 3.5}               # commands do not reach the injector
@@ -84,6 +86,12 @@ CA50_SOURCES = ("sensor", "analyzer")
 """Who measures CA50: the plant's CA50 sensor (noise/bias/lag on the true CA50) or the
 combustion_analyzer node, from the pressure trace."""
 
+EGR_ESTIMATES = ("this_cycle", "previous_cycle")
+"""Which EGR estimate the controllers of cycle k use: the one Eqn 69 makes from cycle k's O2
+readings (the default, the paper's), or the one from cycle k - 1's (cycle 0: the estimator's
+initial value, 0.0), as an ECU uses its continuously updated estimate; the O2 sensors and the
+estimator then run after the cycle's SOI commands are booked, off the IVC-to-SOI path."""
+
 SIGNALS = {
     # name: (lo, hi, unit, meaning)
     "speed": (*DEMAND_LIMITS["speed"], "engine speed"),
@@ -99,7 +107,7 @@ SIGNALS = {
 
 TOP_KEYS = {"name", "description", "duration", "seed", "controllers", "shadow", "initial",
             "changes", "plant", "faults", "cylinders", "cylinder_variation", "ca50_source",
-            "calibration", "engine", "limits"}
+            "calibration", "engine", "limits", "egr_estimate"}
 PLANT_KEYS = {"motored_cycles", "ignition_variability", "burn_variability", "wall_heat_scale",
               "sensors"}
 SENSOR_KEYS_ORDER = ("noise", "bias", "lag", "resolution")
@@ -155,6 +163,8 @@ class Case:
     """The engine's limits this case enforces (engine.limits; missing keys the engine file's):
     with them every controller's reference is bounded by the limit supervisor; None (no
     ``limits`` key): the limits are only watched."""
+    egr_estimate: str = "this_cycle"
+    """Which cycle's EGR estimate the controllers use (:data:`EGR_ESTIMATES`)."""
 
     def calibration_of(self, controller: str) -> str:
         """Return the name of ``controller``'s coefficient set.
@@ -325,11 +335,16 @@ def parse_case(doc, path: str = "<case>") -> Case:
     source = doc.get("ca50_source", "sensor")
     if source not in CA50_SOURCES:
         raise _err(path, "ca50_source", source, f"must be one of {', '.join(CA50_SOURCES)}")
+    egr_estimate = doc.get("egr_estimate", "this_cycle")
+    if egr_estimate not in EGR_ESTIMATES:
+        raise _err(path, "egr_estimate", egr_estimate,
+                   f"must be one of {', '.join(EGR_ESTIMATES)}")
     return Case(name=name, description=description, duration=duration, seed=seed,
                 controllers=tuple(ctrls), shadow=shadow, initial=initial, changes=tuple(changes),
                 plant=plant_out, faults=tuple(faults), path=str(path), cylinders=cylinders,
                 cylinder_variation=variation, ca50_source=source,
-                calibration=calibration, engine=engine, limits=limits)
+                calibration=calibration, engine=engine, limits=limits,
+                egr_estimate=egr_estimate)
 
 
 def _engine(path, value, cylinders: int) -> str:
@@ -542,6 +557,8 @@ def case_document(case: Case) -> dict:
         doc["engine"] = case.engine
     if case.limits is not None:
         doc["limits"] = dict(case.limits)
+    if case.egr_estimate != "this_cycle":
+        doc["egr_estimate"] = case.egr_estimate
     return doc
 
 

@@ -177,3 +177,95 @@ def test_limit_supervisor_on_the_analyzer_gives_identical_traces(tmp_path):
         for key in ("ca50_limit", "soi", "ca50", "ca50_measured", "p_max", "analysed_p_max",
                     "analysed_dp_max", "analysed_ringing_intensity"):
             assert np.array_equal(graph[key], loop[key], equal_nan=True), (controller, key)
+
+
+def _previous_egr_case(tmp_path, cylinders=1):
+    """case1 (six_cylinder/case1 with ``cylinders`` 6), short, with an EGR step (the estimates
+    move) and ``egr_estimate: previous_cycle``."""
+    import dataclasses
+    from dualfuel_ros.cases import Change
+    name = "case1.yaml" if cylinders == 1 else "six_cylinder/case1.yaml"
+    case = load_case(config_path("cases", *name.split("/")))
+    return dataclasses.replace(case, name=f"previous_egr_{cylinders}", duration=1.5 if cylinders == 1 else 1.0,
+                               changes=(Change(0.6, 0.0, {"egr": 0.4}),), egr_estimate="previous_cycle",
+                               controllers=("feedforward", "combined"), shadow=True)
+
+
+@pytest.mark.loop
+def test_previous_cycle_egr_estimate_is_the_estimate_of_the_cycle_before():
+    """egr_estimate: previous_cycle: cycle k's feedforward SOI is Eqn 71 with the estimate made
+    from cycle k-1's O2 readings (cycle 0: the estimator's initial 0.0), recomputed here by a
+    fresh step from the loop's traces; the default (this_cycle) reads cycle k's, and the paper's
+    path is unchanged by the key's existence (its default run equals a run with the key set
+    to this_cycle)."""
+    import dataclasses
+    from dualfuel_ros.sim.loop import case_coefficients, make_steps
+    base = load_case(config_path("cases", "case1.yaml"))
+    base = dataclasses.replace(base, duration=2.0)
+    for mode in ("this_cycle", "previous_cycle"):
+        tr = run_loop(dataclasses.replace(base, egr_estimate=mode), "feedforward").traces
+        step = make_steps(["feedforward"], case_coefficients(base, ["feedforward"]))["feedforward"]
+        est = tr["egr_estimate"]
+        egr = est if mode == "this_cycle" else np.concatenate([[0.0], est[:-1]])
+        soi = [step.step(k, {n: float(tr[n][k]) if n != "egr" else float(egr[k])
+                             for n in step.INPUTS})[0] for k in range(len(est))]
+        assert np.array_equal(soi, tr["soi_feedforward"]), mode
+        assert len(set(np.round(est[3:], 3))) > 3   # the estimates move from cycle to cycle
+    default = run_loop(base, "feedforward").traces
+    this = run_loop(dataclasses.replace(base, egr_estimate="this_cycle"), "feedforward").traces
+    prev = run_loop(dataclasses.replace(base, egr_estimate="previous_cycle"), "feedforward").traces
+    assert all(np.array_equal(default[k], this[k], equal_nan=True) for k in default if k != "cylinders")
+    assert not np.array_equal(default["soi"], prev["soi"])   # the key acts
+
+
+@pytest.mark.graph
+def test_previous_cycle_egr_estimate_gives_identical_traces_in_graph_processes_and_loop(tmp_path):
+    """egr_estimate: previous_cycle (the plant's O2 sensors after the booking, the controllers'
+    egr input lagged one cycle): one-process lockstep, --processes and the loop agree bit for bit,
+    on one cylinder (feedforward driving, combined in shadow) and on six (in one process)."""
+    from dualfuel_ros.ros.graph import run_graph
+    from dualfuel_ros.ros.run import traces_from_bag
+    one = _previous_egr_case(tmp_path)
+    _run_graph(one, tmp_path / "one")
+    written = materialise(one, tmp_path / "many")
+    assert written.egr_estimate == "previous_cycle"
+    run_graph(written, "feedforward", tmp_path / "many" / "bag", processes=True,
+              log_dir=tmp_path / "many" / "logs")
+    keys = ("ca50", "soi", "soi_feedforward", "soi_combined", "egr_estimate")
+    for controller in one.controllers:
+        graph = traces_from_bag(tmp_path / "one" / "bag" / controller)
+        loop = run_loop(one, controller).traces
+        assert len(loop["soi"]) == 15
+        for key in keys:
+            assert np.array_equal(graph[key], loop[key], equal_nan=True), (controller, key)
+    many = traces_from_bag(tmp_path / "many" / "bag")
+    loop = run_loop(one, "feedforward").traces
+    for key in keys:
+        assert np.array_equal(many[key], loop[key], equal_nan=True), key
+    six = _previous_egr_case(tmp_path, cylinders=6)
+    six = type(six)(**{**six.__dict__, "controllers": ("feedforward",), "shadow": False})
+    _run_graph(six, tmp_path / "six")
+    graph = traces_from_bag(tmp_path / "six" / "bag" / "feedforward", cylinders=6)
+    loop = run_loop(six, "feedforward").traces
+    for c in range(1, 7):
+        for key in ("ca50", "soi"):
+            assert np.array_equal(graph["cylinders"][c][key], loop["cylinders"][c][key], equal_nan=True), (c, key)
+
+
+@pytest.mark.unit
+def test_egr_estimate_key_is_checked(tmp_path):
+    """A bad egr_estimate is one clear line (CaseError, exit status 2 in the CLI); a good one
+    survives the case's YAML round trip and reaches the plant's and controllers' parameters."""
+    import dataclasses
+    from dualfuel_ros.cases import CaseError, parse_case
+    from dualfuel_ros.ros.graph import node_parameters
+    doc = yaml.safe_load(open(config_path("cases", "case1.yaml")))
+    with pytest.raises(CaseError, match=r"egr_estimate='last_cycle': must be one of this_cycle, previous_cycle"):
+        parse_case({**doc, "egr_estimate": "last_cycle"}, "x.yaml")
+    case = parse_case({**doc, "egr_estimate": "previous_cycle"}, "x.yaml")
+    assert materialise(case, tmp_path).egr_estimate == "previous_cycle"
+    assert node_parameters(case, "feedforward", "feedforward_controller")["egr_estimate"] == "previous_cycle"
+    assert node_parameters(case, "feedforward", "plant")["o2_after_soi"] is True
+    default = dataclasses.replace(case, egr_estimate="this_cycle")
+    assert "o2_after_soi" not in node_parameters(default, "feedforward", "plant")
+    assert "egr_estimate" not in node_parameters(default, "feedforward", "feedforward_controller")

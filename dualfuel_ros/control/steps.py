@@ -54,6 +54,8 @@ class ControllerStep:
     LAGS: dict = {}
     limit_supervisor: LimitSupervisor | None = None
     """The shared limit supervisor, set with :meth:`supervise` (None: the reference as given)."""
+    egr_initial: float | None = None
+    """With :meth:`use_previous_egr`: cycle 0's EGR estimate (None: this cycle's estimate)."""
 
     def __init__(self, coeffs: ModelCoefficients, actuator: SoiActuator | None = None,
                  soi_initial: float = -5.0, geometry: EngineGeometry | None = None):
@@ -73,9 +75,22 @@ class ControllerStep:
         self.limit_supervisor = LimitSupervisor(limits)
         return self
 
+    def use_previous_egr(self, egr_initial: float = 0.0) -> "ControllerStep":
+        """Read the previous cycle's EGR estimate (case key ``egr_estimate: previous_cycle``).
+
+        Cycle k's ``egr`` is then the estimate Eqn 69 made from cycle k - 1's O2 readings (a lag
+        of 1, as a real ECU uses its continuously updated estimate), and cycle 0's is
+        ``egr_initial`` (the estimator's value before its first reading: its ``egr_initial``,
+        0.0 by default). Returns self.
+        """
+        self.egr_initial = float(egr_initial)
+        return self
+
     def inputs(self) -> tuple[tuple, dict]:
         """(signal names, signal -> lag) of the cycle this controller needs."""
         names, lags = tuple(self.INPUTS), dict(self.LAGS)
+        if self.egr_initial is not None and "egr" in names:  # the previous cycle's estimate
+            lags["egr"] = 1
         if self.limit_supervisor is not None:   # the previous cycle's quantities and CA50
             extra = tuple(n for n in (*LIMIT_NAMES, "ca50") if n not in names)
             names += extra
@@ -88,6 +103,8 @@ class ControllerStep:
         With a limit supervisor the reference is bounded first, the same for every controller.
         """
         named = dict(named)
+        if self.egr_initial is not None and named.get("egr", 0.0) is None:  # cycle 0
+            named["egr"] = self.egr_initial
         sup = self.limit_supervisor
         if sup is not None:
             ca50 = named.get("ca50") if "ca50" in self.INPUTS else named.pop("ca50", None)
@@ -334,6 +351,21 @@ class CombinedStep(ControllerStep):
         if notes:
             return soi, "warn", f"cycle {k}: " + "; ".join(notes)
         return soi, "ok", "controlling"
+
+
+def use_previous_egr(step, egr_initial: float = 0.0):
+    """Make a controller's step read the previous cycle's EGR estimate; return it.
+
+    :meth:`ControllerStep.use_previous_egr` (cycle 0: ``egr_initial``). A step that reads no
+    ``egr`` is returned as it is; a registered step that reads it without that method cannot
+    (ValueError).
+    """
+    if "egr" not in step.inputs()[0]:
+        return step
+    if not hasattr(step, "use_previous_egr"):
+        raise ValueError(f"{type(step).__name__} reads egr but has no use_previous_egr: it "
+                         "cannot run with egr_estimate previous_cycle")
+    return step.use_previous_egr(egr_initial)
 
 
 class EgrStep:

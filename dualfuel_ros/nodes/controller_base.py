@@ -13,6 +13,7 @@ from std_msgs.msg import Float64
 
 from dualfuel_ros.control import registry
 from dualfuel_ros.control.actuator import SoiActuator
+from dualfuel_ros.control.steps import use_previous_egr
 from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
@@ -89,6 +90,16 @@ class SoiControllerNode(Node):
             self, "engine", DEFAULT_ENGINE, "engine description file whose nominal geometry "
             "the control law's model uses: a name in config/engines/ or a path")).geometry
         self.step = self.make_step(coeffs, actuator, soi_initial)
+        egr_estimate = str_param(self, "egr_estimate", "this_cycle", "which EGR estimate "
+                                 "cycle k uses: this_cycle (from cycle k's O2 readings, the "
+                                 "paper's) or previous_cycle (cycle k-1's, as an ECU's "
+                                 "continuously updated estimate; cycle 0: egr_initial); the "
+                                 "case key egr_estimate", ("this_cycle", "previous_cycle"))
+        egr_initial = float_param(self, "egr_initial", 0.0, "egr_estimate previous_cycle: the "
+                                  "EGR estimate of cycle 0 (the egr_estimator's egr_initial)",
+                                  0.0, 0.9)
+        if egr_estimate == "previous_cycle":
+            use_previous_egr(self.step, egr_initial)
         limits = declare_limits(self)
         self.pub_limit = None
         limit_source = str_param(self, "limit_source", "sensor", "where the limit supervisor "

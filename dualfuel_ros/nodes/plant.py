@@ -45,6 +45,7 @@ from dualfuel_ros.nodes.common import (
     CycleGc,
     CycleSubscription,
     Health,
+    bool_param,
     clock_bytes,
     declare_limits,
     float_bytes,
@@ -94,6 +95,10 @@ class PlantNode(Node):
                                        "the parameters "
                                        "below, or auto (the bench if one is publishing)",
                                        DEMAND_SOURCES)
+        self.o2_after_soi = bool_param(self, "o2_after_soi", False, "publish the O2 sensors "
+                                       "after the cycle's SOI commands are booked instead of "
+                                       "first (for controllers that read the previous cycle's "
+                                       "EGR estimate: case key egr_estimate previous_cycle)")
         values = {}
         for p in PARAMETERS:  # the plant settings' parameters, declared from one table
             if p.kind is float:
@@ -247,16 +252,25 @@ class PlantNode(Node):
         """
         w = self.engine.start_cycle(demand)
         self.inputs = w
-        # the O2 sensors first: the EGR estimator (another process with --processes) starts on
-        # its estimate while the rest goes out
-        for topic, value in ((topics.O2_AMBIENT, w.o2_ambient), (topics.O2_INTAKE, w.o2_intake),
-                             (topics.O2_EXHAUST, w.o2_exhaust), (topics.SPEED, w.speed),
-                             (topics.PHI_NG, w.phi_ng), (topics.PHI_DI, w.phi_di),
-                             (topics.EGR, w.egr)):
-            self.pub[topic].publish(float_bytes(value))
+        pub = self.pub
+        o2 = ((pub[topics.O2_AMBIENT], float_bytes(w.o2_ambient)),
+              (pub[topics.O2_INTAKE], float_bytes(w.o2_intake)),
+              (pub[topics.O2_EXHAUST], float_bytes(w.o2_exhaust)))
+        if not self.o2_after_soi:
+            # the O2 sensors first: the EGR estimator (another process with --processes) starts
+            # on its estimate while the rest goes out
+            for p, data in o2:
+                p.publish(data)
+        for topic, value in ((topics.SPEED, w.speed), (topics.PHI_NG, w.phi_ng),
+                             (topics.PHI_DI, w.phi_di), (topics.EGR, w.egr)):
+            pub[topic].publish(float_bytes(value))
         self.state, self.since = "need_soi", time.monotonic()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
             self._publish_ivc(c)
+        if self.o2_after_soi:
+            # no SOI of this cycle needs them (the controllers read the previous cycle's EGR
+            # estimate): after the first booking (AfterSoi), with the estimator's work
+            AfterSoi.run(lambda: [p.publish(data) for p, data in o2])
 
     def _publish_ivc(self, c: int) -> None:
         i = self.inputs.cylinders[c - 1]

@@ -186,6 +186,8 @@ def node_parameters(case: Case, controller: str, name: str, realtime: bool = Fal
                       demand_source="bench")
         if case.limits is not None:
             params.update({f"limits.{k}": float(v) for k, v in case.limits.items()})
+        if case.egr_estimate == "previous_cycle":   # no SOI of the cycle waits for them
+            params["o2_after_soi"] = True
     elif name == "combustion_analyzer":
         params["ca50_source"] = case.ca50_source
         params["engine"] = case.engine
@@ -212,6 +214,8 @@ def controller_parameters(case: Case, controller: str, name: str) -> dict:
         params["limit_supervisor"] = True
         params["limit_source"] = case.ca50_source
         params.update({f"limits.{k}": float(v) for k, v in case.limits.items()})
+    if case.egr_estimate != "this_cycle":
+        params["egr_estimate"] = case.egr_estimate
     keywords = c.keywords(run_controllers(case, controller))
     undeclared = sorted(set(keywords) - {p.name for p in c.parameters}) if not c.node else []
     if undeclared:

@@ -4,7 +4,8 @@ Each cycle does what the nodes do, with the same code (``plant_settings.PlantSet
 ``engine.plant.MultiCylinderEngine``,
 ``engine.commands.PlantCommands``, ``Case.demand_at``, ``control.steps``), in the order the
 lockstep graph does it: the test bench's demand and reference at the cycle's /clock time, the
-plant's IVC report, the EGR estimate, every controller of the run (the driving one and, with
+plant's IVC report, the EGR estimate (with ``egr_estimate: previous_cycle`` the controllers read
+the previous cycle's), every controller of the run (the driving one and, with
 ``shadow``, the others) in the order their inputs allow, then the closed cycle with the driving
 controller's SOI. For the same case and controller it gives the CA50 and SOI traces of
 ``dualfuel run`` bit for bit (test/test_loop.py), without the cost of the graph's messages
@@ -32,7 +33,7 @@ from dualfuel_ros.control.characteristics import (
     CalibrationState,
     validate,
 )
-from dualfuel_ros.control.steps import ControllerStep, EgrStep
+from dualfuel_ros.control.steps import ControllerStep, EgrStep, use_previous_egr
 from dualfuel_ros.engine.commands import PlantCommands
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, ModelCoefficients, load_coefficients
@@ -241,6 +242,12 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
         for c in cylinders:
             for _, step in steps[c]:
                 step.supervise(case.limits)
+    previous_egr = case.egr_estimate == "previous_cycle"
+    if previous_egr:   # cycle k reads cycle k-1's estimate; cycle 0 the estimator's initial one
+        for c in cylinders:
+            for _, step in steps[c]:
+                use_previous_egr(step, egr_step.estimator.estimate)
+    egr_last = None    # previous_cycle: the estimate of the cycle before (None in cycle 0)
     # ca50_source: analyzer: one combustion analyzer per cylinder, as the graph's nodes, knowing
     # the engine file's nominal geometry
     options = {"geometry": engine.geometry, **(analyzer_options or {})}
@@ -263,14 +270,16 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
         signals = {"ca50_ref": case.value("ca50_ref", t) + bench["CA50_ref_offset"]}
         for name in WIDE_SIGNALS:
             signals[name] = float(getattr(w, name))
-        signals["egr"], _, _ = egr_step.step(k, w.o2_ambient, w.o2_intake, w.o2_exhaust)
-        egr_estimate = signals["egr"]
+        egr_estimate, _, _ = egr_step.step(k, w.o2_ambient, w.o2_intake, w.o2_exhaust)
+        signals["egr"] = egr_last if previous_egr else egr_estimate
+        egr_last = egr_estimate
         for name, value in (("time", t), ("ca50_ref", signals["ca50_ref"]), ("speed", w.speed),
                             ("phi_ng", w.phi_ng), ("phi_di", w.phi_di), ("egr", w.egr),
                             ("egr_estimate", egr_estimate)):
             wide[name].append(float(value))
         for name, err in errors.items():
-            signals[name] = err.apply(signals[name])
+            if signals[name] is not None:   # previous_cycle's cycle 0: its initial value as is
+                signals[name] = err.apply(signals[name])
         soi_now = {}
         for c in cylinders:
             i = w.cylinders[c - 1]
