@@ -666,16 +666,18 @@ def graph_with_node_executor(case, kind: str) -> dict:
             os.environ["DUALFUEL_NODE_EXECUTOR"] = saved
 
 
-def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1):
+def bench_case(duration: float, speed: float = 1200.0, cylinders: int = 1,
+               egr_estimate: str = "this_cycle"):
     """Return case 1's first operating point at ``speed`` for ``duration`` s.
 
     Feedforward drives, adaptive in shadow mode; ``cylinders`` > 1 with the default deviations
-    (one controller pair per cylinder).
+    (one controller pair per cylinder); ``egr_estimate`` the case key.
     """
     case = load_case(config_path("cases", "case1.yaml"))
     initial = {**case.initial, "speed": speed}
     return dataclasses.replace(case, duration=duration, changes=(), initial=initial, shadow=True,
-                               cylinders=cylinders, controllers=("adaptive", "feedforward"))
+                               cylinders=cylinders, controllers=("adaptive", "feedforward"),
+                               egr_estimate=egr_estimate)
 
 
 SIX_CYLINDER_REALTIME_S = {1500.0: 60.0, 2400.0: 10000 * 120.0 / 2400.0}

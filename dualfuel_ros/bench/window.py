@@ -1,6 +1,7 @@
 """What runs between a cycle's IVC publication and the booking of its SOI, in one process.
 
-``python -m dualfuel_ros.bench.window [--seconds S] [--speed RPM] [--cylinders N]`` runs the
+``python -m dualfuel_ros.bench.window [--seconds S] [--speed RPM] [--cylinders N]
+[--egr-estimate previous_cycle]`` runs the
 bench's real-time case (:func:`dualfuel_ros.bench.benchmark.bench_case`: feedforward driving,
 adaptive in shadow mode) through the graph in one process on the EventsExecutor, with every
 subscription and timer callback timed (wall clock and the thread's CPU time) and the plant's
@@ -83,7 +84,9 @@ def windows(log, ivc, booked, skip: int = 5) -> dict:
     (``cylinders``: c -> ``{"delays_ms", "lead_ms"}``) its windows' delays and, for IVC data
     published by a plant timer tick (real time), how long that tick ran before it published
     them (``lead_ms``: time taken from the SOI's deadline, the next tick, before the window
-    opens).
+    opens). ``window_cpu_us``: per window, the CPU time of the callbacks that started in it;
+    ``cpu_per_firing_us``: the CPU time of every callback from the first counted IVC
+    publication on, per IVC publication (a firing).
 
     >>> w = windows([(0.0, 0.5, 0.4, "a"), (1.1, 1.2, 0.1, "b"), (3.0, 3.5, 0.5, "c")],
     ...             [(1.0, 1)], [(2.0, 1)], skip=0)
@@ -93,7 +96,7 @@ def windows(log, ivc, booked, skip: int = 5) -> dict:
     log = sorted(log)
     ticks = [(start, end) for start, end, _, label in log if label == "plant:timer"]
     runs = defaultdict(list)
-    delays = []
+    delays, window_cpu = [], []
     cylinders = defaultdict(lambda: {"delays_ms": [], "lead_ms": []})
     for t_ivc, c in ivc[skip:]:
         tick = next((start for start, end in ticks if start <= t_ivc <= end), None)
@@ -104,22 +107,35 @@ def windows(log, ivc, booked, skip: int = 5) -> dict:
             continue
         delays.append((t_soi - t_ivc) * 1e3)
         cylinders[c]["delays_ms"].append(delays[-1])
+        in_window = 0.0
         for start, end, cpu, label in log:
             if t_ivc <= start < t_soi:
                 runs[label].append((end - start, cpu))
+                in_window += cpu
+        window_cpu.append(in_window * 1e6)
     n = max(len(delays), 1)
+    firings = ivc[skip:]
+    t_first = firings[0][0] if firings else 0.0
+    cpu_total = sum(cpu for start, _, cpu, _ in log if start >= t_first)
     return {"delays_ms": delays, "cylinders": dict(sorted(cylinders.items())),
+            "window_cpu_us": window_cpu,
+            "cpu_per_firing_us": cpu_total * 1e6 / max(len(firings), 1),
             "callbacks": {label: {"per_window": len(r) / n,
                                   "wall_us": float(np.median([w for w, _ in r])) * 1e6,
                                   "cpu_us": float(np.median([c for _, c in r])) * 1e6}
                           for label, r in runs.items()}}
 
 
-def measure(seconds: float, speed: float, cylinders: int) -> dict:
-    """Run the bench's real-time case with :func:`timed_callbacks`; return :func:`windows`."""
+def measure(seconds: float, speed: float, cylinders: int,
+            egr_estimate: str = "this_cycle") -> dict:
+    """Run the bench's real-time case with :func:`timed_callbacks`; return :func:`windows`.
+
+    ``egr_estimate``: the case key (``previous_cycle``: the controllers read the previous
+    cycle's EGR estimate, the O2 sensors go out after the booking).
+    """
     from dualfuel_ros.bench.benchmark import bench_case, graph
     with timed_callbacks() as (log, ivc, booked):
-        status = graph(bench_case(seconds, speed, cylinders), realtime=True)
+        status = graph(bench_case(seconds, speed, cylinders, egr_estimate), realtime=True)
     return {"run": status, **windows(log, ivc, booked)}
 
 
@@ -129,7 +145,9 @@ def report(w: dict) -> str:
     run = w["run"]
     lines = [f"{len(w['delays_ms'])} windows (IVC publication -> SOI booked): p50 "
              f"{np.median(d):.3f} ms, p99 {np.percentile(d, 99):.3f} ms, max {d.max():.3f} ms; "
-             f"late SOIs {run['late_soi']} in {run['cycles']} cycles"]
+             f"late SOIs {run['late_soi']} in {run['cycles']} cycles",
+             f"CPU of the callbacks: {np.median(w.get('window_cpu_us') or [np.nan]):.0f} us "
+             f"per window (median), {w.get('cpu_per_firing_us', np.nan):.0f} us per firing"]
     for c, per in w.get("cylinders", {}).items():
         if len(w["cylinders"]) > 1 or per["lead_ms"]:
             dc = np.array(per["delays_ms"] or [np.nan])
@@ -152,10 +170,13 @@ def main(argv=None) -> int:
     parser.add_argument("--seconds", type=float, default=8.0, help="wall seconds (default 8)")
     parser.add_argument("--speed", type=float, default=1500.0, help="rpm (default 1500)")
     parser.add_argument("--cylinders", type=int, default=1, choices=(1, 6))
+    parser.add_argument("--egr-estimate", default="this_cycle",
+                        choices=("this_cycle", "previous_cycle"),
+                        help="the case key egr_estimate (default this_cycle)")
     args = parser.parse_args(argv)
     if not (1.0 <= args.seconds <= 600.0 and 300.0 <= args.speed <= 4000.0):
         parser.error("--seconds must be in [1, 600] and --speed in [300, 4000]")
-    print(report(measure(args.seconds, args.speed, args.cylinders)))
+    print(report(measure(args.seconds, args.speed, args.cylinders, args.egr_estimate)))
     return 0
 
 
