@@ -12,6 +12,7 @@ from dualfuel_ros.control.combined import (
     CombinedController,
     FilterSettings,
     NOMINAL_INPUT_LAG,
+    NOMINAL_INPUT_SETTLING,
     NOMINAL_INPUT_NOISE,
     InputConditioner,
     ModelErrorMap,
@@ -265,27 +266,41 @@ def test_the_nominal_sensor_lag_is_undone_in_a_move_only_and_only_for_a_nominal_
     assert FilterSettings(lag_compensation=False).lag_compensation is False
 
 
-def test_a_lag_compensated_move_ends_at_a_noise_sized_move_and_the_lag_model_carries_on():
-    """InputConditioner (O2 lag, 0.1 s per cycle): the motion episode of a large lagged step ends
-    at the first reading that moves less than sqrt(2) noise SDs (the SD of a change of white
-    noise), not only at one that turns back; after it the reading the lag predicts from the
-    sensor's state and the restored input is what the smoothing compares with, so the restored
-    input carries on instead of falling back to the still-lagging reading."""
-    sd0, a = NOMINAL_INPUT_NOISE["egr"], 1.0 - math.exp(-1.0)
-    c = InputConditioner(0.2, 4.0, 40, sd0, 10, lag=NOMINAL_INPUT_LAG["egr"], bounds=(0.0, 0.95))
-    rng = np.random.default_rng(0)
-    for _ in range(30):
-        c.update(0.5 + 0.008 * rng.normal(), 0.1)
-    y, x = 0.5, 0.1
-    for _ in range(4):  # the lagged step 0.5 -> 0.1, noise-free readings
-        y += a * (x - y)
-        c.update(y, 0.1)
-    assert c.moving and abs(c.compensated - x) < 1e-9
-    y_next = y + a * (x - y)
-    assert abs(y_next - y) < math.sqrt(2.0) * c.scale.sd and y - x > 0.005  # small, still lagging
-    out = c.update(y_next, 0.1)
-    assert not c.moving
-    assert abs(out - x) < 1e-9, out  # the lag model predicted the reading: no fall-back to it
+def test_the_lag_filter_averages_the_readings_after_a_step_into_its_level():
+    """InputConditioner with the O2 lag and the manifold's settling (NOMINAL_INPUT_SETTLING), 0.1 s
+    per cycle: after an EGR step 0.5 -> 0.1 through both lags, seen with noise 0.008, the lag
+    filter's estimate errs far less in cycles 2-6 after the step than an inversion of the sensor
+    lag from the last reading alone (1.69 noise SDs; the EGR steps' settling was missed by it),
+    follows the step at once, and at a constant input before the step it smooths as before."""
+    sd0, dt = NOMINAL_INPUT_NOISE["egr"], 0.1
+    a = 1.0 - math.exp(-dt / NOMINAL_INPUT_LAG["egr"])
+    f = math.exp(-dt / NOMINAL_INPUT_SETTLING["egr"])
+    rng = np.random.default_rng(3)
+    err_kf, err_inv, first = [], [], []
+    for _ in range(60):
+        c = InputConditioner(0.2, 4.0, 40, sd0, 10, lag=NOMINAL_INPUT_LAG["egr"],
+                             bounds=(0.0, 0.95), settling=NOMINAL_INPUT_SETTLING["egr"])
+        plain = InputConditioner(0.2, 4.0, 40, sd0, 10)
+        x = y = 0.5
+        z_prev = math.nan
+        for k in range(40):
+            if k >= 30:
+                x = f * x + (1.0 - f) * 0.1
+            y += a * (x - y)
+            z = y + 0.008 * rng.normal()
+            out, smooth = c.update(z, dt), plain.update(z, dt)
+            if k < 30:
+                assert out == smooth  # before the first move: the smoothing, unchanged
+            elif k == 30:
+                first.append(out - x)
+            elif k <= 36:
+                err_kf.append(out - x)
+                err_inv.append(z_prev + (z - z_prev) / a - x)
+            z_prev = z
+    rms = lambda e: float(np.sqrt(np.mean(np.square(e))))  # noqa: E731
+    assert rms(first) < 0.03, rms(first)
+    assert rms(err_kf) < 0.5 * rms(err_inv), (rms(err_kf), rms(err_inv))
+    assert rms(err_inv) > 1.4 * 0.008
 
 
 def _settling(name, seed, condition=1):
@@ -322,13 +337,15 @@ def test_a_speed_step_onto_unlearned_map_cells_keeps_the_offset_learned_at_the_o
     assert law.filter.offset == pytest.approx(0.2 + law.map.value(1200.0, 0.1))
 
 
-@pytest.mark.parametrize("name,seed", [("egr_step_speed_step", 1), ("egr_step_down", 0)])
+@pytest.mark.parametrize("name,seed", [("egr_step_speed_step", 1), ("egr_step_down", 0),
+                                       ("egr_step_speed_step", 0), ("egr_step_speed_step", 3)])
 def test_a_large_egr_step_down_with_default_sensors_settles_in_five_cycles_on_these_seeds(name,
                                                                                          seed):
     """Issue 19's "large EGR step down followed by a speed step" with the default sensors: the
     EGR step is settled within 5 cycles and within +-0.1 CAD on these seeds (before the lag
-    model after the episode and the capped gain in its cycles: never, and 7 cycles; most other
-    seeds still take 6, see docs/controllers.md)."""
+    model after the episode and the capped gain in its cycles: never, and 7 cycles; seeds 0 and
+    3 of egr_step_speed_step: 6 cycles with the lag inverted from the last reading alone,
+    1.69 noise SDs in the EGR estimate, before the lag filter, ``lag_kalman``)."""
     cond = _settling(name, seed)
     sse = cond["steady_state_error"]
     assert cond["settling_cycles"] is not None and cond["settling_cycles"] <= 5, cond

@@ -95,8 +95,9 @@ docs/controllers.md, "How the combined law's defaults were chosen".
 
 Input lag. The EGR estimate comes from three O2 sensors with a nominal 0.1-s response
 (:data:`NOMINAL_INPUT_LAG`): in a large, fast move of a noisy (production-sensor) estimate the
-conditioner undoes that lag (:class:`InputConditioner`), and after the move it smooths the
-estimate along the lag's prediction. A measurement from a cycle whose estimate still moved
+conditioner undoes that lag (:class:`InputConditioner`): from the first move on, a Kalman filter
+of the sensor lag and the manifold's settling (:func:`lag_kalman`) averages the readings after
+a step into its level. A measurement from a cycle whose estimate still moved
 beyond its noise band (its CA50 error carries the compensation's amplified noise) is taken
 with P_dd at most :attr:`CombinedController.MOTION_VARIANCE` and the extra noise
 :attr:`CombinedController.MOTION_NOISE` (a gain of about 0.46 instead of 1), and neither it
@@ -419,6 +420,61 @@ P_IVC (a manifold-pressure sensor, about 1 ms) and the computed T_IVC: no lag.""
 LAG_BOUNDS = {"egr": (0.0, 0.95)}
 """Bounds of a lag-compensated input: Eqn 71's range of the EGR estimate (control/input_guard)."""
 
+NOMINAL_INPUT_SETTLING = {"egr": 0.15}
+"""Nominal first-order time constant, s, through which an input follows a step of what sets it:
+the ECU's calibration of its engine (nominal engine data), like :data:`NOMINAL_INPUT_LAG`.
+
+- ``egr``: 0.15 s, the intake manifold's mixing of a changed EGR flow (a filling-and-emptying
+  model's time constant, about the manifold volume over the volume flow of the cylinders): an
+  EGR valve step reaches the charge through it, so after a step the charge's EGR settles by a
+  share exp(-dt / 0.15) of what is left per cycle (0.51 at 1200 rpm)."""
+
+
+def lag_kalman(state, z: float, dt: float, lag: float, settling: float, sd: float,
+               gain: float, gate: float):
+    """One cycle of the lag model's Kalman filter of a lagged input; (state, estimate, jumped).
+
+    State (u, x, y, P): the input's set point u (piecewise constant: an EGR valve's position),
+    the input x, which follows u through the first-order ``settling`` time constant (the
+    manifold's mixing, :data:`NOMINAL_INPUT_SETTLING`; 0: x = u), and the sensor's state y, which
+    follows x through the sensor's ``lag`` (:data:`NOMINAL_INPUT_LAG`); the reading is
+    z = y + v, v of SD ``sd``. With f = exp(-dt / settling) and a = 1 - exp(-dt / lag):
+
+        u(k) = u(k-1) + eta,   x(k) = f x(k-1) + (1 - f) u(k),   y(k) = (1 - a) y(k-1) + a x(k).
+
+    eta has the variance gain^2 / (1 - gain) sd^2, so that at a constant input the filter
+    smooths about as the conditioner's exponential average with ``gain`` does. An innovation
+    beyond ``gate`` SDs of its prediction is a new move (``jumped``): P_uu is raised by the
+    square of the set-point step that explains it (the innovation over y's sensitivity to u,
+    a (1 - f)), so the move is followed at once, and the readings that follow it are averaged
+    into u: after a step the estimate's noise falls with each reading (a least-squares fit of
+    the step's level along the two lags) instead of being 1.69 sd per cycle, as an inversion
+    of the sensor lag from the last reading alone is. ``estimate``: x(k).
+    """
+    u, x, y, p = state
+    a = -math.expm1(-dt / lag)
+    f = math.exp(-dt / settling) if settling > 0.0 else 0.0
+    big_f = ((1.0, 0.0, 0.0), (1.0 - f, f, 0.0), (a * (1.0 - f), a * f, 1.0 - a))
+    g = (1.0, 1.0 - f, a * (1.0 - f))
+    r = sd * sd
+    q = gain * gain / (1.0 - gain) * r
+    xs = (u, f * x + (1.0 - f) * u, (1.0 - a) * y + a * (f * x + (1.0 - f) * u))
+    fp = [[sum(big_f[i][k] * p[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+    pp = [[sum(fp[i][k] * big_f[j][k] for k in range(3)) + q * g[i] * g[j] for j in range(3)]
+          for i in range(3)]
+    nu = z - xs[2]
+    total = pp[2][2] + r
+    jumped = gate > 0.0 and abs(nu) > gate * math.sqrt(total)
+    if jumped:
+        size = nu / g[2]
+        pp = [[pp[i][j] + size * size * g[i] * g[j] for j in range(3)] for i in range(3)]
+        total = pp[2][2] + r
+    k = [pp[i][2] / total for i in range(3)]
+    xs = tuple(xs[i] + k[i] * nu for i in range(3))
+    p = tuple(tuple(pp[i][j] - k[i] * k[j] * total for j in range(3)) for i in range(3))
+    return (*xs, p), xs[1], jumped
+
+
 
 class NoiseScale:
     """The noise SD of a signal, estimated from its last ``window`` cycle-to-cycle changes.
@@ -525,51 +581,41 @@ class InputConditioner:
 
     Sensor lag. With a nominal response time ``lag`` tau (:data:`NOMINAL_INPUT_LAG`) the reading
     is a first-order lag of the input, y(k) = y(k-1) + a (x(k) - y(k-1)) with
-    a = 1 - exp(-dt / tau) over the cycle's dt (s), so the input is
-
-        x^(k) = s(k-1) + (x(k) - s(k-1)) / a,
-
-    bounded to ``bounds``, and the excess is scaled by 1 / a (the input's motion, not the
-    reading's). It applies only in a motion episode, so that noise is not amplified: the episode
-    begins with a move beyond :attr:`EPISODE` noise bands and lasts while the readings keep
-    moving the same way by more than :attr:`CONTINUE` noise SDs (the lagged settling after a
-    step), each reading taken as it is. And only while the input's changes show its nominal
-    noise (:attr:`NoiseScale.nominal`): an exact sensor is a laboratory one, with no lag to
-    undo, and is passed as it is (bit for bit as without a lag).
-
-    After the episode the sensor still lags the restored input x^ (``compensated``), so the
-    smoothing compares each reading with the reading the lag predicts from the sensor's state s
-    and x^, instead of with s:
-
-        y^(k) = s(k-1) + a (x^(k-1) - s(k-1)),   nu = x(k) - y^(k),
-        s(k) = y^(k) + gain nu,   x^(k) = x^(k-1) + gain nu       (|nu| within the band),
-
-    so x^ carries on from the episode's last restored value while the reading settles onto it,
-    instead of falling back to the still-lagging reading (0.01-0.02 of EGR, 0.1-0.2 CAD through
-    Eqn 71, for about 4 cycles after a large EGR step). Once s = x^ this is the smoothing above.
+    a = 1 - exp(-dt / tau) over the cycle's dt (s). From the first move beyond :attr:`EPISODE`
+    noise bands on, the input is estimated by the Kalman filter of the lag model
+    (:func:`lag_kalman`): its set point u, piecewise constant, which the input follows through
+    ``settling`` (:data:`NOMINAL_INPUT_SETTLING`, the intake manifold's mixing for the EGR), and
+    the sensor's state. A move is followed at once (about x^ = s + (x - s) / a in its first
+    cycle), and every reading after it is averaged into the new level: inverting the lag from
+    the last reading alone carries 1.69 noise SDs in each cycle (0.016 of EGR, 0.12-0.17 CAD
+    through Eqn 71 after a large EGR step; the 0.1-CAD settling band was missed in the 5th
+    cycle), the filter's estimate about 0.6 SD by the 5th reading after the step. The
+    compensated value is bounded to ``bounds``; the excess is its move beyond the band, and a
+    reading with an excess or a new move (``jumped``) is part of a motion episode
+    (:attr:`moving`). All this only while the input's changes show its nominal noise
+    (:attr:`NoiseScale.nominal`): an exact sensor is a laboratory one, with no lag to undo, and
+    is passed as it is (bit for bit as without a lag); before the first move the smoothing is
+    the one above.
     """
 
     def __init__(self, gain: float = 0.2, gate: float = 4.0, window: int = 40,
                  prior_sd: float = 0.0, prior_weight: int = 0, lag: float = 0.0,
-                 bounds: tuple[float, float] = (-math.inf, math.inf)):
+                 bounds: tuple[float, float] = (-math.inf, math.inf), settling: float = 0.0):
         self.gain = float(gain)
         self.gate = float(gate)
         self.scale = NoiseScale(window, prior_sd, prior_weight)
         self.lag = float(check_range("lag", lag, 0.0, 10.0, unit="s"))
+        self.settling = float(check_range("settling", settling, 0.0, 10.0, unit="s"))
         self.bounds = (float(bounds[0]), float(bounds[1]))
         self.value = math.nan
         self.compensated = math.nan  # x^ of the last reading (= value without lag compensation)
         self._episode = 0  # sign of a lag-compensated motion episode (0: none)
+        self._kalman = None  # the lag filter's state (lag_kalman) once a move began
         self._last = math.nan
 
     EPISODE = 2.0
     """A lag-compensated motion episode begins with a move beyond this many noise bands (twice
     the band: a noise reading just beyond the band is not amplified by 1 / a)."""
-
-    CONTINUE = math.sqrt(2.0)
-    """An episode goes on while each reading moves on the same way by more than this many noise
-    SDs: sqrt(2) sigma is the SD of a change of white noise, so a smaller move is no evidence of
-    the input still moving, and inverting the lag on it would amplify noise by 1 / a."""
 
     def share(self, dt: float) -> float:
         """Return the lag's share a = 1 - exp(-dt / tau) of a dt-s cycle (1: nothing to undo)."""
@@ -578,27 +624,36 @@ class InputConditioner:
         return -math.expm1(-float(dt) / self.lag)
 
     def _look(self, x: float, dt: float):
-        """(smoothed value, compensated value, excess, episode) for the reading ``x``."""
+        """(smoothed value, compensated value, excess, episode, lag filter state) for ``x``."""
         nu = x - self.value
         sd = self.scale.sd
         band = self.gate * sd
         a = self.share(dt)
-        if a < 1.0 and (abs(nu) > self.EPISODE * band
-                        or self._episode * nu > self.CONTINUE * sd):
-            excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
-            episode = self._episode if self._episode * nu > 0.0 else (1 if nu > 0.0 else -1)
+        if a < 1.0 and (self._kalman is not None or abs(nu) > self.EPISODE * band):
+            state = self._kalman or self._kalman_start(sd)
+            state, estimate, jumped = lag_kalman(state, x, dt, self.lag, self.settling, sd,
+                                                 self.gain, self.gate)
             lo, hi = self.bounds
-            return x, min(hi, max(lo, self.value + nu / a)), excess / a, episode
-        lagged = a < 1.0 and math.isfinite(self.compensated)
-        if lagged:  # the reading the lag predicts from the sensor's state and the input
-            nu = x - (self.value + a * (self.compensated - self.value))
+            compensated = min(hi, max(lo, estimate))
+            move = compensated - self.compensated
+            excess = math.copysign(abs(move) - band, move) if abs(move) > band else 0.0
+            episode = (1 if move > 0.0 else -1) if excess or jumped else 0
+            return state[2], compensated, excess, episode, state
         excess = math.copysign(abs(nu) - band, nu) if abs(nu) > band else 0.0
         if abs(nu) > self.gate * self.scale.observed_sd:
-            return x, (self.compensated + nu if lagged else x), excess, 0
-        if lagged:
-            return x - (1.0 - self.gain) * nu, self.compensated + self.gain * nu, excess, 0
+            return x, x, excess, 0, None
         smoothed = self.value + self.gain * nu
-        return smoothed, smoothed, excess, 0
+        return smoothed, smoothed, excess, 0, None
+
+    def _kalman_start(self, sd: float) -> tuple:
+        """Return the lag filter's state at its first move.
+
+        The input, its set point and the sensor at their smoothed values, each with the
+        smoothing's residual variance gain / (2 - gain) sd^2 and no correlation.
+        """
+        v = self.gain / (2.0 - self.gain) * sd * sd
+        x0 = self.compensated
+        return (x0, x0, self.value, ((v, 0.0, 0.0), (0.0, v, 0.0), (0.0, 0.0, v)))
 
     def peek(self, x: float, dt: float = 0.0) -> tuple[float, float, float]:
         """Return (previous value, new value, excess) for ``x`` after ``dt`` s; no change.
@@ -609,7 +664,7 @@ class InputConditioner:
         x = float(x)
         if not math.isfinite(self.value):
             return x, x, 0.0
-        _, compensated, excess, _ = self._look(x, dt)
+        _, compensated, excess, _, _ = self._look(x, dt)
         before = self.compensated if math.isfinite(self.compensated) else self.value
         return before, compensated, excess
 
@@ -623,6 +678,7 @@ class InputConditioner:
         self.value = math.nan
         self.compensated = math.nan
         self._episode = 0
+        self._kalman = None
         self._last = math.nan
         self.scale.restart(skip)
 
@@ -630,7 +686,7 @@ class InputConditioner:
         """Condition the reading ``x`` after ``dt`` s; return the (compensated) value."""
         x = float(x)
         if math.isfinite(self.value):
-            value, compensated, _, self._episode = self._look(x, dt)
+            value, compensated, _, self._episode, self._kalman = self._look(x, dt)
         else:
             value, compensated, self._episode = x, x, 0
         if math.isfinite(self._last):
@@ -742,9 +798,10 @@ class CombinedController:
     MOTION_VARIANCE = 0.3
     """P_dd (CAD^2) at most, and ``MOTION_NOISE`` (CAD^2) the extra measurement noise, of a
     measurement from a cycle whose EGR estimate was lag-compensated in a move beyond its noise
-    band (:class:`InputConditioner`). Its CA50 error carries the compensation's amplified
-    noise, 1.69 sigma_E (0.016 of EGR at EGR 0.1, 0.12-0.17 CAD through Eqn 71), and the
-    lag model's mismatch; with the motion's P_dd of several hundred CAD^2 the gain would be
+    band (:class:`InputConditioner`). Its CA50 error carries the compensation's noise (1.69
+    sigma_E, 0.016 of EGR at EGR 0.1, 0.12-0.17 CAD through Eqn 71, when these were chosen, with
+    the lag inverted from the last reading; less with the lag filter, :func:`lag_kalman`) and
+    the lag model's mismatch; with the motion's P_dd of several hundred CAD^2 the gain would be
     about 1 and the offset would jump by that noise (+-0.2 CAD from cycle to cycle); without
     any update the offset of the old operating point stays in charge for the whole move. With
     P_dd <= 0.3 (a model-error change of 0.55 CAD SD over the move) and r + 0.1 the gain is
@@ -774,7 +831,8 @@ class CombinedController:
             name: InputConditioner(st.input_gain, st.input_gate, st.noise_window,
                                    NOMINAL_INPUT_NOISE.get(name, 0.0), st.noise_prior,
                                    NOMINAL_INPUT_LAG.get(name, 0.0) if st.lag_compensation
-                                   else 0.0, LAG_BOUNDS.get(name, (-math.inf, math.inf)))
+                                   else 0.0, LAG_BOUNDS.get(name, (-math.inf, math.inf)),
+                                   NOMINAL_INPUT_SETTLING.get(name, 0.0))
             for name in CONDITIONED}
         self.soi_prev = float(check_range("soi_initial", soi_initial, geometry.theta_ivc,
                                           geometry.theta_evo, lo_open=True, hi_open=True))
