@@ -137,3 +137,13 @@ def test_the_pacer_sends_only_in_the_first_part_of_the_soi_interval():
     assert pacer.may_send(last + 6 * ms) and not pacer.may_send(last + 7 * ms)
     assert not pacer.may_send(last + int(13.3 * ms))  # the next window may be open
     assert pacer.may_send(last + int((0.0133 + feed.FLUSH_MAX) * 1e9) + ms)  # SOIs stopped
+
+
+def test_a_bridge_behind_keeps_only_the_latest_intervals():
+    """keep_from: KEEP_INTERVALS SOI intervals before the latest SOI; nothing dropped before
+    two SOIs are known."""
+    pacer = feed.SendPacer()
+    assert pacer.keep_from() == float("-inf")
+    for k in range(10):
+        pacer.soi(k * 80)
+    assert pacer.keep_from() == 720 - feed.KEEP_INTERVALS * 80

@@ -31,6 +31,7 @@ stamp in ns: the recorder's wall clock at receipt), then the topic name (UTF-8),
 from __future__ import annotations
 
 import fcntl
+import math
 import os
 import statistics
 import struct
@@ -162,6 +163,10 @@ decoded by the viewer, at the viewer's priority) while the next window may be op
 PACER_HISTORY = 8
 """SOI intervals the pacer takes the median of."""
 
+KEEP_INTERVALS = 2
+"""SOI intervals of messages, before the latest SOI command, that a bridge which has fallen
+behind still sends (:meth:`SendPacer.keep_from`); older ones are dropped and counted."""
+
 
 class SendPacer:
     """When the bridge may send: inside :data:`SEND_SHARE` of the SOI interval after an SOI.
@@ -194,6 +199,23 @@ class SendPacer:
                 return
             self.intervals.append(stamp - self.last)
         self.last = stamp
+
+    def keep_from(self) -> float:
+        """Return the oldest stamp (ns) still worth sending (-inf before two SOI commands).
+
+        That is :data:`KEEP_INTERVALS` intervals before the latest SOI command. A bridge that
+        fell further behind (starved of CPU) sends only the latest cycles, not a burst of old
+        ones that its viewer would decode at once.
+
+        >>> p = SendPacer()
+        >>> for stamp in (0, 80, 160):
+        ...     p.soi(stamp)
+        >>> p.keep_from()
+        0.0
+        """
+        if self.last is None or not self.intervals:
+            return -math.inf
+        return self.last - KEEP_INTERVALS * statistics.median(self.intervals)
 
     def may_send(self, now: int | None = None) -> bool:
         """Whether ``now`` (ns, default :func:`time.time_ns`) is inside the send window."""

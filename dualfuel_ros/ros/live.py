@@ -649,8 +649,11 @@ class LiveBridge(Node):
         first, as the DDS readers' drain does. Announcements advertise channels at once;
         messages go out in order with the recorder's receive time as log time, but only while
         :class:`~dualfuel_ros.ros.feed.SendPacer` allows (the first half of the SOI interval):
-        what is left waits for the next batch, and beyond :data:`FEED_BACKLOG` waiting
-        messages the oldest are dropped (counted as ``feed_dropped`` on /diagnostics). The
+        what is left waits for the next batch. Messages older than
+        :data:`~dualfuel_ros.ros.feed.KEEP_INTERVALS` SOI intervals before the latest SOI
+        command (a bridge that fell behind, starved of CPU), and beyond :data:`FEED_BACKLOG`
+        waiting messages the oldest, are dropped (counted as ``feed_dropped`` on /diagnostics),
+        so that a late bridge sends its viewer the latest cycles, not a burst of old ones. The
         executor thread only counts the clients' subscriptions meanwhile, so this thread alone
         changes the channels.
         """
@@ -675,8 +678,9 @@ class LiveBridge(Node):
                     if feed.is_soi(topic):
                         pacer.soi(stamp)
                         soi = True
-            while len(pending) > FEED_BACKLOG:
-                pending.popleft()
+            keep_from = pacer.keep_from()
+            while pending and (len(pending) > FEED_BACKLOG or pending[0][2] < keep_from):
+                pending.popleft()  # fallen behind: the latest cycles only, no burst of old ones
                 dropped += 1
             if soi and chunk:
                 time.sleep(DRAIN_DELAY)
