@@ -203,7 +203,7 @@ def _plant_parts() -> dict:
     sensor = PressureSensor(cyl.pressure_sensor.spec, engine.theta, 99)
     eff = (float(gx.egr_cooler_effectiveness(0.25, 1200.0, 3.0)),
            float(gx.induction_effectiveness(1200.0, 3.0)))
-    comp = np.empty((20, 1))
+    buf = f.buf.copy()  # the compose part's own buffer (the cycle parts keep the charge)
     empty = np.zeros(0, dtype=np.uint64)
     march_args = (*f.rows, c[0], c[1], c[2] * c[3], *c[4:], -4.0, 1.0, 1.0, f.t_wall,
                   f.wall_scale, kernel.CORRECTIONS, p, *f.traces)
@@ -211,8 +211,7 @@ def _plant_parts() -> dict:
     cycle, compose = f.cycle, f.compose
 
     def after_soi(st):
-        return lambda: cycle(f.grid, f.par, sensor.plan, sensor.true_angles, sensor._z, st(),
-                             f.scratch, p, p_meas, f.res, f.comp, -4.0, 1.0, 1.0,
+        return lambda: cycle(f.buf, sensor.plan, st(), p, p_meas, -4.0, 1.0, 1.0,
                              kernel.CORRECTIONS, 0.0, 1200.0, 3.0, 380.0)
 
     return {
@@ -220,8 +219,8 @@ def _plant_parts() -> dict:
         "cycle_us": after_soi(sensor.pcg_state),
         "cycle_without_draws_us": after_soi(lambda: empty),
         "compose_us": lambda: compose(
-            3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0, True, f.v_ivc,
-            f.t_wall, *eff, comp),
+            buf, f.k, f.j, 3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1, 290.0,
+            True, *eff),
     }
 
 

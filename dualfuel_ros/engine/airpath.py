@@ -107,7 +107,7 @@ class EgrPath:
         self.egr = float(egr_cmd)
         self.x_o2_egr = float(x_o2_exhaust)
         self.x_o2_intake = (1.0 - self.egr) * X_O2_AIR + self.egr * self.x_o2_egr
-        self._mixing = (None, 1.0)  # ((dt, time constant), the mixing share over dt): kept
+        self._mixing = (None, 1.0)  # (dt, the mixing share over dt): kept while dt stays
 
     def advance(self, t: float, dt: float, egr_cmd: float, x_o2_exhaust: float) -> None:
         """Move the manifold state from time t - dt to t.
@@ -123,14 +123,20 @@ class EgrPath:
         x_o2_exhaust : float
             O2 mass fraction of the exhaust leaving the cylinder as of t - dt.
         """
-        self._line.push(t - dt, (float(egr_cmd), float(x_o2_exhaust)))
-        egr_in, self.x_o2_egr = self._line.value_at(t)
+        # DelayLine.push, then DelayLine.value_at(t), without their calls
+        line = self._line
+        samples = line._samples
+        samples.append((t - dt, (float(egr_cmd), float(x_o2_exhaust))))
+        target = t - line.delay
+        value = line._initial
+        while samples and samples[0][0] <= target:
+            value = line._initial = samples.popleft()[1]
+        egr_in, self.x_o2_egr = value
         x_in = (1.0 - egr_in) * X_O2_AIR + egr_in * self.x_o2_egr
-        key = (dt, self.time_constant)
-        key_was, a = self._mixing
-        if key != key_was:
+        dt_was, a = self._mixing
+        if dt != dt_was:  # the time constant is fixed
             a = 1.0 - math.exp(-dt / self.time_constant) if self.time_constant > 0 else 1.0
-            self._mixing = (key, a)
+            self._mixing = (dt, a)
         self.egr += a * (egr_in - self.egr)
         self.x_o2_intake += a * (x_in - self.x_o2_intake)
 

@@ -138,9 +138,10 @@ second, which a program that never runs a cycle should not pay)."""
 
 
 _EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_fill_normals",
-          "_compose_cycle", "_finish_cycle", "_plant_cycle")
+          "_compose_cycle", "_finish_cycle", "_plant_cycle", "_buffer_views", "_compose_plant",
+          "_plant_finish")
 _INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_exp_poly",
-           "_exp_small2", "_rise_root", "_wiebe_poly")
+           "_exp_small2", "_rise_root", "_wiebe_poly", "_buffer_views")
 """Inlined into their caller by numba (a call per random draw between compiled functions costs
 more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
@@ -1056,6 +1057,48 @@ def _plant_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, comp, 
                   t_ivc)
 
 
+def _buffer_views(buf, k, j):
+    """Return the views of a cylinder's buffer (:func:`plant_buffer`) as the plant's arrays.
+
+    ``buf`` (15 K + 50 + 2 J,): grid (10, K) and scratch (5, K) rows, then ``par`` (14),
+    ``comp`` (20, 1), ``res`` (16), the sensor's normals ``z`` (J) and true angles (J).
+    """
+    rows = buf[:15 * k].reshape((15, k))
+    o = 15 * k
+    return (rows[:10], rows[10:], buf[o:o + 14], buf[o + 14:o + 34].reshape((20, 1)),
+            buf[o + 34:o + 50], buf[o + 50:o + 50 + j], buf[o + 50 + j:o + 50 + 2 * j])
+
+
+def _compose_plant(buf, k, j, p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass,
+                   residual_t, residual_o2, r_gas, fired, eps_cooler, eps_induction):
+    """:func:`_compose_cycle` into the buffer's ``comp`` (V_IVC and T_wall from its ``par``).
+
+    One array to pass from Python instead of one per row. Returns (T_IVC K, the charge's gas
+    constant J/(kg K), its residual mass fraction x_r).
+    """
+    _, _, par, comp, _, _, _ = _buffer_views(buf, k, j)
+    t_ivc = _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass,
+                           residual_t, residual_o2, r_gas, fired, par[2], par[3], eps_cooler,
+                           eps_induction, comp)
+    return t_ivc, comp[3, 0], comp[15, 0]
+
+
+def _plant_finish(buf, plan, st, p, p_meas, soi, delay_scale, burn_scale, corrections, offset,
+                  speed, p_im, t_ivc):
+    """:func:`_plant_cycle` on the views of a cylinder's buffer (:func:`_buffer_views`).
+
+    Five arrays to pass from Python instead of eleven (each costs about 0.2 us to unbox). The
+    same compiled :func:`_march` and :func:`_finish_cycle`, on arrays of the same types. Returns
+    what the plant keeps: (soc, ca50, imep, p_max, dp_max, ringing_intensity, residual mass,
+    residual temperature, the sensor's offset, the exhaust's O2 mass fraction).
+    """
+    grid, scratch, par, comp, res, z, angles = _buffer_views(buf, p.shape[0], p_meas.shape[0])
+    _plant_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, comp, soi,
+                 delay_scale, burn_scale, corrections, offset, speed, p_im, t_ivc)
+    return (res[0], res[1], res[6], res[9], res[10], res[11], res[13], res[14], res[15],
+            comp[18, 0])
+
+
 # -- the Python interface ------------------------------------------------------------------------
 _SCALAR_FIELDS = ("soc", "ca50", "ignition_delay_ms", "ng_integral_at_soi", "premixed_fraction",
                   "burn_duration_diffusion", "imep", "q_released", "q_wall")
@@ -1209,6 +1252,28 @@ def plant_constants(theta, geometry: EngineGeometry, t_wall: float, wall_scale: 
                      s.offset_drift, s.offset_max], dtype=float)
 
 
+def plant_buffer(theta, geometry: EngineGeometry, t_wall: float, wall_scale: float,
+                 sensor) -> np.ndarray:
+    """Return one cylinder's buffer of :func:`_plant_finish` (layout: :func:`_buffer_views`).
+
+    :func:`plant_grid`, :func:`plant_constants` and the sensor's true angles filled in; the
+    scratch rows, ``comp``, ``res`` and ``z`` are written by the compiled calls.
+    """
+    k, j = theta.shape[0], sensor.true_angles.shape[0]
+    buf = np.zeros(15 * k + 50 + 2 * j)
+    buf[:10 * k] = plant_grid(theta, geometry).ravel()
+    o = 15 * k
+    buf[o:o + 14] = plant_constants(theta, geometry, t_wall, wall_scale, sensor)
+    buf[o + 50 + j:] = sensor.true_angles
+    return buf
+
+
+def buffer_views(buf: np.ndarray, k: int, j: int) -> tuple:
+    """numpy views of :func:`plant_buffer` ``buf``: grid, scratch, par, comp, res, z, angles."""
+    fn = _buffer_views
+    return getattr(fn, "py_func", fn)(buf, k, j)
+
+
 def composition_from(out: np.ndarray) -> gx.Composition:
     """Return the :class:`gas_exchange.Composition` of :func:`_compose_cycle`'s (20, 1) array."""
     out = np.array(out, dtype=float)
@@ -1272,6 +1337,16 @@ def _compile_plant_cycle() -> None:
         _plant_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), st, scratch, p,
                      np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), comp, -5.0, 1.0, 1.0,
                      CORRECTIONS, 0.0, 1200.0, 3.0, t_ivc)
+    j = angles.shape[0]
+    buf = np.zeros(15 * k + 50 + 2 * j)
+    buf[:10 * k] = grid.ravel()
+    buf[15 * k:15 * k + 14] = par
+    buf[15 * k + 50 + j:] = angles
+    t_ivc = _compose_plant(buf, k, j, 3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1,
+                           290.0, True, 0.9, 0.3)[0]
+    for st in (np.array([1, 2, 3, 5], dtype=np.uint64), np.zeros(0, dtype=np.uint64)):
+        _plant_finish(buf, plan, st, p, np.empty(j), -5.0, 1.0, 1.0, CORRECTIONS, 0.0, 1200.0,
+                      3.0, t_ivc)
 
 
 def compiled_entry(fn, args: tuple):

@@ -431,7 +431,6 @@ class _Cylinder:
         self.sensors: dict[str, FaultySensor] = {}
         self.pending = None
         self.fast = None  # the compiled cycle's arrays (MultiCylinderEngine._fast_setup)
-        self._effectiveness = (None, None)
 
     def demand(self, d: Demand) -> Demand:
         """Return the cylinder's own fuelling: the demand with its pilot and gas deviations."""
@@ -455,12 +454,14 @@ class _Cylinder:
         self.r_gas = float(comp.charge.r_gas[0])
         return comp, t_ivc, egr
 
-    def compose_fast(self, d: Demand, fired: bool, airpath: EgrPath) -> tuple[float, float]:
+    def compose_fast(self, d: Demand, fired: bool, airpath: EgrPath) -> tuple[float, float,
+                                                                              float]:
         """:meth:`compose` through the compiled :func:`kernel._compose_cycle` (same bits).
 
-        The charge goes to ``self.fast.comp``; returns (T_IVC K, the EGR fraction drawn).
-        The EGR cooler's and the induction's effectiveness (numpy's exp and power, as the
-        reference) are kept while the EGR fraction, speed and manifold pressure stay the same.
+        The charge goes to ``self.fast.comp``; returns (T_IVC K, the EGR fraction drawn, the
+        charge's residual mass fraction x_r). The EGR cooler's and the induction's
+        effectiveness (numpy's exp and power, as the reference) are kept while the EGR
+        fraction, speed and manifold pressure stay the same.
         """
         egr = airpath.egr
         if self.deviation.egr_maldistribution != 0.0:
@@ -471,21 +472,21 @@ class _Cylinder:
             f.demand, f.fuelling = d, (float(dd.p_im), float(dd.t_im), float(dd.speed),
                                        float(dd.phi_di), float(dd.phi_ng))
         p_im, t_im, speed, phi_di, phi_ng = f.fuelling
-        key = (egr, speed, p_im)
-        key_was, eff = self._effectiveness
-        if key != key_was:
-            eff = (float(gx.egr_cooler_effectiveness(egr, speed, p_im)),
-                   float(gx.induction_effectiveness(speed, p_im)))
-            self._effectiveness = (key, eff)
-        args = (p_im, t_im, speed, phi_di, phi_ng, float(egr),
-                float(airpath.x_o2_of_egr_in_manifold), float(self.residual_mass),
-                float(self.residual_t), float(self.residual_o2), float(self.r_gas), bool(fired),
-                f.v_ivc, f.t_wall, eff[0], eff[1], f.comp)
+        if egr != f.eff_egr or speed != f.eff_speed or p_im != f.eff_p_im:
+            f.eff = (float(gx.egr_cooler_effectiveness(egr, speed, p_im)),
+                     float(gx.induction_effectiveness(speed, p_im)))
+            f.eff_egr, f.eff_speed, f.eff_p_im = egr, speed, p_im
+        # airpath.x_o2_of_egr_in_manifold, without the property's call
+        a_egr = airpath.egr
+        x_o2_egr = airpath.x_o2_egr if a_egr <= 1e-9 else (
+            airpath.x_o2_intake - (1.0 - a_egr) * X_O2_AIR) / a_egr
+        args = (f.buf, f.k, f.j, p_im, t_im, speed, phi_di, phi_ng, float(egr), float(x_o2_egr),
+                float(self.residual_mass), float(self.residual_t), float(self.residual_o2),
+                float(self.r_gas), bool(fired), *f.eff)
         if f.compose is None:
-            f.compose = kernel.compiled_entry(kernel._compose_cycle, args)
-        t_ivc = f.compose(*args)
-        self.r_gas = float(f.comp[3, 0])
-        return t_ivc, egr
+            f.compose = kernel.compiled_entry(kernel._compose_plant, args)
+        t_ivc, self.r_gas, x_r = f.compose(*args)
+        return t_ivc, egr, x_r
 
     def composition(self):
         """Return the pending cycle's trapped charge (:class:`gas_exchange.Composition`)."""
@@ -501,23 +502,28 @@ class _Cylinder:
 
 
 class _FastCycle:
-    """One cylinder's preallocated arrays of the compiled cycle (kernel._finish_cycle)."""
+    """One cylinder's preallocated arrays of the compiled cycle (kernel._plant_finish).
+
+    One buffer (:func:`kernel.plant_buffer`) holds the grid, the constants, the scratch rows,
+    the charge, the results and the sensor's samples: the compiled calls unbox one array for
+    them all. ``grid``, ``par``, ``scratch``, ``comp``, ``res`` and ``z`` are numpy views of it.
+    """
 
     def __init__(self, theta, cyl: _Cylinder):
         sensor = cyl.pressure_sensor
-        self.grid = kernel.plant_grid(theta, cyl.geometry)
-        self.par = kernel.plant_constants(theta, cyl.geometry, float(cyl.t_wall),
-                                          float(cyl.wall_scale), sensor)
+        self.k, self.j = theta.shape[0], sensor.true_angles.shape[0]
+        self.buf = kernel.plant_buffer(theta, cyl.geometry, float(cyl.t_wall),
+                                       float(cyl.wall_scale), sensor)
+        (self.grid, self.scratch, self.par, self.comp, self.res, self.z,
+         self.angles) = kernel.buffer_views(self.buf, self.k, self.j)
         self.v_ivc = float(self.par[2])
         self.t_wall, self.wall_scale = float(cyl.t_wall), float(cyl.wall_scale)
         # the kernel's arguments as closed_cycle passes them: grid rows, bore, displacement, V_IVC
         self.rows = (*(self.grid[i] for i in range(9)), *self.par[:3].tolist())
-        self.comp = np.empty((20, 1))
-        self.scratch = np.empty((5, theta.shape[0]))
         self.traces = tuple(self.scratch[i] for i in range(4))
-        self.res = np.empty(len(kernel.PLANT_RESULTS))
-        self.k, self.j = theta.shape[0], sensor.angles.size
         self.demand, self.fuelling = None, ()  # the last demand and its floats (compose_fast)
+        # the EGR cooler's and the induction's effectiveness and the (EGR, speed, p_im) of them
+        self.eff, self.eff_egr, self.eff_speed, self.eff_p_im = (0.0, 0.0), None, None, None
         # the compiled functions' entry points for this cylinder's argument types (set on the
         # first call: kernel.compiled_entry)
         self.compose = self.cycle = None
@@ -604,6 +610,7 @@ class MultiCylinderEngine:
         self._started = None
         self._finished: list[int] = []
         self._soi_faults = tuple(f for f in self.config.faults if f.type == "soi_loss")
+        self._variable = self.config.ignition_variability > 0 or self.config.burn_variability > 0
         self._fast_ready = False
 
     def _fast(self) -> bool:
@@ -662,8 +669,8 @@ class MultiCylinderEngine:
         read = []
         for cyl in self._ordered:
             if fast:
-                t_ivc, egr = cyl.compose_fast(d, fired, airpath)
-                comp, x_r = None, float(cyl.fast.comp[15, 0])
+                t_ivc, egr, x_r = cyl.compose_fast(d, fired, airpath)
+                comp = None
             else:
                 comp, t_ivc, egr = cyl.compose(d, fired, airpath)
                 x_r = float(comp.x_r[0])
@@ -716,8 +723,13 @@ class MultiCylinderEngine:
         lost = any(f.active(self.time) for f in self._soi_faults) if self._soi_faults else False
         if lost:
             soi = cyl.soi  # the command never reached the injector: it holds the previous SOI
-        applied, clamped = injector_soi(soi)
-        scale_ign, scale_burn = variability_scales(self.rng, self.config)
+        steps = round(soi / SOI_RESOLUTION)  # injector_soi, its table's values inline
+        applied = _APPLIED_SOI.get(steps)
+        if applied is None:
+            applied = _applied_soi(steps)
+        clamped = not SOI_WINDOW[0] <= soi <= SOI_WINDOW[1]
+        scale_ign, scale_burn = variability_scales(self.rng, self.config) \
+            if self._variable else (1.0, 1.0)
         if comp is None:  # the compiled cycle (start_cycle composed it into cyl.fast)
             out = self._finish_fast(cyl, t_ivc, dt, applied, clamped, lost, scale_ign, scale_burn)
         else:
@@ -737,32 +749,33 @@ class MultiCylinderEngine:
     def _finish_fast(self, cyl, t_ivc, dt, applied, clamped, lost, scale_ign, scale_burn):
         """Run the closed cycle, then the pressure sensor, limits and residual, compiled.
 
-        :func:`kernel._plant_cycle`: :func:`kernel._march` as :func:`kernel.closed_cycle` calls
-        it, then :func:`kernel._finish_cycle`; only the published traces are new arrays.
+        :func:`kernel._plant_finish` (:func:`kernel._plant_cycle` on the cylinder's buffer):
+        :func:`kernel._march` as :func:`kernel.closed_cycle` calls it, then
+        :func:`kernel._finish_cycle`; only the published traces are new arrays.
         """
         f = cyl.fast
         sensor = cyl.pressure_sensor
-        st = sensor.pcg_state()  # the sensor's draws are taken in the compiled call
-        z = sensor._z if st.shape[0] else sensor.draw()
+        st = sensor._pcg  # the sensor's draws are taken in the compiled call
+        if st is None:
+            st = sensor.pcg_state()
+            if not st.shape[0]:  # not numpy's PCG64 stream: numpy draws, the kernel reads z
+                f.z[:] = sensor.draw()
         p, p_meas = np.empty(f.k), np.empty(f.j)
-        args = (f.grid, f.par, sensor.plan, sensor.true_angles, z, st, f.scratch, p, p_meas,
-                f.res, f.comp, float(applied + cyl.deviation.injector_timing), float(scale_ign),
-                float(scale_burn), kernel.CORRECTIONS, float(sensor.offset),
-                float(self.demand.speed), float(self.demand.p_im), t_ivc)
+        speed, p_im = self.demand.speed, self.demand.p_im
+        args = (f.buf, sensor.plan, st, p, p_meas, float(applied + cyl.deviation.injector_timing),
+                float(scale_ign), float(scale_burn), kernel.CORRECTIONS, float(sensor.offset),
+                float(speed), float(p_im), t_ivc)
         if f.cycle is None:
-            f.cycle = kernel.compiled_entry(kernel._plant_cycle, args)
-        f.cycle(*args)
-        q = f.res.tolist()
-        ca50 = q[1]
-        x_o2 = float(f.comp[18, 0])
+            f.cycle = kernel.compiled_entry(kernel._plant_finish, args)
+        soc, ca50, imep, p_max, dp_max, ring, m_r, t_r, offset, x_o2 = f.cycle(*args)
         # positional, in the field order (binding 17 keywords costs more than the rest here):
         # index, time, soi, soi_clamped, soi_lost, soc, ca50, ca50_measured, imep, pressure,
         # p_ivc_true, t_ivc_true, x_o2_exhaust, pressure_measured, p_max, dp_max,
         # ringing_intensity
-        out = CycleOutputs(self.index, self.time, applied, clamped, lost, q[0], ca50,
-                           cyl.sensors["ca50"].read_at(ca50, dt, self.time), q[6], p,
-                           self.demand.p_im, t_ivc, x_o2, p_meas, q[9], q[10], q[11])
-        cyl.residual_mass, cyl.residual_t, sensor.offset = q[13], q[14], q[15]
+        out = CycleOutputs(self.index, self.time, applied, clamped, lost, soc, ca50,
+                           cyl.sensors["ca50"].read_at(ca50, dt, self.time), imep, p, p_im,
+                           t_ivc, x_o2, p_meas, p_max, dp_max, ring)
+        cyl.residual_mass, cyl.residual_t, sensor.offset = m_r, t_r, offset
         cyl.residual_o2 = cyl.x_o2_exhaust = x_o2
         return out
 
