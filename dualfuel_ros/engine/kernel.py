@@ -1269,7 +1269,7 @@ def plant_buffer(theta, geometry: EngineGeometry, t_wall: float, wall_scale: flo
 
 
 def buffer_views(buf: np.ndarray, k: int, j: int) -> tuple:
-    """numpy views of :func:`plant_buffer` ``buf``: grid, scratch, par, comp, res, z, angles."""
+    """Return the numpy views of :func:`plant_buffer` ``buf`` (:func:`_buffer_views`)."""
     fn = _buffer_views
     return getattr(fn, "py_func", fn)(buf, k, j)
 
