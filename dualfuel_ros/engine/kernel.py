@@ -513,7 +513,13 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
     2. the Livengood-Wu integral on it: methane's Arrhenius factor of every step before the
        SOI first, in a vectorised loop (:func:`_exp_poly`), then the running sum to SOC;
     3. the double Wiebe from SOC (vectorised), then the fired trace from the grid point before
-       SOC, with Woschni's combustion term (1 + x)^0.8 = a a^(-1/5) (:func:`_rise_root`).
+       SOC, with Woschni's combustion term (1 + x)^0.8 = a a^(-1/5) (:func:`_rise_root`), on
+       views that start at that point (indices from 0: no negative-index wraparound code); the
+       heat release of each step and the motored trace's extrapolated mid-point temperature are
+       computed first (vectorised, into slots of the traces the step overwrites), and the fired
+       pressure and the work sum after the temperature trace, so that the loop on the
+       step-to-step chain reads six arrays instead of ten. The same operations in the same
+       order as the one loop they replace: the same bits.
 
     The results differ from :func:`_march_corrected`'s (``corrections`` = 0) only by rounding
     (1e-14 relative here; test_kernel checks both against the converged reference).
@@ -633,23 +639,35 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         t_out[i + 1] = tm_out[i + 1]
         p_out[i + 1] = pm_out[i + 1]
         xb_out[i + 1] = 0.0
-    # 3. the fired trace from the grid point before SOC
+    # 3. the fired trace from the grid point before SOC, on views that start at step ib (their
+    # indices start at 0: no negative-index wraparound in the loops)
     if ib < n - 1:
-        for i in range(ib, n - 1):
-            xb_out[i + 1] = _wiebe_poly(theta[i + 1], soc, beta_p, dth_p, dth_d)
+        m = n - 1 - ib
+        xb = xb_out[ib:]
+        th = theta[ib:]
+        for k in range(m):
+            xb[k + 1] = _wiebe_poly(th[k + 1], soc, beta_p, dth_p, dth_d)
+        # what does not depend on the fired trace, into the slots the step writes later: the
+        # heat release dQ_comb of step k into p_out[ib + k + 1], the motored trace's
+        # extrapolated mid-point temperature (T_{i-1..i-3}) into t_out[ib + k + 1]
+        pf, tf = p_out[ib:], t_out[ib:]
+        tmv = tm_out[ib - 3:]
+        for k in range(m):
+            pf[k + 1] = q_fuel * (xb[k + 1] - xb[k])
+            tf[k + 1] = 4.375 * tmv[k + 2] - 5.25 * tmv[k + 1] + 1.875 * tmv[k]
+        wg, dl, iv, md = wall_grid[ib:], dlnv[ib:], inv_v_mid[ib:], mid[ib:]
         z = 1.0  # the last step's a^(-1/5)
         ta, tb, tc, td = t_out[ib], t_out[ib - 1], t_out[ib - 2], t_out[ib - 3]
-        ma, mb, mc = tm_out[ib - 1], tm_out[ib - 2], tm_out[ib - 3]  # motored T_{i-1..i-3}
-        for i in range(ib, n - 1):
-            dq = q_fuel * (xb_out[i + 1] - xb_out[i])
+        for k in range(m):
+            dq = pf[k + 1]
             t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)
-            u = (c_wall * wall_grid[i]) * (t_mid - t_wall)
+            u = (c_wall * wg[k]) * (t_mid - t_wall)
             s4 = math.sqrt(math.sqrt(t_mid))
             gm1 = min(max(0.424 - 8.0e-5 * t_mid, 0.24), 0.40)
-            e = _exp_small2(gm1 * (-0.5 * dlnv[i]))
+            e = _exp_small2(gm1 * (-0.5 * dl[k]))
             b = e * (gm1 * inv_mr)
-            if mid[i] > soc:  # Woschni's combustion term
-                x = (c_rise * inv_v_mid[i]) * (t_mid - (4.375 * ma - 5.25 * mb + 1.875 * mc))
+            if md[k] > soc:  # Woschni's combustion term
+                x = (c_rise * iv[k]) * (t_mid - tf[k + 1])
                 if x > 0.0:
                     a = 1.0 + x
                     z = _rise_root(a, z)
@@ -658,13 +676,18 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
                     z = 1.0
             qw = u * s4
             tf1 = ((ta * e) * e + b * dq) - b * qw
-            t_out[i + 1] = tf1
-            p1 = mr * tf1 / vol[i + 1] * 1e-5
-            p_out[i + 1] = p1
+            tf[k + 1] = tf1
             q_wall += qw
-            work += 0.5 * (p_out[i] + p1) * dv[i]
             td, tc, tb, ta = tc, tb, ta, tf1
-            mc, mb, ma = mb, ma, tm_out[i]
+        # the fired pressure and the work, off the temperature's dependency chain
+        vv, dvv = vol[ib:], dv[ib:]
+        for k in range(m):
+            pf[k + 1] = mr * tf[k + 1] / vv[k + 1] * 1e-5
+        p0 = pf[0]
+        for k in range(m):
+            p1 = pf[k + 1]
+            work += 0.5 * (p0 + p1) * dvv[k]
+            p0 = p1
     if not fired:
         soc = np.nan
     x_end = max(xb_out[n - 1], 1e-12)
