@@ -34,13 +34,17 @@ report: $(STAMP)
 # The tests of TIERS in two passes: all but the serial ones (pytest.ini) on JOBS pytest-xdist
 # workers, tests that share a module's run on one worker; then the serial ones (they measure the
 # wall clock) alone, collected from the files that mark any. Status 5 (no test selected in a
-# pass) is not a failure.
+# pass) is not a failure. Python writes its bytecode caches (__pycache__/) even where the
+# environment sets PYTHONDONTWRITEBYTECODE: otherwise every pytest worker and every process a
+# test starts (node executables, dualfuel run, dask workers) compiles the package's sources
+# again, and every worker rewrites the test modules' asserts again.
 ONLY = $(if $(strip $(TIERS)),($(TIERS)) and )
 SERIAL_FILES = $(shell grep -l "mark\.serial" test/test_*.py)
+PYTEST = env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest
 test: $(STAMP)
-	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadgroup --no-loadscope-reorder \
+	$(PYTEST) -q -n $(JOBS) --dist loadgroup --no-loadscope-reorder \
 		-m "$(ONLY)not serial" test || [ $$? -eq 5 ]
-	$(if $(SERIAL_FILES),$(BIN)/python -m pytest -q -m "$(ONLY)serial" $(SERIAL_FILES) || [ $$? -eq 5 ])
+	$(if $(SERIAL_FILES),$(PYTEST) -q -m "$(ONLY)serial" $(SERIAL_FILES) || [ $$? -eq 5 ])
 
 test-examples: $(STAMP)
 	for ex in $(EXAMPLES); do \

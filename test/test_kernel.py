@@ -15,7 +15,6 @@ import warnings
 
 import numpy as np
 import pytest
-from scipy.stats import qmc
 
 from dualfuel_ros.engine import cycle, kernel
 from dualfuel_ros.engine import gas_exchange as gx
@@ -32,6 +31,7 @@ CONVERGED_PASSES = 40
 
 def table2_points(n_random=48, seed=1):
     """Table 2's corners, its centre and Latin-hypercube points: dict of (M,) arrays."""
+    from scipy.stats import qmc  # not at collection: scipy.stats takes ~1.5 s CPU to import
     lo = np.array([TABLE2_RANGES[k][0] for k in NAMES])
     hi = np.array([TABLE2_RANGES[k][1] for k in NAMES])
     corners = np.array(list(itertools.product((0.0, 1.0), repeat=len(NAMES))))

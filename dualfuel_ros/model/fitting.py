@@ -16,7 +16,6 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import least_squares
 
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
 from dualfuel_ros.model import combustion as cm
@@ -357,6 +356,8 @@ def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "
     ValueError
         If ``objective`` is not one of :data:`OBJECTIVES`.
     """
+    from scipy.optimize import least_squares  # here, not at import (scipy.optimize: ~0.6 s CPU)
+
     _check_objective(objective)
     scale = _scales(initial, data, objective, geometry)
 

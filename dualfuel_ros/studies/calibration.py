@@ -16,7 +16,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from scipy.stats import qmc
 
 from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.engine.plant import steady_state
@@ -134,6 +133,8 @@ def generate_dataset(n_points: int = 1054, seed: int = 0, batch: int = 128, prog
     The counts are returned under ``"dropped"`` (not a data column). ``engine`` is the engine
     file the plant runs (geometry, wall temperature, limits).
     """
+    from scipy.stats import qmc  # here, not at import: scipy.stats takes ~1.5 s CPU to import
+
     from dualfuel_ros.engine import limits as lim
     from dualfuel_ros.engine.description import load_engine
 
