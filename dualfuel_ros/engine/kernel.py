@@ -138,9 +138,10 @@ second, which a program that never runs a cycle should not pay)."""
 
 
 _EXACT = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_fill_normals",
-          "_compose_cycle", "_finish_cycle", "_plant_cycle")
+          "_compose_cycle", "_finish_cycle", "_plant_cycle", "_buffer_views", "_compose_plant",
+          "_plant_finish")
 _INLINE = ("_pcg64_next", "_next_double", "_standard_normal", "_xsl_rr", "_exp_poly",
-           "_exp_small2", "_rise_root", "_wiebe_poly")
+           "_exp_small2", "_rise_root", "_wiebe_poly", "_buffer_views")
 """Inlined into their caller by numba (a call per random draw between compiled functions costs
 more than the draw)."""
 """Compiled without fastmath (the plant's cycle around the kernel: the numpy functions' bits)."""
@@ -512,7 +513,13 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
     2. the Livengood-Wu integral on it: methane's Arrhenius factor of every step before the
        SOI first, in a vectorised loop (:func:`_exp_poly`), then the running sum to SOC;
     3. the double Wiebe from SOC (vectorised), then the fired trace from the grid point before
-       SOC, with Woschni's combustion term (1 + x)^0.8 = a a^(-1/5) (:func:`_rise_root`).
+       SOC, with Woschni's combustion term (1 + x)^0.8 = a a^(-1/5) (:func:`_rise_root`), on
+       views that start at that point (indices from 0: no negative-index wraparound code); the
+       heat release of each step and the motored trace's extrapolated mid-point temperature are
+       computed first (vectorised, into slots of the traces the step overwrites), and the fired
+       pressure and the work sum after the temperature trace, so that the loop on the
+       step-to-step chain reads six arrays instead of ten. The same operations in the same
+       order as the one loop they replace: the same bits.
 
     The results differ from :func:`_march_corrected`'s (``corrections`` = 0) only by rounding
     (1e-14 relative here; test_kernel checks both against the converged reference).
@@ -632,23 +639,35 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
         t_out[i + 1] = tm_out[i + 1]
         p_out[i + 1] = pm_out[i + 1]
         xb_out[i + 1] = 0.0
-    # 3. the fired trace from the grid point before SOC
+    # 3. the fired trace from the grid point before SOC, on views that start at step ib (their
+    # indices start at 0: no negative-index wraparound in the loops)
     if ib < n - 1:
-        for i in range(ib, n - 1):
-            xb_out[i + 1] = _wiebe_poly(theta[i + 1], soc, beta_p, dth_p, dth_d)
+        m = n - 1 - ib
+        xb = xb_out[ib:]
+        th = theta[ib:]
+        for k in range(m):
+            xb[k + 1] = _wiebe_poly(th[k + 1], soc, beta_p, dth_p, dth_d)
+        # what does not depend on the fired trace, into the slots the step writes later: the
+        # heat release dQ_comb of step k into p_out[ib + k + 1], the motored trace's
+        # extrapolated mid-point temperature (T_{i-1..i-3}) into t_out[ib + k + 1]
+        pf, tf = p_out[ib:], t_out[ib:]
+        tmv = tm_out[ib - 3:]
+        for k in range(m):
+            pf[k + 1] = q_fuel * (xb[k + 1] - xb[k])
+            tf[k + 1] = 4.375 * tmv[k + 2] - 5.25 * tmv[k + 1] + 1.875 * tmv[k]
+        wg, dl, iv, md = wall_grid[ib:], dlnv[ib:], inv_v_mid[ib:], mid[ib:]
         z = 1.0  # the last step's a^(-1/5)
         ta, tb, tc, td = t_out[ib], t_out[ib - 1], t_out[ib - 2], t_out[ib - 3]
-        ma, mb, mc = tm_out[ib - 1], tm_out[ib - 2], tm_out[ib - 3]  # motored T_{i-1..i-3}
-        for i in range(ib, n - 1):
-            dq = q_fuel * (xb_out[i + 1] - xb_out[i])
+        for k in range(m):
+            dq = pf[k + 1]
             t_mid = 4.375 * tb + (1.875 * td - 5.25 * tc)
-            u = (c_wall * wall_grid[i]) * (t_mid - t_wall)
+            u = (c_wall * wg[k]) * (t_mid - t_wall)
             s4 = math.sqrt(math.sqrt(t_mid))
             gm1 = min(max(0.424 - 8.0e-5 * t_mid, 0.24), 0.40)
-            e = _exp_small2(gm1 * (-0.5 * dlnv[i]))
+            e = _exp_small2(gm1 * (-0.5 * dl[k]))
             b = e * (gm1 * inv_mr)
-            if mid[i] > soc:  # Woschni's combustion term
-                x = (c_rise * inv_v_mid[i]) * (t_mid - (4.375 * ma - 5.25 * mb + 1.875 * mc))
+            if md[k] > soc:  # Woschni's combustion term
+                x = (c_rise * iv[k]) * (t_mid - tf[k + 1])
                 if x > 0.0:
                     a = 1.0 + x
                     z = _rise_root(a, z)
@@ -657,13 +676,18 @@ def _march(theta, vol, dlnv, dv, mid, area, dtheta, inv_v_mid, wall_grid, bore, 
                     z = 1.0
             qw = u * s4
             tf1 = ((ta * e) * e + b * dq) - b * qw
-            t_out[i + 1] = tf1
-            p1 = mr * tf1 / vol[i + 1] * 1e-5
-            p_out[i + 1] = p1
+            tf[k + 1] = tf1
             q_wall += qw
-            work += 0.5 * (p_out[i] + p1) * dv[i]
             td, tc, tb, ta = tc, tb, ta, tf1
-            mc, mb, ma = mb, ma, tm_out[i]
+        # the fired pressure and the work, off the temperature's dependency chain
+        vv, dvv = vol[ib:], dv[ib:]
+        for k in range(m):
+            pf[k + 1] = mr * tf[k + 1] / vv[k + 1] * 1e-5
+        p0 = pf[0]
+        for k in range(m):
+            p1 = pf[k + 1]
+            work += 0.5 * (p0 + p1) * dvv[k]
+            p0 = p1
     if not fired:
         soc = np.nan
     x_end = max(xb_out[n - 1], 1e-12)
@@ -1056,6 +1080,48 @@ def _plant_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, comp, 
                   t_ivc)
 
 
+def _buffer_views(buf, k, j):
+    """Return the views of a cylinder's buffer (:func:`plant_buffer`) as the plant's arrays.
+
+    ``buf`` (15 K + 50 + 2 J,): grid (10, K) and scratch (5, K) rows, then ``par`` (14),
+    ``comp`` (20, 1), ``res`` (16), the sensor's normals ``z`` (J) and true angles (J).
+    """
+    rows = buf[:15 * k].reshape((15, k))
+    o = 15 * k
+    return (rows[:10], rows[10:], buf[o:o + 14], buf[o + 14:o + 34].reshape((20, 1)),
+            buf[o + 34:o + 50], buf[o + 50:o + 50 + j], buf[o + 50 + j:o + 50 + 2 * j])
+
+
+def _compose_plant(buf, k, j, p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass,
+                   residual_t, residual_o2, r_gas, fired, eps_cooler, eps_induction):
+    """:func:`_compose_cycle` into the buffer's ``comp`` (V_IVC and T_wall from its ``par``).
+
+    One array to pass from Python instead of one per row. Returns (T_IVC K, the charge's gas
+    constant J/(kg K), its residual mass fraction x_r).
+    """
+    _, _, par, comp, _, _, _ = _buffer_views(buf, k, j)
+    t_ivc = _compose_cycle(p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr, residual_mass,
+                           residual_t, residual_o2, r_gas, fired, par[2], par[3], eps_cooler,
+                           eps_induction, comp)
+    return t_ivc, comp[3, 0], comp[15, 0]
+
+
+def _plant_finish(buf, plan, st, p, p_meas, soi, delay_scale, burn_scale, corrections, offset,
+                  speed, p_im, t_ivc):
+    """:func:`_plant_cycle` on the views of a cylinder's buffer (:func:`_buffer_views`).
+
+    Five arrays to pass from Python instead of eleven (each costs about 0.2 us to unbox). The
+    same compiled :func:`_march` and :func:`_finish_cycle`, on arrays of the same types. Returns
+    what the plant keeps: (soc, ca50, imep, p_max, dp_max, ringing_intensity, residual mass,
+    residual temperature, the sensor's offset, the exhaust's O2 mass fraction).
+    """
+    grid, scratch, par, comp, res, z, angles = _buffer_views(buf, p.shape[0], p_meas.shape[0])
+    _plant_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, comp, soi,
+                 delay_scale, burn_scale, corrections, offset, speed, p_im, t_ivc)
+    return (res[0], res[1], res[6], res[9], res[10], res[11], res[13], res[14], res[15],
+            comp[18, 0])
+
+
 # -- the Python interface ------------------------------------------------------------------------
 _SCALAR_FIELDS = ("soc", "ca50", "ignition_delay_ms", "ng_integral_at_soi", "premixed_fraction",
                   "burn_duration_diffusion", "imep", "q_released", "q_wall")
@@ -1209,6 +1275,28 @@ def plant_constants(theta, geometry: EngineGeometry, t_wall: float, wall_scale: 
                      s.offset_drift, s.offset_max], dtype=float)
 
 
+def plant_buffer(theta, geometry: EngineGeometry, t_wall: float, wall_scale: float,
+                 sensor) -> np.ndarray:
+    """Return one cylinder's buffer of :func:`_plant_finish` (layout: :func:`_buffer_views`).
+
+    :func:`plant_grid`, :func:`plant_constants` and the sensor's true angles filled in; the
+    scratch rows, ``comp``, ``res`` and ``z`` are written by the compiled calls.
+    """
+    k, j = theta.shape[0], sensor.true_angles.shape[0]
+    buf = np.zeros(15 * k + 50 + 2 * j)
+    buf[:10 * k] = plant_grid(theta, geometry).ravel()
+    o = 15 * k
+    buf[o:o + 14] = plant_constants(theta, geometry, t_wall, wall_scale, sensor)
+    buf[o + 50 + j:] = sensor.true_angles
+    return buf
+
+
+def buffer_views(buf: np.ndarray, k: int, j: int) -> tuple:
+    """Return the numpy views of :func:`plant_buffer` ``buf`` (:func:`_buffer_views`)."""
+    fn = _buffer_views
+    return getattr(fn, "py_func", fn)(buf, k, j)
+
+
 def composition_from(out: np.ndarray) -> gx.Composition:
     """Return the :class:`gas_exchange.Composition` of :func:`_compose_cycle`'s (20, 1) array."""
     out = np.array(out, dtype=float)
@@ -1272,6 +1360,16 @@ def _compile_plant_cycle() -> None:
         _plant_cycle(grid, par, plan, angles, np.zeros(angles.shape[0]), st, scratch, p,
                      np.empty(angles.shape[0]), np.empty(len(PLANT_RESULTS)), comp, -5.0, 1.0, 1.0,
                      CORRECTIONS, 0.0, 1200.0, 3.0, t_ivc)
+    j = angles.shape[0]
+    buf = np.zeros(15 * k + 50 + 2 * j)
+    buf[:10 * k] = grid.ravel()
+    buf[15 * k:15 * k + 14] = par
+    buf[15 * k + 50 + j:] = angles
+    t_ivc = _compose_plant(buf, k, j, 3.0, 300.0, 1200.0, 0.4, 0.4, 0.25, 0.1, 2e-4, 800.0, 0.1,
+                           290.0, True, 0.9, 0.3)[0]
+    for st in (np.array([1, 2, 3, 5], dtype=np.uint64), np.zeros(0, dtype=np.uint64)):
+        _plant_finish(buf, plan, st, p, np.empty(j), -5.0, 1.0, 1.0, CORRECTIONS, 0.0, 1200.0,
+                      3.0, t_ivc)
 
 
 def compiled_entry(fn, args: tuple):
