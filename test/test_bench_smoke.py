@@ -36,7 +36,8 @@ TODAYS_KEYS = ("machine", "quick", "kernel", "plant_single", "plant_single_numpy
                "graph_processes_single", "realtime_1500", "six_cylinder_lockstep",
                "six_cylinder_realtime_1500", "six_cylinder_realtime_2400", "calibration_data_s",
                "calibration_gd_s", "calibration_lm_s", "peak_rss_mb", "peak_rss_children_mb",
-               "plant_breakdown")
+               "plant_breakdown", "realtime_egr_estimate", "realtime_1500_this_cycle",
+               "six_cylinder_realtime_2400_this_cycle")
 """Top-level keys of today's bench.json (``--quick``: no ``main_job_s``)."""
 
 
@@ -71,8 +72,8 @@ def shrunk(mp):
     mp.setattr(b, "sweep_scaling", lambda n, duration=10.0, worker_counts=(1, 2):
                sweep(2, duration, worker_counts))
     # the graph runs (both executors, --processes, six cylinders, real time): 3 cycles each
-    mp.setattr(b, "bench_case", lambda duration, speed=1200.0, cylinders=1:
-               case(min(duration, 0.3), speed, cylinders))
+    mp.setattr(b, "bench_case", lambda duration, speed=1200.0, cylinders=1,
+               egr_estimate="this_cycle": case(min(duration, 0.3), speed, cylinders, egr_estimate))
     gen, gd = calibrate.generate_dataset, cal.fit_gradient_descent
     mp.setattr(calibrate, "generate_dataset", lambda n, seed: gen(30, seed))
     mp.setattr(cal, "fit_gradient_descent",
@@ -103,6 +104,9 @@ def test_tiny_bench_run_prints_its_table(bench):
     _, text = bench
     assert "SOI delay p50 / p99 / max" in text and "ratio to no ROS" in text
     assert "six cylinders, real time 2400 rpm" in text and "1 / 2 workers" in text
+    # the real-time runs name their EGR estimate; the default path is measured beside them
+    assert "1500 rpm, 3 cycles, egr_estimate previous_cycle" in text
+    assert "egr_estimate this_cycle (the default path)" in text
 
 
 def test_tiny_bench_run_writes_the_keys_issue_24_adds(bench):

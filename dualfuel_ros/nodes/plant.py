@@ -243,15 +243,26 @@ class PlantNode(Node):
             self.demand_ready[k] = demand
         if self.state == "need_demand" and self.engine.index in self.demand_ready:
             self._start_cycle(self.demand_ready.pop(self.engine.index))
+        elif self.state == "ahead" and self.engine.index in self.demand_ready:
+            # real time: computed now, between firings; published at the first firing's tick
+            self._start_cycle(self.demand_ready.pop(self.engine.index), publish=False)
 
-    def _start_cycle(self, demand: Demand) -> None:
+    def _start_cycle(self, demand: Demand, publish: bool = True) -> None:
         """Start engine cycle k: publish the engine-wide values and IVC data.
 
         Each cylinder's IVC data go out now in lockstep, at its own firing in real time (the
-        first cylinder's now).
+        first cylinder's now). Without ``publish`` the cycle is only computed (real time, ahead
+        of its first firing: :meth:`_publish_start` at that firing's tick).
         """
-        w = self.engine.start_cycle(demand)
-        self.inputs = w
+        self.inputs = self.engine.start_cycle(demand)
+        if publish:
+            self._publish_start()
+        else:
+            self.state = "started_ahead"
+
+    def _publish_start(self) -> None:
+        """Publish the started cycle's engine-wide values and (first) IVC data."""
+        w = self.inputs
         pub = self.pub
         o2 = ((pub[topics.O2_AMBIENT], float_bytes(w.o2_ambient)),
               (pub[topics.O2_INTAKE], float_bytes(w.o2_intake)),
@@ -262,26 +273,30 @@ class PlantNode(Node):
             for p, data in o2:
                 p.publish(data)
         for topic, value in ((topics.SPEED, w.speed), (topics.PHI_NG, w.phi_ng),
-                             (topics.PHI_DI, w.phi_di), (topics.EGR, w.egr)):
+                             (topics.PHI_DI, w.phi_di)):
             pub[topic].publish(float_bytes(value))
         self.state, self.since = "need_soi", time.monotonic()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
             self._publish_ivc(c)
+        # what no controller reads (the true EGR, simulation only) and, when the controllers
+        # read the previous cycle's EGR estimate, the O2 sensors: after the first booking
+        later = [(pub[topics.EGR], float_bytes(w.egr))]
         if self.o2_after_soi:
-            # no SOI of this cycle needs them (the controllers read the previous cycle's EGR
-            # estimate): after the first booking (AfterSoi), with the estimator's work
-            AfterSoi.run(lambda: [p.publish(data) for p, data in o2])
+            later = o2 + tuple(later)
+        AfterSoi.run(lambda: [p.publish(data) for p, data in later])
 
     def _publish_ivc(self, c: int) -> None:
         i = self.inputs.cylinders[c - 1]
         pub = self.pub_cyl[c]
-        for topic, value in ((topics.P_IVC, i.p_ivc), (topics.T_IVC, i.t_ivc),
-                             (topics.X_R, i.x_r)):
-            pub[topic].publish(float_bytes(value))
+        pub[topics.P_IVC].publish(float_bytes(i.p_ivc))
+        pub[topics.T_IVC].publish(float_bytes(i.t_ivc))
         self.book.ivc_published(c, time.perf_counter())
         self._awaited = c
         if CycleGc.owner is self:  # this process's work that no SOI needs waits (AfterSoi)
             AfterSoi.in_flight = True
+        # the residual gas fraction (simulation only, no controller reads it): after the booking
+        x_r = float_bytes(i.x_r)
+        AfterSoi.run(lambda: pub[topics.X_R].publish(x_r))
 
     def _on_soi(self, c: int, value: float) -> None:
         """Book cylinder ``c``'s command (:class:`SoiBook`: the k-th is for its k-th injection).
@@ -296,6 +311,17 @@ class PlantNode(Node):
             AfterSoi.flush()
         if self._due is not None and c == self._awaited:
             self._finish(*self._take_due())  # real time: the cycle closed at this firing
+        if self.mode != "lockstep" and self.n > 1 and c == self._awaited == self.engine.order[-1] \
+                and kind != LATE and c in self.book.open and self.book.has_command(c) \
+                and self.state == "need_soi":
+            # the last firing's command is in: nothing can change the SOI its injection uses
+            # (SoiBook), so its cycle runs now and the next one starts as soon as its demand is
+            # here, instead of both inside the first cylinder's SOI window at the next tick
+            self._finish(c, self._close(c, "SOI late"))
+            if self.state == "need_soi":
+                self.state = "ahead"
+                if self.engine.index in self.demand_ready:
+                    self._start_cycle(self.demand_ready.pop(self.engine.index), publish=False)
         if self.mode != "lockstep":
             CycleGc.between_cycles(self)
         if kind == REJECTED:
@@ -413,6 +439,16 @@ class PlantNode(Node):
             self._finish(*self._take_due())
         if self.state == "need_demand":  # the bench did not answer in time: hold its last demand
             self._start_cycle(self.engine.demand)
+        if self.state in ("ahead", "started_ahead"):  # the cycle's last firing closed it already
+            self.slot = 1 % self.n
+            self._retime()
+            if self.clock_cycle != self.engine.index:   # (sent one firing ahead, normally)
+                self._send_clock(self.engine.index, self.engine.time)
+            if self.state == "started_ahead":
+                self._publish_start()
+            else:   # its demand is not here yet: as if the clock had just gone out
+                self.state, self.since = "need_demand", time.monotonic()
+            return
         if self.state != "need_soi":
             return
         prev = self.engine.order[self.slot - 1]
@@ -437,13 +473,17 @@ class PlantNode(Node):
             self._finish(prev, soi, hold=self.n > 1 and not last)
         if self.state == "finished":
             return
-        period = self._firing_period()
-        if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
-            self.timer.timer_period_ns = int(period * 1e9)
+        self._retime()
         self._publish_clock()
         if self._held is not None:
             held, self._held = self._held, None
             AfterSoi.run(lambda: self._report(*held))
+
+    def _retime(self) -> None:
+        """Real time, at a cycle's first firing: the timer's period for this cycle's speed."""
+        period = self._firing_period()
+        if abs(self.timer.timer_period_ns - period * 1e9) > 1e3:
+            self.timer.timer_period_ns = int(period * 1e9)
 
     def _delay_stats(self) -> dict:
         if not self.book.delays:
