@@ -1283,7 +1283,8 @@ def _plant_reason(r: dict) -> str:
         plant_us, alone = b["plant_us"], b["kernel_alone_us"]
         text = (f"the plant costs {plant_us:.0f} us per crank-resolved cycle, "
                 f"{b['plant_over_kernel']:.2f}x the kernel alone ({alone:.0f} us through "
-                f"closed_cycle, interleaved blocks): the march {b['march_us']:.0f} us "
+                f"closed_cycle: the same march plus its Python wrapper and result arrays, "
+                f"interleaved blocks): the march {b['march_us']:.0f} us "
                 f"(without closed_cycle's Python wrapper), the pressure "
                 f"sensor's random draws {b['sensor_draws_us']:.0f} us (one standard normal per "
                 f"encoder sample, numpy's PCG64 and ziggurat compiled), the compiled work after "
@@ -1305,13 +1306,24 @@ def _plant_reason(r: dict) -> str:
         text += (f"; the kernel's {ops['exp'] + ops['log']} exp/log, {ops['sqrt']} sqrt and "
                  f"{ops['div']} divisions cost {lim['limit_us']:.0f} us at this machine's "
                  f"measured throughput (a floor of {lim['limit_cycles_per_s']:.0f} cycles/s for "
-                 f"the kernel); it takes {alone / lim['limit_us']:.1f}x that: the other "
-                 f"~{ops['flop'] // 1000}k flops and the step-to-step dependency chain of a "
-                 f"sequential march (each step needs the temperature of the one before)")
+                 f"the kernel: it counts the march's operations only); ")
+        march = b.get("march_us")
+        if march is not None:
+            text += f"the march takes {march / lim['limit_us']:.1f}x that"
+        else:
+            text += f"the kernel alone takes {alone / lim['limit_us']:.1f}x that"
+        text += (f": the other ~{ops['flop'] // 1000}k flops and the step-to-step dependency "
+                 f"chain of a sequential march (each step needs the temperature of the one "
+                 f"before)")
         if lim["limit_us"] / plant_us < TARGETS["plant_of_floor"]:
             text += (f"; {TARGETS['plant_of_floor']:g} of the floor needs the whole cycle in "
-                     f"{lim['limit_us'] / TARGETS['plant_of_floor']:.0f} us, the kernel alone "
-                     f"takes {alone:.0f} us")
+                     f"{lim['limit_us'] / TARGETS['plant_of_floor']:.0f} us")
+            if march is not None:
+                text += (f": the march alone takes {march:.0f} us and the work the floor does "
+                         f"not count (the sensor's draws, the compiled work after the march and "
+                         f"at IVC, the Python) {plant_us - march:.0f} us")
+            else:
+                text += f", the kernel alone takes {alone:.0f} us"
     if r["plant_single"] < TARGETS["plant_single"]:
         text += (f"; the target of {TARGETS['plant_single']:.0f} cycles/s needs "
                  f"{1e6 / TARGETS['plant_single']:.0f} us per cycle in all")

@@ -971,22 +971,51 @@ def _finish_cycle(grid, par, plan, angles, z, st, scratch, p, p_meas, res, offse
     slope_p = scratch[4]  # (p[i+1] - p[i]) / (theta[i+1] - theta[i]): numpy.interp's slope too
     for i in range(n - 1):
         slope_p[i] = (p[i + 1] - p[i]) / (theta[i + 1] - theta[i])
-    # the maxima by selects (no branch per point); a NaN anywhere: the loop below, which gives
-    # the reference's NaN (np.max propagates it)
-    p_max = p[0]
-    pv_max = t_ivc * p[0] * vol[0]
-    dp_max = slope_p[0]
-    nan = p_max != p_max or pv_max != pv_max or dp_max != dp_max
-    for i in range(1, n):
+    # the maxima by selects (no branch per point), four partial maxima of each (interleaved
+    # points: four short select chains instead of one long one), then combined: the maximum of
+    # a NaN-free set does not depend on the order it is taken in (ties are equal values); a
+    # NaN anywhere: the loop below, which gives the reference's NaN (np.max propagates it)
+    pa = pb = pc = pd = p[0]
+    wa = wb = wc = wd = t_ivc * p[0] * vol[0]
+    nan = (pa != pa) | (wa != wa)
+    for q in range((n - 1) // 4):
+        i = 4 * q + 1
+        v0, v1, v2, v3 = p[i], p[i + 1], p[i + 2], p[i + 3]
+        w0, w1 = t_ivc * v0 * vol[i], t_ivc * v1 * vol[i + 1]
+        w2, w3 = t_ivc * v2 * vol[i + 2], t_ivc * v3 * vol[i + 3]
+        pa = v0 if v0 > pa else pa
+        pb = v1 if v1 > pb else pb
+        pc = v2 if v2 > pc else pc
+        pd = v3 if v3 > pd else pd
+        wa = w0 if w0 > wa else wa
+        wb = w1 if w1 > wb else wb
+        wc = w2 if w2 > wc else wc
+        wd = w3 if w3 > wd else wd
+        nan |= ((v0 != v0) | (v1 != v1) | (v2 != v2) | (v3 != v3)
+                | (w0 != w0) | (w1 != w1) | (w2 != w2) | (w3 != w3))
+    for i in range(4 * ((n - 1) // 4) + 1, n):
         v = p[i]
         w = t_ivc * v * vol[i]
-        p_max = v if v > p_max else p_max
-        pv_max = w if w > pv_max else pv_max
+        pa = v if v > pa else pa
+        wa = w if w > wa else wa
         nan |= (v != v) | (w != w)
-        if i < n - 1:
-            d = slope_p[i]
-            dp_max = d if d > dp_max else dp_max
-            nan |= d != d
+    da = db = dc = dd = slope_p[0]
+    nan |= da != da
+    for q in range((n - 2) // 4):
+        i = 4 * q + 1
+        d0, d1, d2, d3 = slope_p[i], slope_p[i + 1], slope_p[i + 2], slope_p[i + 3]
+        da = d0 if d0 > da else da
+        db = d1 if d1 > db else db
+        dc = d2 if d2 > dc else dc
+        dd = d3 if d3 > dd else dd
+        nan |= (d0 != d0) | (d1 != d1) | (d2 != d2) | (d3 != d3)
+    for i in range(4 * ((n - 2) // 4) + 1, n - 1):
+        d = slope_p[i]
+        da = d if d > da else da
+        nan |= d != d
+    p_max = max(max(pa, pb), max(pc, pd))
+    pv_max = max(max(wa, wb), max(wc, wd))
+    dp_max = max(max(da, db), max(dc, dd))
     if nan:
         p_max, pv_max, dp_max = p[0], t_ivc * p[0] * vol[0], slope_p[0]
         for i in range(1, n):
