@@ -480,9 +480,10 @@ class _Cylinder:
         a_egr = airpath.egr
         x_o2_egr = airpath.x_o2_egr if a_egr <= 1e-9 else (
             airpath.x_o2_intake - (1.0 - a_egr) * X_O2_AIR) / a_egr
-        args = (f.buf, f.k, f.j, p_im, t_im, speed, phi_di, phi_ng, float(egr), float(x_o2_egr),
-                float(self.residual_mass), float(self.residual_t), float(self.residual_o2),
-                float(self.r_gas), bool(fired), *f.eff)
+        # the state's values are floats (the compiled calls' results; the entry point converts
+        # a Python int as numba's dispatcher would)
+        args = (f.buf, f.k, f.j, p_im, t_im, speed, phi_di, phi_ng, egr, x_o2_egr,
+                self.residual_mass, self.residual_t, self.residual_o2, self.r_gas, fired, *f.eff)
         if f.compose is None:
             f.compose = kernel.compiled_entry(kernel._compose_plant, args)
         t_ivc, self.r_gas, x_r = f.compose(*args)
@@ -603,6 +604,10 @@ class MultiCylinderEngine:
         self.sensors = {"o2_ambient": sensor("o2_ambient", X_O2_AIR),
                         "o2_intake": sensor("o2_intake", self.airpath.x_o2_intake),
                         "o2_exhaust": sensor("o2_exhaust", self._x_o2_exhaust)}
+        # every sensor perfect and without faults (FaultySensor._plain): a reading is the true
+        # value + 0.0 (what read_at returns; such a sensor keeps no state a reading depends on)
+        self._perfect_sensors = all(s._plain for s in self.sensors.values()) and all(
+            s._plain for cyl in self.cylinders.values() for s in cyl.sensors.values())
         for c, cyl in self.cylinders.items():  # own streams: the other draws do not change
             stream = c if cylinders > 1 else 0
             cyl.pressure_sensor = PressureSensor(self.config.cylinder_pressure, self.theta,
@@ -674,14 +679,20 @@ class MultiCylinderEngine:
             else:
                 comp, t_ivc, egr = cyl.compose(d, fired, airpath)
                 x_r = float(comp.x_r[0])
-            s = cyl.sensors
             cyl.pending = (comp, t_ivc)
+            if self._perfect_sensors:  # FaultySensor.read_at of a perfect sensor: x + 0.0
+                read.append((cyl.number, d.p_im + 0.0, t_ivc + 0.0, egr, x_r))
+                continue
+            s = cyl.sensors
             read.append((cyl.number, s["p_ivc"].read_at(d.p_im, dt, t),
                          s["t_ivc"].read_at(t_ivc, dt, t), egr, x_r))
-        s = self.sensors
-        wide = (s["o2_ambient"].read_at(X_O2_AIR, dt, t),
-                s["o2_intake"].read_at(airpath.x_o2_intake, dt, t),
-                s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, t))
+        if self._perfect_sensors:
+            wide = (X_O2_AIR + 0.0, airpath.x_o2_intake + 0.0, self._x_o2_exhaust + 0.0)
+        else:
+            s = self.sensors
+            wide = (s["o2_ambient"].read_at(X_O2_AIR, dt, t),
+                    s["o2_intake"].read_at(airpath.x_o2_intake, dt, t),
+                    s["o2_exhaust"].read_at(self._x_o2_exhaust, dt, t))
         phi_di, phi_ng = (d.phi_di, d.phi_ng) if fired else (0.0, 0.0)
         cylinders = [None] * self.n
         for number, p_ivc, t_ivc, egr, x_r in read:
@@ -761,10 +772,12 @@ class MultiCylinderEngine:
             if not st.shape[0]:  # not numpy's PCG64 stream: numpy draws, the kernel reads z
                 f.z[:] = sensor.draw()
         p, p_meas = np.empty(f.k), np.empty(f.j)
-        speed, p_im = self.demand.speed, self.demand.p_im
-        args = (f.buf, sensor.plan, st, p, p_meas, float(applied + cyl.deviation.injector_timing),
-                float(scale_ign), float(scale_burn), kernel.CORRECTIONS, float(sensor.offset),
-                float(speed), float(p_im), t_ivc)
+        speed, p_im = f.fuelling[2], self.demand.p_im  # the demand's speed as a float
+        # floats but for the demand's p_im (a Demand may hold ints): the entry point takes the
+        # types of the first call
+        args = (f.buf, sensor.plan, st, p, p_meas, applied + cyl.deviation.injector_timing,
+                scale_ign, scale_burn, kernel.CORRECTIONS, sensor.offset, speed, float(p_im),
+                t_ivc)
         if f.cycle is None:
             f.cycle = kernel.compiled_entry(kernel._plant_finish, args)
         soc, ca50, imep, p_max, dp_max, ring, m_r, t_r, offset, x_o2 = f.cycle(*args)
@@ -773,6 +786,7 @@ class MultiCylinderEngine:
         # p_ivc_true, t_ivc_true, x_o2_exhaust, pressure_measured, p_max, dp_max,
         # ringing_intensity
         out = CycleOutputs(self.index, self.time, applied, clamped, lost, soc, ca50,
+                           ca50 + 0.0 if self._perfect_sensors else
                            cyl.sensors["ca50"].read_at(ca50, dt, self.time), imep, p, p_im,
                            t_ivc, x_o2, p_meas, p_max, dp_max, ring)
         cyl.residual_mass, cyl.residual_t, sensor.offset = m_r, t_r, offset
