@@ -338,14 +338,16 @@ def test_a_speed_step_onto_unlearned_map_cells_keeps_the_offset_learned_at_the_o
 
 
 @pytest.mark.parametrize("name,seed", [("egr_step_speed_step", 1), ("egr_step_down", 0),
-                                       ("egr_step_speed_step", 0), ("egr_step_speed_step", 3)])
+                                       ("egr_step_speed_step", 0), ("egr_step_speed_step", 3),
+                                       ("egr_step_speed_step", 8)])
 def test_a_large_egr_step_down_with_default_sensors_settles_in_five_cycles_on_these_seeds(name,
                                                                                          seed):
     """Issue 19's "large EGR step down followed by a speed step" with the default sensors: the
     EGR step is settled within 5 cycles and within +-0.1 CAD on these seeds (before the lag
     model after the episode and the capped gain in its cycles: never, and 7 cycles; seeds 0 and
     3 of egr_step_speed_step: 6 cycles with the lag inverted from the last reading alone,
-    1.69 noise SDs in the EGR estimate, before the lag filter, ``lag_kalman``)."""
+    1.69 noise SDs in the EGR estimate, before the lag filter, ``lag_kalman``; seed 8: 6 cycles
+    with the compensated cycles' P_dd capped at 0.3, the offset at the new EGR still short)."""
     cond = _settling(name, seed)
     sse = cond["steady_state_error"]
     assert cond["settling_cycles"] is not None and cond["settling_cycles"] <= 5, cond

@@ -100,7 +100,7 @@ of the sensor lag and the manifold's settling (:func:`lag_kalman`) averages the 
 a step into its level. A measurement from a cycle whose estimate still moved
 beyond its noise band (its CA50 error carries the compensation's amplified noise) is taken
 with P_dd at most :attr:`CombinedController.MOTION_VARIANCE` and the extra noise
-:attr:`CombinedController.MOTION_NOISE` (a gain of about 0.46 instead of 1), and neither it
+:attr:`CombinedController.MOTION_NOISE` (a gain of about 0.74 instead of 1), and neither it
 nor the first measurement after such cycles learns a drift rate (:meth:`ModelErrorFilter.hold`
 first: one error, taken with a large gain after the motion, says nothing about a rate).
 ``lag_compensation`` = False: as without.
@@ -795,19 +795,22 @@ class CombinedController:
     :meth:`command` with this cycle's reference and measured operating point.
     """
 
-    MOTION_VARIANCE = 0.3
+    MOTION_VARIANCE = 1.0
     """P_dd (CAD^2) at most, and ``MOTION_NOISE`` (CAD^2) the extra measurement noise, of a
     measurement from a cycle whose EGR estimate was lag-compensated in a move beyond its noise
-    band (:class:`InputConditioner`). Its CA50 error carries the compensation's noise (1.69
-    sigma_E, 0.016 of EGR at EGR 0.1, 0.12-0.17 CAD through Eqn 71, when these were chosen, with
-    the lag inverted from the last reading; less with the lag filter, :func:`lag_kalman`) and
-    the lag model's mismatch; with the motion's P_dd of several hundred CAD^2 the gain would be
-    about 1 and the offset would jump by that noise (+-0.2 CAD from cycle to cycle); without
-    any update the offset of the old operating point stays in charge for the whole move. With
-    P_dd <= 0.3 (a model-error change of 0.55 CAD SD over the move) and r + 0.1 the gain is
-    about 0.46, and no drift rate is learned from such a cycle (``hold`` first). Chosen on
+    band (:class:`InputConditioner`). Its CA50 error carries the compensation's noise and the
+    lag model's mismatch; with the motion's P_dd of several hundred CAD^2 the gain would be
+    about 1 and the offset would jump by that noise; without any update the offset of the old
+    operating point stays in charge for the whole move. With P_dd <= 1 (a model-error change of
+    1 CAD SD over the move) and r + 0.1 the gain is about 0.74, and no drift rate is learned
+    from such a cycle (``hold`` first). With the lag inverted from the last reading (1.69 noise
+    SDs of EGR, 0.12-0.17 CAD through Eqn 71) the cap was 0.3 (gain 0.46), chosen on
     ``egr_step_speed_step`` and ``egr_step_down`` with the default sensors, seeds 0-11, among
-    caps of 0.05-1 CAD^2 and extra noises of 0.04-0.1 CAD^2 (docs/controllers.md)."""
+    caps of 0.05-1 CAD^2 and extra noises of 0.04-0.1 CAD^2. With the lag filter
+    (:func:`lag_kalman`, about 0.6 SDs by the 5th reading) caps of 0.3, 1 and 3 with extra
+    noises of 0.02-0.1 met the EGR step on 21, 23 and 23 of those 24 runs (the extra noise
+    changed nothing); 1 was kept, and met it on 22 of 24 runs of seeds 12-23, which were not
+    used to choose it (21 with 0.3; docs/controllers.md)."""
 
     MOTION_NOISE = 0.1
 
