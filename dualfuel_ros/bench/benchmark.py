@@ -1183,7 +1183,8 @@ def _p99_cause(rt: dict) -> str:
         return ""
     if p50 > target:
         return (f" (the median delay, {p50:.2f} ms, is itself above it: the IVC -> SOI path's own "
-                f"work, plant -> EGR estimator -> controller -> plant, is too slow here)")
+                f"work, plant -> (EGR estimator, this_cycle only) -> controller -> plant, is "
+                f"too slow here)")
     return (f" (the median delay, {p50:.2f} ms, is within it; the 1 % tail waited "
             f"{p99 - p50:.2f} ms more for other work: other processes on the machine or "
             f"callbacks queued before the path's)")
@@ -1397,9 +1398,13 @@ def reasons(r: dict) -> list[str]:
                    f"{'met' if met else 'missed'}: {why}")
     rt = r["realtime_1500"]
     if "soi_delay_p99_ms" in rt:
-        out.append(f"real time: the SOI answers the IVC publication through plant -> EGR "
-                   f"estimator -> feedforward controller -> plant, three message hops of Python "
-                   f"callbacks; p99 {rt['soi_delay_p99_ms']:.3f} ms is "
+        path = ("plant -> feedforward controller -> plant, two message hops of Python "
+                "callbacks (egr_estimate previous_cycle: the EGR estimate of the cycle before, "
+                "off the path)" if r.get("realtime_egr_estimate") == "previous_cycle" else
+                "plant -> EGR estimator -> feedforward controller -> plant, three message hops "
+                "of Python callbacks")
+        out.append(f"real time: the SOI answers the IVC publication through {path}; p99 "
+                   f"{rt['soi_delay_p99_ms']:.3f} ms is "
                    f"{rt['soi_delay_p99_ms'] / CYCLE_MS_1500 * 100:.1f} % of the 80-ms cycle and "
                    f"{rt['soi_delay_p99_ms'] / FIRING_INTERVAL_MS * 100:.1f} % of the "
                    f"13.3-ms firing interval")
