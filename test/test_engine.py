@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 
 from dualfuel_ros.engine import gas_exchange as gx
 from dualfuel_ros.engine.airpath import EgrPath
@@ -70,6 +69,7 @@ def test_first_law_solver_against_direct_ode_integration():
         cv = r / (gamma_of_temperature(temp) - 1.0)
         return [(-pres * TABLE1.dvolume_dtheta(th) - dq_wall) / (m * cv)]
 
+    from scipy.integrate import solve_ivp  # here: scipy.integrate costs every worker ~1 s CPU
     sol = solve_ivp(rhs, (theta[0], theta[-1]), [380.0], t_eval=theta, rtol=1e-8, atol=1e-6)
     assert np.max(np.abs(sol.y[0] - t_grid[0])) < 1.0  # K, whole cycle
 
