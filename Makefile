@@ -11,6 +11,7 @@ TIERS ?= not slow
 JOBS ?= 2
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
+KERNELS := $(VENV)/.kernels
 
 EXAMPLES := examples/pi_controller
 
@@ -18,17 +19,22 @@ EXAMPLES := examples/pi_controller
 
 all: report
 
-setup: $(STAMP)
+setup: $(KERNELS)
 
 $(STAMP): requirements.txt setup.py package.xml dualfuel_ros/control/builtin.py
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation --use-pep517 -e .
-	$(BIN)/python -c "from dualfuel_ros.control.combustion_analysis import warm_kernels; warm_kernels()"
-	$(BIN)/python -c "from dualfuel_ros.engine import kernel; kernel.kernel_info()"  # plant kernel
 	touch $(STAMP)
 
-report: $(STAMP)
+# numba's compiled kernels (cached on disk beside their sources): compiled here, once, after the
+# install and after any change of a kernel's source, not in every process of the next run at once
+$(KERNELS): $(STAMP) dualfuel_ros/engine/kernel.py dualfuel_ros/control/analysis_kernel.py
+	$(BIN)/python -c "from dualfuel_ros.control.combustion_analysis import warm_kernels; warm_kernels()"
+	$(BIN)/python -c "from dualfuel_ros.engine import kernel; kernel.kernel_info()"  # plant kernel
+	touch $(KERNELS)
+
+report: $(KERNELS)
 	$(BIN)/dualfuel report --out $(OUT)
 
 # The tests of TIERS in two passes: all but the serial ones (pytest.ini) on JOBS pytest-xdist
@@ -41,12 +47,12 @@ report: $(STAMP)
 ONLY = $(if $(strip $(TIERS)),($(TIERS)) and )
 SERIAL_FILES = $(shell grep -l "mark\.serial" test/test_*.py)
 PYTEST = env -u PYTHONDONTWRITEBYTECODE $(BIN)/python -m pytest
-test: $(STAMP)
+test: $(KERNELS)
 	$(PYTEST) -q -n $(JOBS) --dist loadgroup --no-loadscope-reorder \
 		-m "$(ONLY)not serial" test || [ $$? -eq 5 ]
 	$(if $(SERIAL_FILES),$(PYTEST) -q -m "$(ONLY)serial" $(SERIAL_FILES) || [ $$? -eq 5 ])
 
-test-examples: $(STAMP)
+test-examples: $(KERNELS)
 	for ex in $(EXAMPLES); do \
 		$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps \
 			--no-build-isolation ./$$ex && $(BIN)/python -m pytest -q $$ex/tests || exit 1; \
