@@ -134,6 +134,31 @@ def test_work_waits_while_a_soi_is_in_flight_and_runs_in_order_after_its_booking
         AfterSoi.reset()
 
 
+def test_a_heartbeat_held_for_a_whole_period_goes_out_at_the_next_beat():
+    """A SOI in flight holds the 1-s heartbeat (AfterSoi); one in flight for a whole period (a
+    lockstep controller process still starting) must not silence its node for the monitor."""
+    from dualfuel_ros.nodes.common import Health
+    sent = []
+    health = Health.__new__(Health)              # the timer's logic alone, no node
+    health._held = False
+    health.publish = lambda: sent.append(len(sent))
+    try:
+        health._beat()                           # nothing in flight: at once
+        assert sent == [0]
+        AfterSoi.in_flight = True
+        health._beat()                           # held until the booking
+        assert sent == [0]
+        health._beat()                           # a period later, still in flight: now
+        assert sent == [0, 1]
+        AfterSoi.flush()                         # the booking sends the held one too
+        assert sent == [0, 1, 2] and not health._held
+        health._beat()                           # a new period's beat is held again
+        assert sent == [0, 1, 2]
+    finally:
+        AfterSoi.reset()
+    assert sent == [0, 1, 2, 3]
+
+
 @pytest.mark.parametrize("level", [b"\x00", b"\x01", b"\x02", b"\x03"])
 @pytest.mark.parametrize("texts, values", [
     (("", "", ""), []),

@@ -528,11 +528,25 @@ class Health:
         self.level, self.message = "ok", "starting"
         self.values: dict[str, str] = {}
         self._name = node.get_fully_qualified_name()
+        self._held = False   # a heartbeat waits for the booking of a SOI in flight
         self.timer = node.create_timer(DIAGNOSTICS_PERIOD, self._beat, clock=steady_clock())
 
     def _beat(self) -> None:
-        """Publish the heartbeat now, or after the booking of a SOI in flight (AfterSoi)."""
-        AfterSoi.run(self.publish)
+        """Publish the heartbeat now, or after the booking of a SOI in flight (AfterSoi).
+
+        A heartbeat still held from the last period goes out now: a SOI in flight for a whole
+        period is no real-time window to keep clear (in lockstep, a controller process still
+        starting), and a held heartbeat would make its node look hung to the graph's monitor.
+        """
+        if self._held:
+            self.publish()
+            return
+        self._held = True
+        AfterSoi.run(self._publish_held)
+
+    def _publish_held(self) -> None:
+        self._held = False
+        self.publish()
 
     def set(self, level: str, message: str, **values) -> None:
         """Set the health and add key values; publish at once when level or message changed.
