@@ -224,7 +224,11 @@ def test_environment_selects_the_reference_with_one_warning():
 def test_cache_directory_falls_back_when_the_package_is_read_only(monkeypatch, tmp_path):
     package = os.path.dirname(kernel.__file__)
     real_access = os.access
-    monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
+    # set (to "", which counts as unset) through monkeypatch, so that what the fallback sets is
+    # undone after the test: a NUMBA_CACHE_DIR left in this worker's environment sent every node
+    # process it started later to an empty cache (a full compile at start-up: "plant stopped
+    # responding" in test_loop's --processes run on a fresh clone)
+    monkeypatch.setenv("NUMBA_CACHE_DIR", "")
     monkeypatch.setattr(os, "access",
                         lambda path, mode: False if str(path).startswith(package)
                         else real_access(path, mode))
