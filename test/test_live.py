@@ -389,6 +389,19 @@ def test_forwarded_after_the_soi_command(monkeypatch):
         asyncio.run(client_session())
 
 
+def _spin_and_read_feed(executor, bridge, r, stop_event) -> list:
+    """Start the executor's spin and the bridge's feed reader (pipe end ``r``) as threads."""
+    def spin():
+        while not stop_event.is_set():
+            executor.spin_once(timeout_sec=0.02)
+
+    threads = [threading.Thread(target=spin, daemon=True),
+               threading.Thread(target=bridge.read_feed, args=(r,), daemon=True)]
+    for t in threads:
+        t.start()
+    return threads
+
+
 def test_fed_by_the_recorder_without_a_reader_of_its_own(tmp_path, monkeypatch):
     """``run --live``'s bridge (source stdin) is fed by the run's recorder after each SOI command:
     with a client subscribed the graph's writers still have the recorder as their only reader,
@@ -419,14 +432,7 @@ def test_fed_by_the_recorder_without_a_reader_of_its_own(tmp_path, monkeypatch):
         for node in (ecu, recorder, bridge):
             executor.add_node(node)
 
-        def spin():
-            while not stop_event.is_set():
-                executor.spin_once(timeout_sec=0.02)
-
-        threads = [threading.Thread(target=spin, daemon=True),
-                   threading.Thread(target=bridge.read_feed, args=(r,), daemon=True)]
-        for t in threads:
-            t.start()
+        threads = _spin_and_read_feed(executor, bridge, r, stop_event)
         assert wait_for(lambda: {"/engine/ca50", "/engine/soi_cmd"} <= set(recorder.subs))
         assert wait_for(lambda: pub.get_subscription_count() == 1)
         soi.publish(Float64(data=0.0))  # the first batch (the announcements) goes out
@@ -499,14 +505,7 @@ def test_the_feed_is_sent_only_in_the_send_window_after_an_soi(tmp_path):
         executor = EventsExecutor(context=ctx)
         executor.add_node(bridge)
 
-        def spin():
-            while not stop_event.is_set():
-                executor.spin_once(timeout_sec=0.02)
-
-        threads = [threading.Thread(target=spin, daemon=True),
-                   threading.Thread(target=bridge.read_feed, args=(r,), daemon=True)]
-        for t in threads:
-            t.start()
+        threads = _spin_and_read_feed(executor, bridge, r, stop_event)
         os.write(w, feed.record(feed.ANNOUNCE, "/engine/ca50", b"std_msgs/msg/Float64")
                  + feed.record(feed.ANNOUNCE, "/engine/soi_cmd", b"std_msgs/msg/Float64"))
 
