@@ -803,14 +803,8 @@ class CombinedController:
     about 1 and the offset would jump by that noise; without any update the offset of the old
     operating point stays in charge for the whole move. With P_dd <= 1 (a model-error change of
     1 CAD SD over the move) and r + 0.1 the gain is about 0.74, and no drift rate is learned
-    from such a cycle (``hold`` first). With the lag inverted from the last reading (1.69 noise
-    SDs of EGR, 0.12-0.17 CAD through Eqn 71) the cap was 0.3 (gain 0.46), chosen on
-    ``egr_step_speed_step`` and ``egr_step_down`` with the default sensors, seeds 0-11, among
-    caps of 0.05-1 CAD^2 and extra noises of 0.04-0.1 CAD^2. With the lag filter
-    (:func:`lag_kalman`, about 0.6 SDs by the 5th reading) caps of 0.3, 1 and 3 with extra
-    noises of 0.02-0.1 met the EGR step on 21, 23 and 23 of those 24 runs (the extra noise
-    changed nothing); 1 was kept, and met it on 22 of 24 runs of seeds 12-23, which were not
-    used to choose it (21 with 0.3; docs/controllers.md)."""
+    from such a cycle (``hold`` first). How 1 was chosen, on EGR-step seeds 0-11, and checked on
+    seeds 12-23: docs/controllers.md."""
 
     MOTION_NOISE = 0.1
 
