@@ -102,6 +102,12 @@ class SoiActuator:
         """
         if not math.isfinite(soi):
             raise ValueError(f"requested soi={soi!r} is not finite")
-        sat = self.saturate(soi)
-        cmd = self.saturate(self.quantise(sat))
-        return cmd, sat != soi
+        if type(self) is not SoiActuator:   # a subclass's own saturate/quantise
+            sat = self.saturate(soi)
+            cmd = self.saturate(self.quantise(sat))
+            return cmd, sat != soi
+        # saturate, quantise, saturate inline (every controller's every cycle): the same steps
+        lo, hi, res = self.soi_min, self.soi_max, self.resolution
+        sat = min(max(soi, lo), hi)
+        cmd = sat if res == 0.0 else round(round(sat / res) * res, 10)
+        return min(max(cmd, lo), hi), sat != soi

@@ -65,6 +65,27 @@ def adaptive_states(n, phi_ng, phi_di, coeffs: ModelCoefficients):
     return n * (phi_ng ** c.c3 + phi_di ** c.c4), phi_ng ** c.c9 + phi_di ** c.c10
 
 
+_SCALARS = (float, int, np.float64)
+
+
+def _scalar_states(n, phi_ng, phi_di, coeffs: ModelCoefficients):
+    """:func:`adaptive_states` of plain numbers inside their ranges, or None (then that one).
+
+    The same numpy operations on the same types (np.float64 inputs, as its range checks return
+    them), so the same bits, without its three range checks: the controller runs it every cycle.
+    Anything else (an array, NaN, a value out of range) gives None, and :func:`adaptive_states`
+    raises its error.
+    """
+    if not (type(n) in _SCALARS and type(phi_ng) in _SCALARS and type(phi_di) in _SCALARS):
+        return None
+    n, phi_ng, phi_di = float(n), float(phi_ng), float(phi_di)
+    if not (0.0 < phi_ng <= 2.0 and 0.0 < phi_di <= 2.0 and 300.0 <= n <= 4000.0):
+        return None
+    f64, c = np.float64, coeffs
+    phi_ng, phi_di = f64(phi_ng), f64(phi_di)
+    return f64(n) * (phi_ng ** c.c3 + phi_di ** c.c4), phi_ng ** c.c9 + phi_di ** c.c10
+
+
 def model_alpha(egr, p_soi, t_soi, coeffs: ModelCoefficients):
     """Model parameter alpha = (c1 EGR + c2) exp(c5 P_SOI^c6 / T_SOI), Eqn 24.
 
@@ -352,7 +373,9 @@ class AdaptiveController:
             If an input is not finite or outside its range.
         """
         y_d = float(check_range("y_d", y_d, -60.0, 90.0, unit="CAD aTDC"))
-        x1, x2 = (float(v) for v in adaptive_states(n, phi_ng, phi_di, self.coeffs))
+        states = _scalar_states(n, phi_ng, phi_di, self.coeffs) or \
+            adaptive_states(n, phi_ng, phi_di, self.coeffs)
+        x1, x2 = float(states[0]), float(states[1])
         u, saturated = self.actuator.apply(control_law(y_d, self.alpha_bar, self.beta_bar, x1, x2))
         self._pending = (y_d, x1, x2, u, saturated)
         return u, saturated
@@ -387,7 +410,9 @@ class AdaptiveController:
         n, phi_ng, phi_di : float
             Operating point for the states (Eqns 26-27).
         """
-        x1, x2 = (float(v) for v in adaptive_states(n, phi_ng, phi_di, self.coeffs))
+        states = _scalar_states(n, phi_ng, phi_di, self.coeffs) or \
+            adaptive_states(n, phi_ng, phi_di, self.coeffs)
+        x1, x2 = float(states[0]), float(states[1])
         self.alpha_bar = (y_d - u - self.beta_bar * x2) / x1
         self._pending = None
 

@@ -87,8 +87,12 @@ class Trace:
 
     def value(self, step) -> float:
         """Return the trace's value for ``step`` after its cycle."""
-        getter = operator.attrgetter(self.get) if isinstance(self.get, str) else self.get
-        return float(getter(step))
+        return float(self.getter(step))
+
+    @functools.cached_property
+    def getter(self) -> Callable[[Any], Any]:
+        """``get`` as a function of the step (an attribute path's getter, built once)."""
+        return operator.attrgetter(self.get) if isinstance(self.get, str) else self.get
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from dualfuel_ros.control.adaptive import AdaptiveController, model_parameters
 from dualfuel_ros.control.combined import CombinedController, FilterSettings
 from dualfuel_ros.control.egr_estimator import EgrEstimator
 from dualfuel_ros.control.feedforward import FeedforwardController
-from dualfuel_ros.control.input_guard import InputGuard
+from dualfuel_ros.control.input_guard import PLAUSIBLE, InputGuard
 from dualfuel_ros.control.limit_supervisor import LimitSupervisor
 from dualfuel_ros.control.supervisor import FeedbackSupervisor
 from dualfuel_ros.engine.geometry import TABLE1, EngineGeometry
@@ -134,14 +134,25 @@ class ControllerStep:
         if named["phi_ng"] <= 0.0 and named["phi_di"] <= 0.0 and math.isfinite(named["phi_di"]):
             return {}, [], (self.soi, "ok", f"cycle {k}: motored, holding SOI")
         x, problems = {}, []
+        guard = self.guard
+        # a plain float inside its PLAUSIBLE range: what InputGuard.check does with it (keep it
+        # as the last good value, accept it as it is), inline; anything else goes to check()
+        last = guard.last if type(guard) is InputGuard else None
+        nan = False
         for name, value in named.items():
             if value is None:
                 continue
-            res = self.guard.check(name, value)
-            x[name] = res.value
+            if last is not None and type(value) is float:
+                bounds = PLAUSIBLE.get(name)
+                if bounds is not None and bounds[0] <= value <= bounds[1]:
+                    last[name] = x[name] = value
+                    continue
+            res = guard.check(name, value)
+            x[name] = v = res.value
+            nan = nan or v != v
             if res.reason:  # rejected (the last good value held) or clipped to its bound
                 problems.append(res.reason)
-        if x.get("phi_di", 0.0) <= 0.0 or any(math.isnan(v) for v in x.values()):
+        if x.get("phi_di", 0.0) <= 0.0 or nan:
             why = "; ".join(problems)
             return x, problems, (self.soi, "error",
                                  f"cycle {k}: no valid input yet ({why}): holding SOI")

@@ -60,6 +60,11 @@ With ``ca50_source: analyzer`` the limit quantities (:data:`LIMIT_SIGNALS`) come
 analyzer's result instead, as the graph's controllers then read ``engine/combustion/*``
 (``limit_source: analyzer``, ros.graph)."""
 
+RESULT_TRACES = (("ca50", "ca50"), ("ca50_measured", "ca50_measured"), ("soi_applied", "soi"),
+                 ("soc", "soc"), ("imep", "imep"), ("p_max", "p_max"), ("dp_max", "dp_max"),
+                 ("ringing_intensity", "ringing_intensity"))
+"""Per-cylinder traces of a closed cycle: trace key -> field of CycleOutputs."""
+
 LIMIT_SIGNALS = ("p_max", "dp_max", "ringing_intensity")
 """The limit supervisor's inputs (engine.limits.LIMIT_NAMES)."""
 
@@ -259,6 +264,17 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
     last = {c: None for c in cylinders}
     analysed_limits = {c: None for c in cylinders}   # the analyzer's, with ca50_source analyzer
     warnings = 0
+    # each cylinder's per-cycle work and rows, looked up once (the steps' inputs are fixed once
+    # configured, as a node reads them once): (name, step, signals it reads, its output)
+    plans = {c: [(name, step, step.inputs()[0], outputs[name]) for name, step in steps[c]]
+             for c in cylinders}
+    output_rows = {c: [(per[c][d.output], d.output) for d in descriptors] for c in cylinders}
+    trace_rows = {c: [(per[c][d.trace_key(trace)], trace, dict(steps[c]).get(d.name))
+                      for d in descriptors for trace in d.traces] for c in cylinders}
+    limit_of = {c: dict(steps[c])[controller].limit_supervisor for c in cylinders}
+    ivc_rows = {c: [(per[c][key], key) for key in ("p_ivc", "t_ivc", "x_r")] for c in cylinders}
+    result_rows = {c: [(per[c][key], attr) for key, attr in RESULT_TRACES] for c in cylinders}
+    lagged = tuple(LAGGED.items())
     while True:
         k = engine.index
         t = as_clocked(engine.time)
@@ -284,28 +300,26 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
         for c in cylinders:
             i = w.cylinders[c - 1]
             sig = dict(signals, p_ivc=float(i.p_ivc), t_ivc=float(i.t_ivc))
-            for name, attr in LAGGED.items():
-                sig[name] = None if last[c] is None else float(getattr(last[c], attr))
+            before = last[c]
+            for name, attr in lagged:
+                sig[name] = None if before is None else float(getattr(before, attr))
             if analyzers:
                 sig.update(analysed_limits[c] or dict.fromkeys(LIMIT_SIGNALS))
-            for name, step in steps[c]:
-                needed, _ = step.inputs()
+            for name, step, needed, output in plans[c]:
                 soi, level, _ = step.step(k, {n: sig[n] for n in needed})
                 warnings += level != "ok"
-                sig[outputs[name]] = soi
+                sig[output] = soi
                 if name == controller:
                     soi_now[c] = soi
-            running = dict(steps[c])
             row = per[c]
             row["soi"].append(soi_now[c])
-            for d in descriptors:
-                row[d.output].append(float(sig.get(d.output, math.nan)))
-                for trace in d.traces:
-                    row[d.trace_key(trace)].append(trace.value(running[d.name])
-                                                   if d.name in running else math.nan)
-            for key in ("p_ivc", "t_ivc", "x_r"):
-                row[key].append(float(getattr(i, key)))
-            sup = running[controller].limit_supervisor
+            for values, output in output_rows[c]:
+                values.append(float(sig.get(output, math.nan)))
+            for values, trace, owner in trace_rows[c]:
+                values.append(trace.value(owner) if owner is not None else math.nan)
+            for values, key in ivc_rows[c]:
+                values.append(float(getattr(i, key)))
+            sup = limit_of[c]
             row["ca50_limit"].append(sup.limit if sup is not None else math.nan)
         for c in engine.order:
             soi, _ = commands.soi(c, soi_now[c])
@@ -326,11 +340,8 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
                 for name, value in a.estimates.items():
                     row[name].append(float(value))
             last[c] = out
-            for key, value in (("ca50", out.ca50), ("ca50_measured", out.ca50_measured),
-                               ("soi_applied", out.soi), ("soc", out.soc), ("imep", out.imep),
-                               ("p_max", out.p_max), ("dp_max", out.dp_max),
-                               ("ringing_intensity", out.ringing_intensity)):
-                row[key].append(float(value))
+            for values, attr in result_rows[c]:
+                values.append(float(getattr(out, attr)))
         if engine.time >= case.duration - 1e-9:
             break
     traces = {k: np.array(v) for k, v in wide.items()}
