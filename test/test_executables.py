@@ -156,6 +156,10 @@ def test_record_from_another_process_until_ctrl_c(tmp_path, graph_node, sig):
         spin = lambda: exe.spin_once(timeout_sec=0.05)  # noqa: E731
         assert wait_for(lambda: "subscribed to /engine/ca50" in log.read_text(), timeout=60, spin=spin), \
             log.read_text()
+        # the recorder's subscriptions are discovered separately from its log line: wait until
+        # this process sees the one on the plant's CA50 (the recorder is its only subscriber)
+        assert wait_for(lambda: node.count_subscribers(T.resolve(T.CA50)) >= 1, timeout=60,
+                        spin=spin), log.read_text()
         # the plant cycles once it has discovered the responder: wait for 15 cycles (1.5 s at 1200 rpm)
         first = responder.cycles
         assert wait_for(lambda: responder.cycles >= first + 15, timeout=60, spin=spin), log.read_text()

@@ -161,3 +161,40 @@ def test_the_report_judges_an_open_loop_law_on_its_mean(law):
     assert "offset_law" not in OUTCOME_CHECKS
     line, = _no_target("case1", 0, "offset_law", cond, None, None, None, [])
     assert line.startswith("- case1 condition 1 offset_law:") and "no target" in line
+
+
+class EgrReader:
+    """A step of the protocol alone (no ControllerStep): SOI from the EGR estimate it reads."""
+
+    def __init__(self, coeffs, soi_initial=-5.0, **_):
+        self.seen = float("nan")
+
+    def inputs(self):
+        return ("egr",), {}
+
+    def step(self, k, named):
+        self.seen = named["egr"]
+        return -5.0 - round(10.0 * self.seen) / 10.0, "ok", "reading"
+
+
+@pytest.mark.loop
+def test_a_protocol_step_reads_the_previous_estimate_with_previous_cycle():
+    """egr_estimate: previous_cycle for a plug-in step without ControllerStep: the run lags its
+    egr by one cycle (cycle 0: the estimator's initial 0.0), as for the built-ins; a case with
+    limits refuses it in one line (the limit supervisor is ControllerStep's)."""
+    law = Controller(name="egr_reader", step=EgrReader, description="test law",
+                     traces=(Trace("seen", "seen"),), feedback=False)
+    registry.register(law)
+    try:
+        case = load_case(config_path("cases", "case1.yaml"))
+        case = dataclasses.replace(case, duration=1.0, changes=(), controllers=("egr_reader",),
+                                   calibration="")
+        this = run_loop(case, "egr_reader").traces
+        prev = run_loop(dataclasses.replace(case, egr_estimate="previous_cycle"),
+                        "egr_reader").traces
+        with pytest.raises(ValueError, match="EgrReader is not a ControllerStep: it has no limit"):
+            run_loop(dataclasses.replace(case, limits={}), "egr_reader")
+    finally:
+        registry.unregister(law.name)
+    assert np.array_equal(this["egr_reader_seen"], this["egr_estimate"])
+    assert np.array_equal(prev["egr_reader_seen"], np.r_[0.0, prev["egr_estimate"][:-1]])

@@ -353,19 +353,44 @@ class CombinedStep(ControllerStep):
         return soi, "ok", "controlling"
 
 
+def supervise(step, limits: dict | None):
+    """Bound a controller's reference by the engine's limits (:meth:`ControllerStep.supervise`).
+
+    The limit supervisor is part of :class:`ControllerStep`; a step of the protocol alone cannot
+    have one (ValueError naming it, so a case with ``limits:`` refuses it in one line).
+    """
+    if not hasattr(step, "supervise"):
+        raise ValueError(f"{type(step).__name__} is not a ControllerStep: it has no limit "
+                         "supervisor, so it cannot run with the case key limits")
+    return step.supervise(limits)
+
+
 def use_previous_egr(step, egr_initial: float = 0.0):
     """Make a controller's step read the previous cycle's EGR estimate; return it.
 
-    :meth:`ControllerStep.use_previous_egr` (cycle 0: ``egr_initial``). A step that reads no
-    ``egr`` is returned as it is; a registered step that reads it without that method cannot
-    (ValueError).
+    A :class:`ControllerStep` does it through :meth:`ControllerStep.use_previous_egr`. A step of
+    the protocol alone (``inputs()`` and ``step(k, named)``, docs/controllers.md) that reads
+    ``egr`` gets the same on the instance: its ``inputs()`` then give ``egr`` a lag of 1 and its
+    ``step`` sees ``egr_initial`` in cycle 0 (where the lag gives None). A step that reads no
+    ``egr`` is returned as it is.
     """
     if "egr" not in step.inputs()[0]:
         return step
-    if not hasattr(step, "use_previous_egr"):
-        raise ValueError(f"{type(step).__name__} reads egr but has no use_previous_egr: it "
-                         "cannot run with egr_estimate previous_cycle")
-    return step.use_previous_egr(egr_initial)
+    if hasattr(step, "use_previous_egr"):
+        return step.use_previous_egr(egr_initial)
+    inputs, compute, initial = step.inputs, step.step, float(egr_initial)
+
+    def lagged_inputs():
+        names, lags = inputs()
+        return names, {**lags, "egr": 1}
+
+    def lagged_step(k, named):
+        if named.get("egr") is None:   # cycle 0
+            named = {**named, "egr": initial}
+        return compute(k, named)
+
+    step.inputs, step.step = lagged_inputs, lagged_step
+    return step
 
 
 class EgrStep:

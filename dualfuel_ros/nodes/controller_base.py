@@ -13,7 +13,7 @@ from std_msgs.msg import Float64
 
 from dualfuel_ros.control import registry
 from dualfuel_ros.control.actuator import SoiActuator
-from dualfuel_ros.control.steps import use_previous_egr
+from dualfuel_ros.control.steps import supervise, use_previous_egr
 from dualfuel_ros.engine.description import DEFAULT_ENGINE, load_engine
 from dualfuel_ros.nodes import topics
 from dualfuel_ros.nodes.common import (
@@ -112,7 +112,7 @@ class SoiControllerNode(Node):
                       "ringing_intensity and CA50: fast retard, slow advance and a predictive "
                       "bound; the driving controller "
                       "publishes the bound on control/ca50_limit"):
-            self.step.supervise(limits)
+            supervise(self.step, limits)
             if self.drive:
                 self.pub_limit = self.create_publisher(Float64, topics.CA50_LIMIT, CYCLE_PUB_QOS)
         self.pub_soi = self.create_publisher(Float64, self.controller.topic(), CYCLE_PUB_QOS)

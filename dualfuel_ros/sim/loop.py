@@ -33,7 +33,7 @@ from dualfuel_ros.control.characteristics import (
     CalibrationState,
     validate,
 )
-from dualfuel_ros.control.steps import ControllerStep, EgrStep, use_previous_egr
+from dualfuel_ros.control.steps import ControllerStep, EgrStep, supervise, use_previous_egr
 from dualfuel_ros.engine.commands import PlantCommands
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, ModelCoefficients, load_coefficients
@@ -241,7 +241,7 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
     if case.limits is not None:   # the shared limit supervisor bounds every controller's reference
         for c in cylinders:
             for _, step in steps[c]:
-                step.supervise(case.limits)
+                supervise(step, case.limits)
     previous_egr = case.egr_estimate == "previous_cycle"
     if previous_egr:   # cycle k reads cycle k-1's estimate; cycle 0 the estimator's initial one
         for c in cylinders:
@@ -305,7 +305,7 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
                                                    if d.name in running else math.nan)
             for key in ("p_ivc", "t_ivc", "x_r"):
                 row[key].append(float(getattr(i, key)))
-            sup = running[controller].limit_supervisor
+            sup = getattr(running[controller], "limit_supervisor", None)  # a protocol step: none
             row["ca50_limit"].append(sup.limit if sup is not None else math.nan)
         for c in engine.order:
             soi, _ = commands.soi(c, soi_now[c])
