@@ -33,7 +33,7 @@ from dualfuel_ros.control.characteristics import (
     CalibrationState,
     validate,
 )
-from dualfuel_ros.control.steps import ControllerStep, EgrStep, use_previous_egr
+from dualfuel_ros.control.steps import ControllerStep, EgrStep, supervise, use_previous_egr
 from dualfuel_ros.engine.commands import PlantCommands
 from dualfuel_ros.engine.description import load_engine
 from dualfuel_ros.model.coefficients import CALIBRATION_FILES, ModelCoefficients, load_coefficients
@@ -246,7 +246,7 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
     if case.limits is not None:   # the shared limit supervisor bounds every controller's reference
         for c in cylinders:
             for _, step in steps[c]:
-                step.supervise(case.limits)
+                supervise(step, case.limits)
     previous_egr = case.egr_estimate == "previous_cycle"
     if previous_egr:   # cycle k reads cycle k-1's estimate; cycle 0 the estimator's initial one
         for c in cylinders:
@@ -271,7 +271,8 @@ def run_loop(case: Case, controller: str, coeffs=None, signal_errors: dict | Non
     output_rows = {c: [(per[c][d.output], d.output) for d in descriptors] for c in cylinders}
     trace_rows = {c: [(per[c][d.trace_key(trace)], trace, dict(steps[c]).get(d.name))
                       for d in descriptors for trace in d.traces] for c in cylinders}
-    limit_of = {c: dict(steps[c])[controller].limit_supervisor for c in cylinders}
+    limit_of = {c: getattr(dict(steps[c])[controller], "limit_supervisor", None)
+                for c in cylinders}   # a step of the protocol alone has none
     ivc_rows = {c: [(per[c][key], key) for key in ("p_ivc", "t_ivc", "x_r")] for c in cylinders}
     result_rows = {c: [(per[c][key], attr) for key, attr in RESULT_TRACES] for c in cylinders}
     lagged = tuple(LAGGED.items())
