@@ -110,7 +110,9 @@ def _scalar_feedforward_soi(ca50_ref, n, phi_ng, phi_di, egr, p_ivc, t_ivc, soi_
     ps = f64(p_ivc) * ratio ** c.k_c                                 # Eqn 19
     ts = f64(t_ivc) * ratio ** (c.k_c - 1.0)                         # Eqn 20
     kim = (c.c1 * egr + c.c2) * f64(n) * (phi_ng ** c.c3 + phi_di ** c.c4)   # Eqn 17
-    expo = c.c5 * np.asarray(ps, dtype=float) ** c.c6 / np.asarray(ts, dtype=float)
+    # the power on a 0-d array (numpy's array power, as feedforward_soi's); the division on
+    # the scalars (IEEE division: the same quotient as the 0-d arrays' ufunc)
+    expo = c.c5 * np.asarray(ps, dtype=float) ** c.c6 / ts
     soc = f64(soi) + kim * np.exp(expo)                              # Eqn 21
     x_d = egr + f64(c.x_r_mean)                                      # Eqn 10
     if not x_d < 2.0:
