@@ -28,10 +28,12 @@ def six(path, **kwargs):
 
 @pytest.fixture(scope="module")
 def topics_run(tmp_path_factory):
-    """Adaptive driving, feedforward in shadow mode, 1 s (10 cycles) through the graph."""
+    """Adaptive driving, feedforward in shadow mode, 1 s (10 cycles) through the graph: the
+    adaptive run of ``dualfuel run`` on the case (the only one the tests read; run_case's second
+    run, feedforward driving, and its figure are other graphs' and the loop's business)."""
     out = tmp_path_factory.mktemp("six")
-    case = six(out / "six.yaml", duration=1.0, change_at=0.5, change={"ca50_ref": 10.0})
-    return out, run_case(case, out / "result")
+    case = load_case(six(out / "six.yaml", duration=1.0, change_at=0.5, change={"ca50_ref": 10.0}))
+    return out, run_graph(case, "adaptive", out / "result" / "bag" / "adaptive")
 
 
 @pytest.fixture(scope="module")
@@ -51,10 +53,10 @@ def test_one_controller_per_cylinder_in_its_namespace(tmp_path):
 
 @pytest.mark.graph
 def test_every_cylinder_has_its_topics_and_engine_wide_ones_stay_at_the_root(topics_run):
-    out, results = topics_run
-    data = read_bag(out / "result" / "bag" / "adaptive")
-    cycles = results["runs"]["adaptive"]["cycles"]
-    assert cycles == 10 and results["runs"]["adaptive"]["late_soi"] == 0
+    out, run = topics_run
+    data = read_bag(run.bag)
+    cycles = run.cycles
+    assert cycles == 10 and int(run.plant_status.get("late_soi", 0) or 0) == 0
     for c in range(1, 7):
         for t in ("ca50", "ca50_measured", "soc", "imep", "p_ivc", "t_ivc", "x_r",
                   "cylinder_pressure", "soi_cmd", "soi_applied"):
