@@ -49,3 +49,23 @@ def wait_for(predicate, timeout=20.0, step=0.05, spin=None):
             return True
         time.sleep(0 if spin else step)
     return False
+
+
+def run_case_graph(case, out, controller=None):
+    """One controller's run of ``dualfuel run`` (``ros.run.run_case``) without the figure that
+    no test of it reads: the case written to ``out`` (what the test bench plays), one lockstep
+    graph with ``controller`` (default: the case's first) driving, recorded to
+    ``out/bag/<controller>``, and run_case's metrics of its traces (with ``late_soi`` from the
+    plant and ``nonfinite_ca50_fired``). Returns ``(GraphRun, traces, metrics)``."""
+    from dualfuel_ros.cases import materialise
+    from dualfuel_ros.ros.graph import run_graph
+    from dualfuel_ros.ros.run import _metrics, _nonfinite, traces_from_bag
+    out = Path(out)
+    case = materialise(case, out)   # as run_case does
+    controller = controller or case.controllers[0]
+    run = run_graph(case, controller, out / "bag" / controller, log_dir=out / "logs")
+    tr = traces_from_bag(run.bag, cylinders=case.cylinders)
+    metrics = _metrics(tr, case)
+    metrics.update(late_soi=int(run.plant_status.get("late_soi", 0) or 0),
+                   nonfinite_ca50_fired=_nonfinite(tr))
+    return run, tr, metrics

@@ -10,8 +10,10 @@ from dualfuel_ros.cases import load_case
 from dualfuel_ros.engine.pressure_sensor import grid_from_label
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.ros.bag import read_bag
-from dualfuel_ros.ros.run import run_case, traces_from_bag
+from dualfuel_ros.ros.run import traces_from_bag
 from dualfuel_ros.resources import config_path
+
+from graph_helpers import run_case_graph
 
 pytestmark = pytest.mark.graph
 
@@ -30,12 +32,12 @@ def analyzer_run(tmp_path_factory):
     # biased +0.04 from its first fired cycle) still fall into that window
     case = shortened(load_case(config_path("cases", "analyzer", "case1.yaml")), duration=4.0,
                      calibration="table2")
-    return out, run_case(case, out)
+    _, _, metrics = run_case_graph(case, out)   # dualfuel run's graph and metrics, no figure
+    return out, metrics
 
 
 def test_analyzer_case_records_the_measured_trace_and_an_analysed_ca50(analyzer_run):
-    out, results = analyzer_run
-    m = results["runs"]["adaptive"]
+    out, m = analyzer_run
     assert m["cycles"] == 40 and m["late_soi"] == 0
     data = read_bag(out / "bag" / "adaptive")
     for topic in map(T.resolve, (*T.PER_CYCLE, *T.ANALYZER_OUTPUTS)):
@@ -67,8 +69,7 @@ def test_refused_traces_hand_the_injector_to_feedforward(tmp_path):
                      changes=(), plant={"sensors": {"default": "ideal",  # as the case file pins
                                                      "cylinder_pressure": {"full_scale": 160.0}}})
     assert case.calibration_of("feedforward") == "table2"   # the case file's (the paper's) set
-    results = run_case(case, tmp_path)
-    tr = traces_from_bag(tmp_path / "bag" / "adaptive")
+    _, tr, m = run_case_graph(case, tmp_path)   # dualfuel run's graph and metrics, no figure
     fired = np.isfinite(tr["ca50"])
     assert fired.sum() == 18 and np.all(np.isnan(tr["ca50_measured"]))
     # open loop until the handover, then the feedforward's accuracy (+-1.5 CAD)
@@ -82,7 +83,7 @@ def test_refused_traces_hand_the_injector_to_feedforward(tmp_path):
              and (s.level[0] if isinstance(s.level, bytes) else s.level) == warn]
     assert any("saturated" in w and "no CA50" in w for w in warns), warns
     assert any("feedforward" in s.message for s in diags if s.name == "/adaptive_controller")
-    assert results["runs"]["adaptive"]["late_soi"] == 0
+    assert m["late_soi"] == 0
 
 
 def test_analyzer_inputs_accept_default_qos_publishers():

@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 from dualfuel_ros.ros.bag import read_bag
-from dualfuel_ros.ros.run import run_case, traces_from_bag
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.resources import config_path
 
@@ -94,10 +93,10 @@ def test_soi_command_loss_holds_the_previous_soi_without_wind_up():
 def test_the_plant_node_reports_lost_soi_commands_on_diagnostics(tmp_path):
     """The plant node's side of the SOI-command loss (the loop has no /diagnostics): the held
     SOI on /engine/soi_applied and the loss named by /plant (case shortened to 4 s)."""
+    from graph_helpers import run_case_graph
     case = dataclasses.replace(fault_case("soi_command_loss"), duration=4.0)
-    run_case(case, tmp_path / "loss")
-    bag = tmp_path / "loss" / "bag" / "adaptive"
-    tr = traces_from_bag(bag)
+    run, tr, _ = run_case_graph(case, tmp_path / "loss")   # dualfuel run's graph, no figure
+    bag = run.bag
     held = tr["soi_applied"][window(tr, 2.9, 3.0)][-1]
     assert np.all(tr["soi_applied"][window(tr, 3.0, 3.5)] == held)
     diags = [s.message for _, m in read_bag(bag, {T.DIAGNOSTICS}).get(T.DIAGNOSTICS, [])

@@ -10,10 +10,10 @@ from dualfuel_ros.cases import load_case
 from dualfuel_ros.nodes import topics as T
 from dualfuel_ros.ros.graph import graph_nodes, run_graph
 from dualfuel_ros.ros.bag import read_bag
-from dualfuel_ros.ros.run import run_case, traces_from_bag
+from dualfuel_ros.ros.run import traces_from_bag
 from dualfuel_ros.sim.loop import run_loop
 
-from graph_helpers import write_case
+from graph_helpers import run_case_graph, write_case
 from loop_helpers import run_case_loop
 
 
@@ -153,9 +153,8 @@ def analysed(tmp_path_factory):
     case = load_case(config_path("cases", "six_cylinder", "analyzer_balancing.yaml"))
     case = dataclasses.replace(case, duration=4.0, changes=tuple(
         dataclasses.replace(ch, at=2.0) for ch in case.changes))
-    results = run_case(case, out)
-    return case, results["runs"]["adaptive"], traces_from_bag(out / "bag" / "adaptive",
-                                                              cylinders=6), out
+    _, tr, metrics = run_case_graph(case, out)   # dualfuel run's graph and metrics, no figure
+    return case, metrics, tr, out
 
 
 @pytest.mark.graph
