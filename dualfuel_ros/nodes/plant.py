@@ -161,6 +161,7 @@ class PlantNode(Node):
         self._held = None                  # real time: (cylinder, SOI, results) not published yet
         self._awaited = None               # real time: the cylinder whose IVC data went out last
         self.clock_cycle = -1              # the engine cycle whose /clock went out last
+        self._align_ticks = False          # real time: restart the ticks at the first IVC data
         self.inputs = None
         self.demands = CycleAssembler(list(topics.DEMAND.values()))
         self.demand_ready: dict[int, Demand] = {}
@@ -206,6 +207,7 @@ class PlantNode(Node):
                     self.timer = self.create_timer(self._firing_period(), self._tick,
                                                    clock=steady_clock())
                     self.slot = 1 % self.n  # the clock below starts the cycle: the first firing
+                    self._align_ticks = True
                 self._started_at = time.perf_counter()
                 self._publish_clock()
             return
@@ -276,6 +278,12 @@ class PlantNode(Node):
                              (topics.PHI_DI, w.phi_di)):
             pub[topic].publish(float_bytes(value))
         self.state, self.since = "need_soi", time.monotonic()
+        if self._align_ticks:
+            # real time, the first cycle: its first firing is now (the test bench's demand took
+            # its round trip since the clock went out), so the ticks count from here and
+            # cylinder 1's first SOI has a whole firing interval, as every later one
+            self._align_ticks = False
+            self.timer.reset()
         for c in (self.engine.order if self.mode == "lockstep" else self.engine.order[:1]):
             self._publish_ivc(c)
         # what no controller reads (the true EGR, simulation only) and, when the controllers
