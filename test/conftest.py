@@ -54,6 +54,7 @@ HEAVY_FIRST = (
     "test/test_calibration.py::test_shipped_calibration_is_what_calibrate_produces",
     "test/test_bench_smoke.py::",
     "test/test_loop.py::test_loop_and_dualfuel_run_give_identical_traces",
+    "test/test_loop.py::test_previous_cycle_egr_estimate_gives_identical_traces_in_graph_processes_and_loop",
     "test/test_process_faults.py::",
     "test/test_live.py::test_live_client_during_realtime_run",
     "test/test_qos_namespaces.py::test_two_namespaced_runs_in_one_domain_are_independent",
