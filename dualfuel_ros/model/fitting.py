@@ -361,11 +361,22 @@ def fit_levenberg_marquardt(data, initial: ModelCoefficients, objective: str = "
     _check_objective(objective)
     scale = _scales(initial, data, objective, geometry)
 
+    last = {}
+
+    def evaluate(zv):
+        # residuals and Jacobian come from one evaluation, and MINPACK's lmder asks for the
+        # Jacobian only at the point whose residuals it evaluated last: keep that one (keyed by
+        # the exact bytes of zv, so the result is the same as evaluating again)
+        key = zv.tobytes()
+        if last.get("key") != key:
+            last.update(key=key, value=_residuals(zv * scale, data, objective, geometry))
+        return last["value"]
+
     def residual(zv):
-        return _residuals(zv * scale, data, objective, geometry)[0]
+        return evaluate(zv)[0].copy()
 
     def jacobian(zv):
-        return _residuals(zv * scale, data, objective, geometry)[1] * scale
+        return evaluate(zv)[1] * scale
 
     z0 = np.array(initial.as_vector()) / scale
     sol = least_squares(residual, z0, jac=jacobian, method="lm", xtol=1e-12, ftol=1e-12,
