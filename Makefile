@@ -2,13 +2,15 @@
 #   make all    set up .venv and run the main job (writes out/report/)
 #   make test   set up .venv and run the test suite's default tiers (all but slow)
 #   make test TIERS=loop   one tier (unit, loop, graph, slow); TIERS= runs every tier
-#   make test JOBS=0       in one process (JOBS: pytest-xdist workers, default 2)
+#   make test JOBS=0       in one process (JOBS: pytest-xdist workers, default 3)
 #   make test-examples   install the example plug-in (examples/pi_controller) and run its tests
 PYTHON ?= python3.11
 VENV ?= .venv
 OUT ?= out/report
 TIERS ?= not slow
-JOBS ?= 2
+# 3 workers on 2 cores: much of the suite waits (node processes starting, real-time and DDS
+# waits), and a third worker fills that time (README, Two commands: measured with 2 and 3)
+JOBS ?= 3
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 KERNELS := $(VENV)/.kernels
